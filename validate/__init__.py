@@ -1,0 +1,1 @@
+"""twinplan's validation: MuJoCo replay, disturbances, metrics, recording, and the CLI."""
