@@ -94,8 +94,9 @@ def right_jacobian_inv(phi):
 
 @dual("axis", "angle", outputs=("R",))
 def from_axis_angle(axis, angle):
-    """exp(angle · n̂) for a unit axis n."""
-    return exp(axis * angle)
+    """exp(θ n̂) = I + sin θ n̂ + (1 − cos θ) n̂² for a unit axis n: no division, smooth in θ."""
+    N = hat(axis)
+    return ca.DM.eye(3) + ca.sin(angle) * N + (1 - ca.cos(angle)) * (N @ N)
 
 
 @dual("R", outputs=("axis", "angle"))

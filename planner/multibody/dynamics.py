@@ -24,16 +24,11 @@ import casadi as ca
 import numpy as np
 
 from planner.lie import quat, se3, so3
+from planner.multibody import spatial
+from planner.multibody.spatial import twist_to_child
 from planner.multibody.tree import ROT_SIZE, Joint, Rotation, TreeSpec
 
 SX = ca.SX
-
-
-def spatial_inertia(mass: float, com: np.ndarray, inertia: np.ndarray) -> np.ndarray:
-    """M^b = [[m I, −m d̂], [m d̂, J_G + m d̂ d̂ᵀ]] for a frame whose origin is not the centre of
-    mass (seed eq. 2.51), twist order (v, ω)."""
-    D = so3.hat(com)
-    return np.block([[mass * np.eye(3), -mass * D], [mass * D, inertia + mass * D @ D.T]])
 
 
 def rotation_of(r, rotation: Rotation):
@@ -60,12 +55,20 @@ def rotation_invariant(r, rotation: Rotation):
 @dataclass
 class _Link:
     parent: int  # index into links, −1 = world
-    g_rel: SX  # 4×4 pose of the link in its parent link
+    R: SX  # rotation of the link in its parent link
+    d: SX  # position of the link origin in its parent link
     S: SX  # 6×k motion subspace in the link frame
-    Sdot_v: SX  # 6×1 term Ṡ(q) v of joints whose subspace moves
+    Sdot_v: SX | None  # Ṡ(q) v for joints whose subspace moves (free), else None
     v: SX  # k×1 joint velocity
     a: SX  # k×1 joint acceleration
     body: int  # the body whose inertia the link carries, or −1
+
+
+def _body_inertia(body):
+    """(m, h, J) about the body origin: h = m c, J = J_G + m ĉ ĉᵀ (seed eq. 2.51)."""
+    c = np.asarray(body.com, dtype=float)
+    C = so3.hat(c)
+    return body.mass, ca.DM(body.mass * c), ca.DM(body.inertia + body.mass * C @ C.T)
 
 
 class Dynamics:
@@ -94,92 +97,105 @@ class Dynamics:
         return out
 
     def _joint_motion(self, j: Joint, qj, vj):
-        """(G, S, Ṡ v) of one joint."""
+        """(R, d, S, Ṡ v) of one joint: its pose G = (R, d) and motion subspace."""
         p = ca.DM(j.pos)
         if j.kind == "hinge":
             a = ca.DM(j.axis)
-            R = so3.exp(a * (qj[0] - j.ref))
-            return (se3.from_rotation_translation(R, p - R @ p),
-                    ca.vertcat(ca.cross(p, a), a), SX.zeros(6, 1))
+            R = so3.from_axis_angle(a, qj[0] - j.ref)
+            return R, p - R @ p, ca.vertcat(ca.cross(p, a), a), None
         if j.kind == "slide":
             a = ca.DM(j.axis)
-            return (se3.from_rotation_translation(ca.DM.eye(3), a * (qj[0] - j.ref)),
-                    ca.vertcat(a, ca.DM.zeros(3, 1)), SX.zeros(6, 1))
+            return ca.DM.eye(3), a * (qj[0] - j.ref), ca.vertcat(a, ca.DM.zeros(3, 1)), None
         if j.kind == "ball":
             R = rotation_of(qj, self.rotation)
-            return (se3.from_rotation_translation(R, p - R @ p),
-                    ca.vertcat(so3.hat(p), ca.DM.eye(3)), SX.zeros(6, 1))
+            return R, p - R @ p, ca.vertcat(so3.hat(p), ca.DM.eye(3)), None
         # free: q = (position, orientation), v = (linear in world, angular in body)
         R = rotation_of(qj[3:], self.rotation)
         S = ca.vertcat(ca.horzcat(R.T, SX.zeros(3, 3)), ca.horzcat(SX.zeros(3, 3), SX.eye(3)))
         v_body = R.T @ vj[0:3]
-        return (se3.from_rotation_translation(R, qj[0:3]), S,
-                ca.vertcat(-ca.cross(vj[3:6], v_body), SX.zeros(3, 1)))
+        return R, qj[0:3], S, ca.vertcat(-ca.cross(vj[3:6], v_body), SX.zeros(3, 1))
 
     def _links(self, q, v, a) -> list[_Link]:
         links: list[_Link] = []
         last_link_of_body: list[int] = []
         for b_index, body in enumerate(self.spec.bodies):
             parent = -1 if body.parent < 0 else last_link_of_body[body.parent]
-            g0 = se3.from_rotation_translation(quat.to_dcm(ca.DM(body.quat)), ca.DM(body.pos))
+            R0, d0 = quat.to_dcm(np.asarray(body.quat, dtype=float)), ca.DM(body.pos)
+            R0 = ca.DM(R0)
             if not body.joints:
-                links.append(_Link(parent, SX(g0), SX.zeros(6, 0), SX.zeros(6, 1),
+                links.append(_Link(parent, R0, d0, SX.zeros(6, 0), None,
                                    SX.zeros(0, 1), SX.zeros(0, 1), b_index))
             for k, j in enumerate(body.joints):
                 sq, sv = self.slices[j.name]
-                G, S, Sdot_v = self._joint_motion(j, q[sq], v[sv])
-                g_rel = G if j.kind == "free" else (g0 @ G if k == 0 else G)
+                R, d, S, Sdot_v = self._joint_motion(j, q[sq], v[sv])
+                if k == 0 and j.kind != "free":  # g₀ · G
+                    R, d = R0 @ R, R0 @ d + d0
                 carries = b_index if k == len(body.joints) - 1 else -1
-                links.append(_Link(parent, g_rel, S, Sdot_v, v[sv], a[sv], carries))
+                links.append(_Link(parent, R, d, S, Sdot_v, v[sv], a[sv], carries))
                 parent = len(links) - 1
             last_link_of_body.append(len(links) - 1)
         return links
 
     # -- recursions ----------------------------------------------------------------------------
 
-    def _forward_pass(self, q, v, a, gravity: bool):
-        """World poses, body twists and body accelerations of every link."""
+    def _forward_pass(self, q, v, a, gravity: bool, poses: bool = False):
+        """Body twists and accelerations of every link (and world poses if asked)."""
         links = self._links(q, v, a)
-        g_world, V, A = [], [], []
-        A_world = ca.vertcat(-ca.DM(self.spec.gravity), ca.DM.zeros(3, 1)) if gravity else \
-            ca.DM.zeros(6, 1)
+        pose, V, A = [], [], []
+        A_world = ca.vertcat(-ca.DM(self.spec.gravity), ca.DM.zeros(3, 1)) if gravity else None
         for L in links:
-            Ad_inv = se3.Ad_inv(L.g_rel)
             if L.parent < 0:
-                gw, Vp, Ap = L.g_rel, SX.zeros(6, 1), A_world
+                Vp, Ap = None, A_world
+                pose.append((L.R, L.d) if poses else None)
             else:
-                gw, Vp, Ap = g_world[L.parent] @ L.g_rel, V[L.parent], A[L.parent]
-            Sv = L.S @ L.v
-            Vi = Ad_inv @ Vp + Sv
-            Ai = Ad_inv @ Ap + se3.ad(Vi) @ Sv + L.S @ L.a + L.Sdot_v
-            g_world.append(gw)
+                Vp, Ap = V[L.parent], A[L.parent]
+                if poses:
+                    Rp, dp = pose[L.parent]
+                    pose.append((Rp @ L.R, Rp @ L.d + dp))
+            Sv = L.S @ L.v if L.v.shape[0] else None
+            Vi = twist_to_child(L.R, L.d, Vp) if Vp is not None else None
+            Vi = Sv if Vi is None else (Vi if Sv is None else Vi + Sv)
+            Ai = twist_to_child(L.R, L.d, Ap) if Ap is not None else None
+            terms = [Ai]
+            if Sv is not None:
+                terms += [spatial.ad(Vi, Sv), L.S @ L.a]
+            if L.Sdot_v is not None:
+                terms.append(L.Sdot_v)
+            terms = [t for t in terms if t is not None]
             V.append(Vi)
-            A.append(Ai)
-        return links, g_world, V, A
+            A.append(sum(terms[1:], terms[0]) if terms else None)
+        return links, pose, V, A
 
     def _rnea(self, q, v, a, gravity: bool = True):
         links, _, V, A = self._forward_pass(q, v, a, gravity)
-        F = [SX.zeros(6, 1) for _ in links]
+        F = [None] * len(links)
         for i, L in enumerate(links):
-            if L.body >= 0:
-                b = self.spec.bodies[L.body]
-                M = ca.DM(spatial_inertia(b.mass, b.com, b.inertia))
-                F[i] = F[i] + M @ A[i] + se3.coad(V[i]) @ (M @ V[i])
+            if L.body >= 0 and A[i] is not None:
+                inertia = _body_inertia(self.spec.bodies[L.body])
+                F[i] = spatial.inertia_times(inertia, A[i])
+                if V[i] is not None:
+                    F[i] = F[i] + spatial.coad(V[i], spatial.inertia_times(inertia, V[i]))
         tau = [None] * len(links)
         for i in reversed(range(len(links))):
             L = links[i]
-            tau[i] = L.S.T @ F[i]
-            if L.parent >= 0:
-                F[L.parent] = F[L.parent] + se3.Ad_inv(L.g_rel).T @ F[i]
+            Fi = F[i] if F[i] is not None else SX.zeros(6, 1)
+            tau[i] = L.S.T @ Fi
+            if L.parent >= 0 and F[i] is not None:
+                Fp = spatial.wrench_to_parent(L.R, L.d, F[i])
+                F[L.parent] = Fp if F[L.parent] is None else F[L.parent] + Fp
         return ca.vertcat(*[t for t in tau if t.shape[0] > 0])
 
     def _body_poses(self, q):
-        links, g_world, _, _ = self._forward_pass(q, SX.zeros(self.nv), SX.zeros(self.nv), False)
-        return {L.body: g_world[i] for i, L in enumerate(links) if L.body >= 0}
+        """Body index → (R_world_body, p_world_body)."""
+        links, pose, _, _ = self._forward_pass(q, SX.zeros(self.nv), SX.zeros(self.nv), False,
+                                               poses=True)
+        return {L.body: pose[i] for i, L in enumerate(links) if L.body >= 0}
 
     def _body_twists(self, q, v):
+        """Body index → body twist V^b (zero for bodies that cannot move)."""
         links, _, V, _ = self._forward_pass(q, v, SX.zeros(self.nv), False)
-        return {L.body: V[i] for i, L in enumerate(links) if L.body >= 0}
+        return {L.body: (V[i] if V[i] is not None else SX.zeros(6, 1))
+                for i, L in enumerate(links) if L.body >= 0}
 
     def _joint_vector(self, attr: str) -> np.ndarray:
         return np.concatenate([np.full(j.nv, getattr(j, attr)) for j in self.spec.joints]) \
@@ -199,8 +215,35 @@ class Dynamics:
 
     @cached_property
     def _M(self) -> SX:
-        tau = self._rnea(self.q, SX.zeros(self.nv), self.a, gravity=False)
-        return ca.jacobian(tau, self.a) + ca.diag(self._joint_vector("armature"))
+        """Composite-rigid-body algorithm: with composite inertias I^c_i = M_i +
+        Σ_children Ad_{g_{c,i}}ᵀ I^c_c Ad_{g_{c,i}}, M_ji = S_jᵀ X_{j←i}ᵀ I^c_i S_i along the path
+        from link i to the root (X the wrench transforms), plus joint armature."""
+        links = self._links(self.q, SX.zeros(self.nv), SX.zeros(self.nv))
+        Ic = [_body_inertia(self.spec.bodies[L.body]) if L.body >= 0 else None for L in links]
+        for i in reversed(range(len(links))):
+            p = links[i].parent
+            if p >= 0 and Ic[i] is not None:
+                moved = spatial.inertia_to_parent(links[i].R, links[i].d, Ic[i])
+                Ic[p] = moved if Ic[p] is None else spatial.inertia_sum(Ic[p], moved)
+        dof, n = [], 0
+        for L in links:
+            dof.append(list(range(n, n + L.S.shape[1])))
+            n += L.S.shape[1]
+        M = SX(self.nv, self.nv)  # structurally sparse: dofs on different branches stay zero
+        for i, L in enumerate(links):
+            if not dof[i] or Ic[i] is None:
+                continue
+            F = [spatial.inertia_times(Ic[i], L.S[:, k]) for k in range(L.S.shape[1])]
+            M[dof[i], dof[i]] = L.S.T @ ca.horzcat(*F)
+            j = i
+            while links[j].parent >= 0:
+                F = [spatial.wrench_to_parent(links[j].R, links[j].d, f) for f in F]
+                j = links[j].parent
+                if dof[j]:
+                    block = links[j].S.T @ ca.horzcat(*F)
+                    M[dof[j], dof[i]] = block
+                    M[dof[i], dof[j]] = block.T
+        return M + ca.diag(self._joint_vector("armature"))
 
     @cached_property
     def mass_matrix(self) -> ca.Function:
@@ -232,9 +275,11 @@ class Dynamics:
 
     @cached_property
     def forward_dynamics(self) -> ca.Function:
-        """a = M(q)⁻¹ (τ + passive(q, v) − b(q, v))."""
+        """a = M(q)⁻¹ (τ + passive(q, v) − b(q, v)), by a sparse symbolic LDLᵀ of M that keeps
+        the zeros of branches that do not share joints; common subexpressions merged."""
         tau = SX.sym("tau", self.nv)
-        acc = ca.solve(self._M, tau + self._passive - self._bias)
+        D, LT, p = ca.ldl(self._M)  # M is symmetric positive definite: no pivoting needed
+        acc = ca.cse(ca.ldl_solve(tau + self._passive - self._bias, D, LT, p))
         return ca.Function("forward_dynamics", [self.q, self.v, tau], [acc],
                            ["q", "v", "tau"], ["a"])
 
@@ -244,8 +289,7 @@ class Dynamics:
         twists = self._body_twists(self.q, self.v)
         T = 0
         for i, V in twists.items():
-            b = self.spec.bodies[i]
-            T = T + 0.5 * V.T @ ca.DM(spatial_inertia(b.mass, b.com, b.inertia)) @ V
+            T = T + 0.5 * ca.dot(V, spatial.inertia_times(_body_inertia(self.spec.bodies[i]), V))
         T = T + 0.5 * ca.dot(self._joint_vector("armature") * self.v, self.v)
         return self._fn("kinetic_energy", ("q", "v"), {"T": T})
 
@@ -253,9 +297,9 @@ class Dynamics:
     def potential_energy(self) -> ca.Function:
         """U = −Σ m gᵀ p_com, plus the joint springs ½ k (q − q_spring)²."""
         U = 0
-        for i, g in self._body_poses(self.q).items():
+        for i, (R, p) in self._body_poses(self.q).items():
             b = self.spec.bodies[i]
-            U = U - b.mass * ca.dot(ca.DM(self.spec.gravity), se3.act(g, ca.DM(b.com)))
+            U = U - b.mass * ca.dot(ca.DM(self.spec.gravity), R @ ca.DM(b.com) + p)
         for j in self.spec.joints:
             if j.stiffness:
                 sq, _ = self.slices[j.name]
@@ -302,7 +346,9 @@ class Dynamics:
         """T_world_body of every body, as 4×4 matrices, outputs named after the bodies."""
         poses = self._body_poses(self.q)
         names = [f"T_world_{self.spec.bodies[i].name}" for i in sorted(poses)]
-        return ca.Function("body_poses", [self.q], [poses[i] for i in sorted(poses)], ["q"], names)
+        return ca.Function("body_poses", [self.q],
+                           [se3.from_rotation_translation(*poses[i]) for i in sorted(poses)],
+                           ["q"], names)
 
     def site(self, name: str) -> ca.Function:
         """Position, orientation, velocities and Jacobian of a site, all in world coordinates:
@@ -316,10 +362,9 @@ class Dynamics:
         twists = self._body_twists(self.q, self.v)
         out = {}
         for s in self.spec.sites:
-            g = poses[s.body]
-            R = g[0:3, 0:3]
+            R, d = poses[s.body]
             V = twists[s.body]
-            p = se3.act(g, ca.DM(s.pos))
+            p = R @ ca.DM(s.pos) + d
             vel = ca.vertcat(R @ (V[0:3] + ca.cross(V[3:6], ca.DM(s.pos))), R @ V[3:6])
             out[s.name] = ca.Function(
                 f"site_{s.name}", [self.q, self.v],
