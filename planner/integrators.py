@@ -1,0 +1,177 @@
+"""Fixed-step integrators for states that carry rotations (REFERENCE.md, chapter 4).
+
+All share one signature: ``integrator(method, ode, layout, n_sub=1, kappa=...)`` returns a
+``casadi.Function`` ``step(x0, u, h) -> (xf, qf)`` that advances ``n_sub`` equal sub-steps over an
+interval of length ``h`` under a constant control ``u``; ``qf`` is the integral of the optional
+quadrature (a running cost) over the interval. The state layout names where each rotation's
+coordinates (quaternion or DCM) and its body angular velocity ω_b sit in ``x``.
+
+Methods (κ in 1/s; keep κ h ≲ 1):
+
+- ``rk4``: classical RK4 on the embedded coordinates; the invariant drifts as O(h⁴) per unit time.
+- ``baumgarte``: RK4 on the ODE plus a stabilising term that makes the invariant decay,
+  quaternion q̇ = ¼ Gbᵀ ω − (κ/2)(qᵀq − 1) q/(qᵀq), DCM Ṙ = R ω̂ − (κ/2) R (RᵀR − I).
+- ``rkmk4``: Runge–Kutta–Munthe-Kaas: R(t) = R_n exp(Ω̂(t)), Ω̇ = J_r(Ω)⁻¹ ω_b (dexp⁻¹) by the
+  RK4 tableau, vector parts with the same stages; invariants hold to round-off.
+- ``rk4_projection``: RK4, then each rotation projected back onto the manifold (quaternion
+  normalised; DCM by two Björck steps R ← R (3I − RᵀR)/2 towards its polar factor).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+import casadi as ca
+
+from planner.lie import quat, so3
+
+Method = Literal["rk4", "baumgarte", "rkmk4", "rk4_projection"]
+METHODS: tuple[Method, ...] = ("rk4", "baumgarte", "rkmk4", "rk4_projection")
+RK4_A = ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0))
+RK4_B = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
+
+
+@dataclass(frozen=True)
+class RotationBlock:
+    """Where one rotation lives in the state: its coordinates (4 for a quaternion, 9 for a DCM
+    row by row) and its body angular velocity (3)."""
+
+    coords: slice
+    omega: slice
+
+
+@dataclass(frozen=True)
+class StateLayout:
+    """The state's size, the rotation representation and the rotation blocks."""
+
+    nx: int
+    rotation: Literal["quat", "dcm"]
+    blocks: tuple[RotationBlock, ...] = ()
+
+    @property
+    def vector_indices(self) -> list[int]:
+        """Indices of the state that are not rotation coordinates."""
+        rot = {i for b in self.blocks for i in range(self.nx)[b.coords]}
+        return [i for i in range(self.nx) if i not in rot]
+
+
+def invariant_defect(x, layout: StateLayout):
+    """Max over blocks of |qᵀq − 1| or ‖RᵀR − I‖_F: how far the rotations left their manifold."""
+    out = []
+    for b in layout.blocks:
+        r = x[b.coords]
+        if layout.rotation == "quat":
+            out.append(ca.fabs(ca.dot(r, r) - 1))
+        else:
+            out.append(so3.orthogonality_defect(so3.from_vec(r)))
+    return ca.mmax(ca.vertcat(*out)) if out else ca.DM(0)
+
+
+def project(x, layout: StateLayout):
+    """Each rotation of ``x`` moved back onto its manifold."""
+    x = ca.SX(x) if isinstance(x, ca.DM) else x
+    for b in layout.blocks:
+        r = x[b.coords]
+        if layout.rotation == "quat":
+            x[b.coords] = r / ca.norm_2(r)
+        else:
+            R = so3.from_vec(r)
+            for _ in range(2):
+                R = R @ (3 * ca.DM.eye(3) - R.T @ R) / 2
+            x[b.coords] = so3.to_vec(R)
+    return x
+
+
+def _baumgarte(ode_x, x, layout: StateLayout, kappa: float):
+    xdot = ode_x
+    for b in layout.blocks:
+        r = x[b.coords]
+        if layout.rotation == "quat":
+            n2 = ca.dot(r, r)
+            xdot[b.coords] = xdot[b.coords] - kappa / 2 * (n2 - 1) * r / n2
+        else:
+            R = so3.from_vec(r)
+            xdot[b.coords] = xdot[b.coords] - kappa / 2 * so3.to_vec(R @ (R.T @ R - ca.DM.eye(3)))
+    return xdot
+
+
+def _rk4_step(f, x, u, h):
+    k = []
+    for i in range(4):
+        xi = x
+        for j, a in enumerate(RK4_A[i]):
+            if a:
+                xi = xi + h * a * k[j][0]
+        k.append(f(xi, u))
+    dx = sum((b * ki[0] for b, ki in zip(RK4_B, k, strict=True)), ca.SX.zeros(x.shape))
+    dq = sum(b * ki[1] for b, ki in zip(RK4_B, k, strict=True))
+    return x + h * dx, h * dq
+
+
+def _rkmk4_step(f, x, u, h, layout: StateLayout):
+    vec = layout.vector_indices
+    kz, kO, kq = [], [], []
+    for i in range(4):
+        xi = ca.SX(x)
+        for j, a in enumerate(RK4_A[i]):
+            if a:
+                xi[vec] = xi[vec] + h * a * kz[j]
+        Omegas = []
+        for bi, b in enumerate(layout.blocks):
+            Om = sum((h * a * kO[j][bi] for j, a in enumerate(RK4_A[i]) if a), ca.SX.zeros(3))
+            Omegas.append(Om)
+            xi[b.coords] = _retract(x[b.coords], Om, layout.rotation)
+        xdot, qdot = f(xi, u)
+        kz.append(xdot[vec])
+        kq.append(qdot)
+        kO.append([so3.right_jacobian_inv(Om) @ xi[b.omega]
+                   for Om, b in zip(Omegas, layout.blocks, strict=True)])
+    out = ca.SX(x)
+    out[vec] = x[vec] + h * sum(b * k for b, k in zip(RK4_B, kz, strict=True))
+    for bi, blk in enumerate(layout.blocks):
+        Om = h * sum(b * k[bi] for b, k in zip(RK4_B, kO, strict=True))
+        out[blk.coords] = _retract(x[blk.coords], Om, layout.rotation)
+    return out, h * sum(b * k for b, k in zip(RK4_B, kq, strict=True))
+
+
+def _retract(r, Omega, rotation: str):
+    """r ⊕ Ω: q ⊗ exp(Ω) or R exp(Ω̂), a body-frame increment."""
+    if rotation == "quat":
+        return quat.product(r, quat.exp(Omega))
+    return so3.to_vec(so3.from_vec(r) @ so3.exp(Omega))
+
+
+def integrator(method: Method, ode: ca.Function, layout: StateLayout, n_sub: int = 1,
+               kappa: float = 10.0, quadrature: ca.Function | None = None) -> ca.Function:
+    """``step(x0, u, h) -> (xf, qf)``: ``n_sub`` sub-steps of ``method`` over ``h``.
+
+    ``ode(x, u) -> ẋ`` and ``quadrature(x, u) -> l`` are CasADi Functions; the step is built
+    symbolically once (SX) and can be mapped over the intervals of a transcription.
+    """
+    if method not in METHODS:
+        raise ValueError(f"unknown integrator {method!r} (known: {', '.join(METHODS)})")
+    if n_sub < 1:
+        raise ValueError("n_sub must be at least 1")
+    nx, nu = ode.size1_in(0), ode.size1_in(1)
+    x, u, h = ca.SX.sym("x0", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
+    xs, us = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
+    xdot = ode(xs, us)
+    if method == "baumgarte":
+        xdot = _baumgarte(ca.SX(xdot), xs, layout, kappa)
+    l = quadrature(xs, us) if quadrature is not None else ca.SX(0)
+    f = ca.Function("f", [xs, us], [xdot, l])
+
+    def call(x_, u_):
+        return f(x_, u_)
+
+    xk, qk, dt = x, ca.SX(0), h / n_sub
+    for _ in range(n_sub):
+        if method == "rkmk4":
+            xk, dq = _rkmk4_step(call, xk, u, dt, layout)
+        else:
+            xk, dq = _rk4_step(call, xk, u, dt)
+            if method == "rk4_projection":
+                xk = project(xk, layout)
+        qk = qk + dq
+    return ca.Function(f"step_{method}", [x, u, h], [xk, qk], ["x0", "u", "h"], ["xf", "qf"])

@@ -1,0 +1,289 @@
+"""A differential-drive cart carrying a spherical pendulum (thesis chapter 4).
+
+The analytic model is the twin's own kinematic tree (``mjcf/cart_pendulum``), read by the MJCF
+reader with the wheel suspensions welded at rest: chassis (slide x, slide y, hinge yaw), two
+wheels spinning about the chassis's lateral axis, and the pendulum on a ball joint. The wheels
+roll without slipping, so the tree's velocities are v = G(ψ) ν with independent velocities
+ν = (forward speed s, yaw rate ψ̇, pendulum ω_b):
+
+    ẋ = s cos ψ,  ẏ = s sin ψ  (no lateral slip),   φ̇_left = (s − b ψ̇)/r,  φ̇_right = (s + b ψ̇)/r
+
+with r the wheel radius and b half the track. Projecting the tree's dynamics onto these (the
+rolling constraint forces do no work along G) gives
+
+    Gᵀ M G ν̇ = Gᵀ (τ − b(q, G ν) − M Ġ ν),      Gᵀ τ = (F, τ_ψ, 0, 0, 0),
+
+where the plan's inputs, a driving force F and a yaw torque τ_ψ, are produced in the twin by the
+wheel motors  τ_left = r (F/2 − τ_ψ/(2b)),  τ_right = r (F/2 + τ_ψ/(2b))  (``wheel_torques``).
+The state is (x, y, ψ, pendulum orientation, s, ψ̇, ω_b) with the orientation a quaternion or a
+DCM; the wheel angles are cyclic and left out.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from functools import cached_property
+from pathlib import Path
+from typing import Literal
+
+import casadi as ca
+import mujoco
+import numpy as np
+
+import mjcf
+from planner.config import require
+from planner.errors import ConfigError
+from planner.integrators import METHODS, RotationBlock, StateLayout
+from planner.lie import quat, so3
+from planner.multibody import load_mjcf
+from planner.multibody.dynamics import rotation_rate
+from planner.ocp import Problem, SolverOptions, axis_equals, state_equals
+
+NAME = "cart_pendulum"
+MJCF = mjcf.path(NAME)
+WELD = ("mount_left", "mount_right")  # suspensions at rest: they move only vertically
+PENDULUM_AXIS = (0.0, 0.0, -1.0)  # the rod, from the pivot to the bob, in the pendulum frame
+TASKS = Path(__file__).with_name("tasks") / NAME
+
+
+@dataclass(frozen=True)
+class Task:
+    """What to plan. ``start_rotvec`` is the pendulum's start orientation as a rotation vector
+    (zero: hanging); ``large_rotation`` draws it uniformly on SO(3) from ``seed``."""
+
+    kind: Literal["swing_up", "large_rotation"] = "swing_up"
+    horizon: float = 4.0
+    free_time: bool = False
+    time_bounds: tuple[float, float] = (1.0, 10.0)
+    time_weight: float = 0.0
+    start_pose: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    goal_pose: tuple[float, float, float] = (1.0, 0.0, 0.0)
+    start_rotvec: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    seed: int = 0
+    force_max: float = 20.0
+    torque_max: float = 5.0
+    force_weight: float = 1.0
+    torque_weight: float = 1.0
+
+    def check(self, where: str) -> None:
+        w = f"{where}." if where else ""
+        require(self.horizon > 0, f"{w}horizon", f"must be positive, got {self.horizon}")
+        lo, hi = self.time_bounds
+        require(0 < lo < hi, f"{w}time_bounds", f"need 0 < min < max, got {list(self.time_bounds)}")
+        if self.free_time:
+            require(lo <= self.horizon <= hi, f"{w}horizon",
+                    f"the initial horizon {self.horizon} lies outside time_bounds")
+        require(self.force_max > 0, f"{w}force_max", f"must be positive, got {self.force_max}")
+        require(self.torque_max > 0, f"{w}torque_max", f"must be positive, got {self.torque_max}")
+        require(self.force_weight >= 0 and self.torque_weight >= 0, f"{w}force_weight",
+                "weights must be non-negative")
+        require(self.time_weight >= 0, f"{w}time_weight", "must be non-negative")
+
+
+@dataclass(frozen=True)
+class Transcription:
+    method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
+    integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection"] = "rkmk4"
+    rotation: Literal["quat", "dcm"] = "quat"
+    intervals: int = 50
+    substeps: int = 1
+    kappa: float = 10.0
+    degree: int = 3
+    scheme: Literal["legendre", "radau"] = "legendre"
+
+    def check(self, where: str) -> None:
+        w = f"{where}." if where else ""
+        require(self.intervals >= 2, f"{w}intervals", f"need at least 2, got {self.intervals}")
+        require(self.substeps >= 1, f"{w}substeps", f"need at least 1, got {self.substeps}")
+        require(1 <= self.degree <= 9, f"{w}degree", f"need 1..9, got {self.degree}")
+        require(self.kappa >= 0, f"{w}kappa", f"must be non-negative, got {self.kappa}")
+        assert self.integrator in METHODS
+
+
+@dataclass(frozen=True)
+class Solver:
+    tol: float = 1e-8
+    acceptable_tol: float = 1e-6
+    max_iter: int = 1000
+    time_limit: float = 300.0
+    compiled: bool = False
+    mu_strategy: Literal["monotone", "adaptive"] = "adaptive"
+    strict: bool = False
+
+    def check(self, where: str) -> None:
+        w = f"{where}." if where else ""
+        require(self.tol > 0, f"{w}tol", f"must be positive, got {self.tol}")
+        require(self.max_iter >= 1, f"{w}max_iter", f"need at least 1, got {self.max_iter}")
+        require(self.time_limit > 0, f"{w}time_limit", f"must be positive, got {self.time_limit}")
+
+    @property
+    def options(self) -> SolverOptions:
+        return SolverOptions(tol=self.tol, acceptable_tol=self.acceptable_tol,
+                             max_iter=self.max_iter, time_limit=self.time_limit,
+                             compiled=self.compiled, mu_strategy=self.mu_strategy)
+
+
+@dataclass(frozen=True)
+class Config:
+    """A resolved plan configuration: ``[task]``, ``[transcription]``, ``[solver]``."""
+
+    task: Task = field(default_factory=Task)
+    transcription: Transcription = field(default_factory=Transcription)
+    solver: Solver = field(default_factory=Solver)
+
+
+def random_rotation(seed: int) -> np.ndarray:
+    """A quaternion uniform on SO(3) (normalised Gaussian 4-vector), from ``seed``."""
+    q = np.random.default_rng(seed).normal(size=4)
+    return q / np.linalg.norm(q)
+
+
+class Model:
+    """The reduced cart–pendulum dynamics in ``rotation`` form, built from the twin's MJCF."""
+
+    def __init__(self, rotation: Literal["quat", "dcm"] = "quat", path: Path = MJCF):
+        self.rotation = rotation
+        self.path = Path(path)
+        self.tree = load_mjcf(self.path, weld=WELD, rotation=rotation)
+        m = mujoco.MjModel.from_xml_path(str(self.path))
+        self.wheel_radius = float(m.geom_size[m.geom("tyre_left").id][0])
+        self.half_track = float(m.body_pos[m.body("mount_left").id][1])
+        right_r = float(m.geom_size[m.geom("tyre_right").id][0])
+        right_b = -float(m.body_pos[m.body("mount_right").id][1])
+        if (right_r, right_b) != (self.wheel_radius, self.half_track):
+            raise ConfigError(f"{self.path}: the two wheels must be symmetric")
+        names = [j.name for j in self.tree.spec.joints]
+        if names != ["x", "y", "yaw", "spin_left", "spin_right", "pivot"]:
+            raise ConfigError(f"{self.path}: unexpected joints {names}")
+        self.n_rot = 4 if rotation == "quat" else 9
+        rot_names = (["q_w", "q_x", "q_y", "q_z"] if rotation == "quat" else
+                     [f"R_{i}{j}" for i in range(3) for j in range(3)])
+        self.state_names = ("x", "y", "yaw", *rot_names, "speed", "yaw_rate", "w_x", "w_y",
+                            "w_z")
+        self.control_names = ("force", "yaw_torque")
+        self.nx = len(self.state_names)
+        self.layout = StateLayout(self.nx, rotation, (RotationBlock(
+            slice(3, 3 + self.n_rot), slice(5 + self.n_rot, 8 + self.n_rot)),))
+
+    def wheel_torques(self, force, yaw_torque):
+        """(τ_left, τ_right) on the wheel joints that produce (F, τ_ψ) on the rolling cart."""
+        r, b = self.wheel_radius, self.half_track
+        return r * (force / 2 - yaw_torque / (2 * b)), r * (force / 2 + yaw_torque / (2 * b))
+
+    def velocity_basis(self, yaw):
+        """G(ψ): tree velocities (ẋ, ẏ, ψ̇, φ̇_l, φ̇_r, ω) = G ν for ν = (s, ψ̇, ω)."""
+        r, b = self.wheel_radius, self.half_track
+        c, s = ca.cos(yaw), ca.sin(yaw)
+        G = ca.SX.zeros(8, 5)
+        G[0, 0], G[1, 0], G[2, 1] = c, s, 1
+        G[3, 0], G[3, 1], G[4, 0], G[4, 1] = 1 / r, -b / r, 1 / r, b / r
+        G[5:8, 2:5] = ca.SX.eye(3)
+        return G
+
+    def tree_state(self, x):
+        """Tree coordinates and velocities (q, v) of a state (wheel angles zero: they are
+        cyclic, the wheels being axisymmetric)."""
+        n = self.n_rot
+        q = ca.vertcat(x[0:3], 0, 0, x[3:3 + n])
+        nu = x[3 + n:]
+        return q, self.velocity_basis(x[2]) @ nu
+
+    @cached_property
+    def ode(self) -> ca.Function:
+        x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", 2)
+        n = self.n_rot
+        yaw, rot = x[2], x[3:3 + n]
+        nu = x[3 + n:]
+        speed, yaw_rate, w = nu[0], nu[1], nu[2:5]
+        dyn = self.tree.dynamics
+        q, v = self.tree_state(x)
+        G = self.velocity_basis(yaw)
+        Gdot_nu = ca.vertcat(-ca.sin(yaw) * yaw_rate * speed, ca.cos(yaw) * yaw_rate * speed,
+                             ca.SX.zeros(6))
+        M = dyn.mass_matrix(q)
+        rhs = ca.vertcat(u[0], u[1], ca.SX.zeros(3)) - G.T @ (dyn.bias_forces(q, v) + M @ Gdot_nu)
+        D, LT, perm = ca.ldl(G.T @ M @ G)  # the reduced mass matrix is positive definite
+        nu_dot = ca.ldl_solve(rhs, D, LT, perm)
+        xdot = ca.vertcat(speed * ca.cos(yaw), speed * ca.sin(yaw), yaw_rate,
+                          rotation_rate(rot, w, self.rotation), nu_dot)
+        return ca.Function("cart_pendulum_ode", [x, u], [ca.cse(xdot)], ["x", "u"], ["xdot"])
+
+    @cached_property
+    def energy(self) -> ca.Function:
+        """Kinetic and potential energy of a state (the tree's, at v = G ν)."""
+        x = ca.SX.sym("x", self.nx)
+        q, v = self.tree_state(x)
+        dyn = self.tree.dynamics
+        return ca.Function("energy", [x], [dyn.kinetic_energy(q, v), dyn.potential_energy(q)],
+                           ["x"], ["T", "U"])
+
+    def rotation_coords(self, q_wxyz) -> np.ndarray:
+        """Orientation coordinates of a unit quaternion in this model's form."""
+        q = np.asarray(q_wxyz, dtype=float)
+        return q if self.rotation == "quat" else so3.to_vec(quat.to_dcm(q))
+
+    def state(self, pose, q_wxyz, speed=0.0, yaw_rate=0.0, w=(0.0, 0.0, 0.0)) -> np.ndarray:
+        return np.concatenate([np.asarray(pose, dtype=float), self.rotation_coords(q_wxyz),
+                               [speed, yaw_rate], np.asarray(w, dtype=float)])
+
+
+def start_orientation(task: Task) -> np.ndarray:
+    if task.kind == "large_rotation":
+        return random_rotation(task.seed)
+    return quat.exp(np.asarray(task.start_rotvec, dtype=float))
+
+
+def upright_rotation(q0: np.ndarray, yaw0: float) -> np.ndarray:
+    """The rotation vector (world frame) of the smallest rotation bringing the rod of an
+    orientation ``q0`` upright. A rod hanging straight down is swung along the cart's heading
+    ``yaw0`` (about the cart's lateral axis), the way a cart that cannot slide sideways can
+    pump it."""
+    a = quat.act(q0, np.array(PENDULUM_AXIS))
+    up = np.array([0.0, 0.0, 1.0])
+    axis = np.cross(a, up)
+    s = np.linalg.norm(axis)
+    angle = np.arctan2(s, a @ up)
+    if s < 1e-9:
+        return np.array([-np.sin(yaw0), np.cos(yaw0), 0.0]) * angle
+    return axis / s * angle
+
+
+def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Model]:
+    """The OCP of a configuration, with its naive initial guess (X, U)."""
+    task, tr = config.task, config.transcription
+    model = Model(tr.rotation)
+    nx, N = model.nx, tr.intervals
+    q0 = start_orientation(task)
+    x0 = model.state(task.start_pose, q0)
+    n = model.n_rot
+    block = model.layout.blocks[0]
+    upright, upright_sign = axis_equals("final_upright", nx, block, tr.rotation, PENDULUM_AXIS,
+                                        (0.0, 0.0, 1.0))
+    final = (
+        state_equals("final_pose", nx, range(3), task.goal_pose),
+        state_equals("final_rest", nx, range(3 + n, nx), np.zeros(5)),
+        upright, upright_sign,
+    )
+    x_, u_ = ca.SX.sym("x", nx), ca.SX.sym("u", 2)
+    effort = (task.force_weight * (u_[0] / task.force_max) ** 2
+              + task.torque_weight * (u_[1] / task.torque_max) ** 2)
+    problem = Problem(
+        name=f"{NAME}/{task.kind}", state_names=model.state_names,
+        control_names=model.control_names, ode=model.ode, layout=model.layout,
+        running_cost=ca.Function("effort", [x_, u_], [effort], ["x", "u"], ["l"]),
+        intervals=N, horizon=task.horizon,
+        x_lb=np.full(nx, -np.inf), x_ub=np.full(nx, np.inf),
+        u_lb=np.array([-task.force_max, -task.torque_max]),
+        u_ub=np.array([task.force_max, task.torque_max]),
+        initial=(state_equals("initial_state", nx, range(nx), x0),), final=final,
+        free_time=task.free_time, time_bounds=task.time_bounds, time_weight=task.time_weight)
+    # naive guess: poses interpolated linearly, the pendulum turned along the shortest way to
+    # upright at a constant rate, everything else zero
+    s = np.linspace(0.0, 1.0, N + 1)
+    phi = upright_rotation(q0, task.start_pose[2])
+    X = np.zeros((N + 1, nx))
+    X[:, 0:3] = np.outer(1 - s, task.start_pose) + np.outer(s, task.goal_pose)
+    for k in range(N + 1):
+        X[k, 3:3 + n] = model.rotation_coords(quat.product(quat.exp(s[k] * phi), q0))
+    U = np.zeros((N, 2))
+    return problem, X, U, model
