@@ -20,11 +20,37 @@ def _versions() -> str:
 
 
 def cmd_list(args: argparse.Namespace) -> int:
-    if not systems.REGISTRY:
+    registry = systems.load_all()
+    if not registry:
         print("no systems registered")
-    for name, system in sorted(systems.REGISTRY.items()):
-        print(f"{name:16s} {system.summary}")
+    for name, system in sorted(registry.items()):
+        print(f"{name:16s} {system.summary}  (tasks: {', '.join(system.tasks())})")
     return 0
+
+
+def cmd_plan(args: argparse.Namespace) -> int:
+    from planner.ocp.plan import Plan
+    from validate.plan_run import run_plan
+
+    system = systems.get(args.system)
+    config = system.load_config(args.task, args.set)
+    warm = Plan.load(args.warm_start) if args.warm_start else None
+    if args.strict:
+        from dataclasses import replace
+
+        config = replace(config, solver=replace(config.solver, strict=True))
+    pr = run_plan(system, config, args.out, args.run_id, warm)
+    r = pr.outcome.result
+    print(f"{pr.run.path}: {r.status.value} ({r.return_status}) after {r.iterations} iterations, "
+          f"cost {r.cost:.6g}, {r.wall_s:.1f} s")
+    if pr.exit_code:
+        print(f"error: {pr.plan_path}: plan failed: IPOPT {r.return_status} "
+              f"(worst constraint {r.worst_constraint or '-'}, violation "
+              f"{r.constraint_violation:.2e})", file=sys.stderr)
+    elif r.status.value == "acceptable":
+        print(f"warning: {pr.plan_path}: solved only to the acceptable tolerances",
+              file=sys.stderr)
+    return pr.exit_code
 
 
 class _Parser(argparse.ArgumentParser):
@@ -40,6 +66,18 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sub.add_parser("list", help="list the registered systems").set_defaults(func=cmd_list)
+
+    p = sub.add_parser("plan", help="solve a task into a run directory")
+    p.add_argument("system")
+    p.add_argument("--task", required=True)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
+                   help="override a config key, e.g. --set transcription.intervals=80")
+    p.add_argument("--out", default="logs", help="output root (default: logs)")
+    p.add_argument("--run-id", help="name of the run directory (default: time + random)")
+    p.add_argument("--warm-start", metavar="PLAN", help="start from a saved plan.json")
+    p.add_argument("--strict", action="store_true",
+                   help="treat a solve to the acceptable tolerances only as a failure")
+    p.set_defaults(func=cmd_plan)
     return parser
 
 

@@ -1,17 +1,52 @@
-"""The registry of systems: one module per system registers itself here on import."""
+"""The registry of systems. A system is one module beside this file that defines ``SYSTEM``, a
+folder of task presets ``tasks/<name>/*.toml`` and a twin in ``mjcf/<name>/``; adding one is
+one more name in ``MODULES``."""
 
 from __future__ import annotations
 
-from typing import Protocol
+import importlib
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
 
+from planner.config import apply_overrides, build, load_toml
 from planner.errors import ConfigError
 
+MODULES = ("cart_pendulum",)
+TASKS = Path(__file__).with_name("tasks")
 
-class System(Protocol):
+
+@dataclass(frozen=True)
+class System:
     """What a registered system provides (DESIGN.md, "Contracts")."""
 
     name: str
     summary: str
+    config_class: type
+    build: Callable  # config -> (Problem, X guess, U guess)
+    mjcf: Path
+    phase_name: str = "free"
+    contacts: tuple[str, ...] = ()
+
+    @property
+    def tasks_dir(self) -> Path:
+        return TASKS / self.name
+
+    def tasks(self) -> list[str]:
+        return sorted(p.stem for p in self.tasks_dir.glob("*.toml"))
+
+    def load_config(self, task: str, overrides: list[str] = ()):
+        """The resolved configuration of a task preset with ``key=value`` overrides."""
+        path = self.tasks_dir / f"{task}.toml"
+        if not path.is_file():
+            raise ConfigError(f"unknown task {task!r} for {self.name} "
+                              f"(known: {', '.join(self.tasks()) or 'none'})")
+        data = apply_overrides(load_toml(path), list(overrides))
+        source = str(path) + (" with --set " + " ".join(overrides) if overrides else "")
+        return build(self.config_class, data, source)
+
+    def config_from_dict(self, data: dict, source: str):
+        return build(self.config_class, data, source)
 
 
 REGISTRY: dict[str, System] = {}
@@ -25,8 +60,16 @@ def register(system: System) -> System:
     return system
 
 
+def load_all() -> dict[str, System]:
+    """Import every system module (each registers itself once)."""
+    for name in MODULES:
+        importlib.import_module(f"planner.systems.{name}")
+    return REGISTRY
+
+
 def get(name: str) -> System:
     """The system called ``name``; an unknown name lists the known ones."""
+    load_all()
     try:
         return REGISTRY[name]
     except KeyError:

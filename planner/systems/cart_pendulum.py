@@ -33,17 +33,18 @@ import numpy as np
 import mjcf
 from planner.config import require
 from planner.errors import ConfigError
-from planner.integrators import METHODS, RotationBlock, StateLayout
+from planner.integrators import RotationBlock, StateLayout
 from planner.lie import quat, so3
 from planner.multibody import load_mjcf
 from planner.multibody.dynamics import rotation_rate
-from planner.ocp import Problem, SolverOptions, axis_equals, state_equals
+from planner.ocp import Problem, axis_equals, state_equals
+from planner.ocp.settings import Solver, Transcription
+from planner.systems import System, register
 
 NAME = "cart_pendulum"
 MJCF = mjcf.path(NAME)
 WELD = ("mount_left", "mount_right")  # suspensions at rest: they move only vertically
 PENDULUM_AXIS = (0.0, 0.0, -1.0)  # the rod, from the pivot to the bob, in the pendulum frame
-TASKS = Path(__file__).with_name("tasks") / NAME
 
 
 @dataclass(frozen=True)
@@ -78,49 +79,6 @@ class Task:
         require(self.force_weight >= 0 and self.torque_weight >= 0, f"{w}force_weight",
                 "weights must be non-negative")
         require(self.time_weight >= 0, f"{w}time_weight", "must be non-negative")
-
-
-@dataclass(frozen=True)
-class Transcription:
-    method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
-    integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection"] = "rkmk4"
-    rotation: Literal["quat", "dcm"] = "quat"
-    intervals: int = 50
-    substeps: int = 1
-    kappa: float = 10.0
-    degree: int = 3
-    scheme: Literal["legendre", "radau"] = "legendre"
-
-    def check(self, where: str) -> None:
-        w = f"{where}." if where else ""
-        require(self.intervals >= 2, f"{w}intervals", f"need at least 2, got {self.intervals}")
-        require(self.substeps >= 1, f"{w}substeps", f"need at least 1, got {self.substeps}")
-        require(1 <= self.degree <= 9, f"{w}degree", f"need 1..9, got {self.degree}")
-        require(self.kappa >= 0, f"{w}kappa", f"must be non-negative, got {self.kappa}")
-        assert self.integrator in METHODS
-
-
-@dataclass(frozen=True)
-class Solver:
-    tol: float = 1e-8
-    acceptable_tol: float = 1e-6
-    max_iter: int = 1000
-    time_limit: float = 300.0
-    compiled: bool = False
-    mu_strategy: Literal["monotone", "adaptive"] = "adaptive"
-    strict: bool = False
-
-    def check(self, where: str) -> None:
-        w = f"{where}." if where else ""
-        require(self.tol > 0, f"{w}tol", f"must be positive, got {self.tol}")
-        require(self.max_iter >= 1, f"{w}max_iter", f"need at least 1, got {self.max_iter}")
-        require(self.time_limit > 0, f"{w}time_limit", f"must be positive, got {self.time_limit}")
-
-    @property
-    def options(self) -> SolverOptions:
-        return SolverOptions(tol=self.tol, acceptable_tol=self.acceptable_tol,
-                             max_iter=self.max_iter, time_limit=self.time_limit,
-                             compiled=self.compiled, mu_strategy=self.mu_strategy)
 
 
 @dataclass(frozen=True)
@@ -249,7 +207,7 @@ def upright_rotation(q0: np.ndarray, yaw0: float) -> np.ndarray:
 
 
 def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Model]:
-    """The OCP of a configuration, with its naive initial guess (X, U)."""
+    """The OCP of a configuration, with its naive initial guess (X, U), and the model."""
     task, tr = config.task, config.transcription
     model = Model(tr.rotation)
     nx, N = model.nx, tr.intervals
@@ -287,3 +245,14 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
         X[k, 3:3 + n] = model.rotation_coords(quat.product(quat.exp(s[k] * phi), q0))
     U = np.zeros((N, 2))
     return problem, X, U, model
+
+
+def _build(config: Config):
+    problem, X, U, _ = build_problem(config)
+    return problem, X, U
+
+
+SYSTEM = register(System(
+    name=NAME, summary="differential-drive cart with a spherical pendulum (thesis ch. 4)",
+    config_class=Config, build=_build, mjcf=MJCF, phase_name="rolling",
+    contacts=("tyre_left", "tyre_right")))

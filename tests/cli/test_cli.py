@@ -24,12 +24,12 @@ def test_version_names_the_engines():
 def test_list_shows_the_registry():
     from planner import systems
 
+    registry = systems.load_all()
     r = run("list")
-    assert r.returncode == 0
-    if systems.REGISTRY:
-        assert all(name in r.stdout for name in systems.REGISTRY)
-    else:
-        assert r.stdout.strip() == "no systems registered"
+    assert r.returncode == 0 and registry
+    for name, system in registry.items():
+        line = next(line for line in r.stdout.splitlines() if line.startswith(name))
+        assert all(task in line for task in system.tasks())
 
 
 def test_unknown_command_is_a_usage_error():

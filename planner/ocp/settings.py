@@ -1,0 +1,71 @@
+"""The ``[transcription]`` and ``[solver]`` sections every system's configuration shares."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from typing import Literal
+
+from planner.config import require
+from planner.ocp.problem import Problem
+from planner.ocp.solve import SolverOptions
+from planner.ocp.transcription import Transcription as NLPTranscription
+from planner.ocp.transcription import collocation, multiple_shooting
+
+
+@dataclass(frozen=True)
+class Transcription:
+    """How the problem becomes an NLP. ``kappa`` (1/s) is Baumgarte's gain: keep κ h ≲ 1."""
+
+    method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
+    integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection"] = "rkmk4"
+    rotation: Literal["quat", "dcm"] = "quat"
+    intervals: int = 50
+    substeps: int = 1
+    kappa: float = 5.0
+    degree: int = 3
+    scheme: Literal["legendre", "radau"] = "legendre"
+
+    def check(self, where: str) -> None:
+        w = f"{where}." if where else ""
+        require(self.intervals >= 2, f"{w}intervals", f"need at least 2, got {self.intervals}")
+        require(self.substeps >= 1, f"{w}substeps", f"need at least 1, got {self.substeps}")
+        require(1 <= self.degree <= 9, f"{w}degree", f"need 1..9, got {self.degree}")
+        require(self.kappa >= 0, f"{w}kappa", f"must be non-negative, got {self.kappa}")
+
+    def apply(self, problem: Problem) -> NLPTranscription:
+        if self.method == "collocation":
+            return collocation(problem, self.degree, self.scheme)
+        return multiple_shooting(problem, self.integrator, self.substeps, self.kappa)
+
+    @property
+    def label(self) -> str:
+        if self.method == "collocation":
+            return f"collocation/{self.scheme}{self.degree}/{self.rotation}"
+        return f"multiple_shooting/{self.integrator}/{self.rotation}"
+
+
+@dataclass(frozen=True)
+class Solver:
+    """IPOPT settings. ``strict`` rejects a solve that met only the acceptable tolerances;
+    ``time_limit`` is wall-clock seconds; ``compiled`` JIT-compiles the NLP's functions."""
+
+    tol: float = 1e-8
+    acceptable_tol: float = 1e-6
+    max_iter: int = 1000
+    time_limit: float = 300.0
+    compiled: bool = False
+    mu_strategy: Literal["monotone", "adaptive"] = "adaptive"
+    strict: bool = False
+
+    def check(self, where: str) -> None:
+        w = f"{where}." if where else ""
+        require(self.tol > 0, f"{w}tol", f"must be positive, got {self.tol}")
+        require(self.acceptable_tol >= self.tol, f"{w}acceptable_tol", "must be at least tol")
+        require(self.max_iter >= 1, f"{w}max_iter", f"need at least 1, got {self.max_iter}")
+        require(self.time_limit > 0, f"{w}time_limit", f"must be positive, got {self.time_limit}")
+
+    @property
+    def options(self) -> SolverOptions:
+        return SolverOptions(tol=self.tol, acceptable_tol=self.acceptable_tol,
+                             max_iter=self.max_iter, time_limit=self.time_limit,
+                             compiled=self.compiled, mu_strategy=self.mu_strategy)

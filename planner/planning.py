@@ -1,0 +1,64 @@
+"""From a resolved configuration to a plan: build the problem, transcribe, solve, package."""
+
+from __future__ import annotations
+
+import platform
+from dataclasses import dataclass
+from pathlib import Path
+
+import casadi as ca
+import numpy as np
+
+from planner import __version__
+from planner.config import to_dict
+from planner.ocp import SolveResult
+from planner.ocp.plan import Phase, Plan
+
+
+def versions(ipopt: str = "") -> dict:
+    import mujoco
+
+    return {"twinplan": __version__, "casadi": ca.__version__, "ipopt": ipopt,
+            "mujoco": mujoco.__version__, "numpy": np.__version__,
+            "python": platform.python_version()}
+
+
+def resample(plan: Plan, intervals: int) -> tuple[np.ndarray, np.ndarray]:
+    """A plan's states and controls on a grid of ``intervals`` equal intervals (linear in the
+    states, piecewise constant in the controls), for warm starts at another resolution."""
+    s_old = (plan.t - plan.t[0]) / plan.horizon
+    s = np.linspace(0.0, 1.0, intervals + 1)
+    X = np.column_stack([np.interp(s, s_old, plan.states[:, i])
+                         for i in range(plan.states.shape[1])])
+    idx = np.minimum(np.searchsorted(s_old, (s[:-1] + s[1:]) / 2) - 1, len(plan.controls) - 1)
+    return X, plan.controls[np.maximum(idx, 0)]
+
+
+@dataclass(frozen=True)
+class Outcome:
+    plan: Plan
+    result: SolveResult
+
+
+def plan_task(system, config, log_path: Path | None = None, warm_start: Plan | None = None,
+              progress: bool = False) -> Outcome:
+    """Solve ``config`` for ``system``; the plan is returned whatever IPOPT's status (the caller
+    decides what a failed solve means)."""
+    from planner.ocp import solve
+
+    problem, X, U = system.build(config)
+    tr = config.transcription.apply(problem)
+    T0 = problem.horizon
+    if warm_start is not None:
+        X, U = resample(warm_start, problem.intervals)
+        T0 = warm_start.horizon
+    tr.set_guess(X, U, T0)
+    result = solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
+    t, Xs, Us, _ = tr.unpack(result.x)
+    plan = Plan(
+        system=system.name, task=config.task.kind, config=to_dict(config), t=t, states=Xs,
+        controls=Us, state_names=problem.state_names, control_names=problem.control_names,
+        phases=(Phase(system.phase_name, 0, problem.intervals, system.contacts),),
+        solver=result.summary, versions=versions(result.ipopt_version),
+        transcription=config.transcription.label)
+    return Outcome(plan, result)

@@ -1,0 +1,107 @@
+"""``twinplan plan``: run directories, exit codes, one-line errors, nothing under final names."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from planner.ocp.plan import Plan
+
+FAST = ["--set", "transcription.intervals=20", "--set", "transcription.substeps=1"]
+
+
+def twinplan(*args, cwd=None):
+    return subprocess.run([sys.executable, "-m", "validate.cli", *args], capture_output=True,
+                          text=True, timeout=600, cwd=cwd)
+
+
+def final_files(root):
+    return sorted(p.relative_to(root).as_posix() for p in root.rglob("*") if p.is_file())
+
+
+def test_plan_writes_a_complete_run_directory(tmp_path):
+    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                 "--run-id", "r1", *FAST)
+    assert r.returncode == 0, r.stderr
+    run = tmp_path / "cart_pendulum" / "r1"
+    assert {p.name for p in run.iterdir()} == {"config.toml", "ipopt.log", "plan.json",
+                                               "manifest.json"}
+    manifest = json.loads((run / "manifest.json").read_text())
+    plan = Plan.load(run / "plan.json")
+    assert manifest["status"] == "success" and manifest["exit_code"] == 0
+    assert manifest["plan_hash"] == plan.hash
+    assert set(manifest["files"]) == {"config.toml", "ipopt.log", "plan.json"}
+    assert plan.states.shape == (21, 12) and plan.versions["ipopt"].startswith("3.")
+    assert "Ipopt" in (run / "ipopt.log").read_text()
+    # a second run with the same id is refused up front, the first run untouched
+    before = (run / "plan.json").read_bytes()
+    r2 = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                  "--run-id", "r1", *FAST)
+    assert r2.returncode == 2 and "exists" in r2.stderr
+    assert (run / "plan.json").read_bytes() == before
+
+
+def test_warm_start_from_a_saved_plan(tmp_path):
+    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                 "--run-id", "cold", *FAST)
+    assert r.returncode == 0, r.stderr
+    cold = json.loads((tmp_path / "cart_pendulum" / "cold" / "manifest.json").read_text())
+    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                 "--run-id", "warm", "--warm-start",
+                 str(tmp_path / "cart_pendulum" / "cold" / "plan.json"), *FAST)
+    assert r.returncode == 0, r.stderr
+    warm = json.loads((tmp_path / "cart_pendulum" / "warm" / "manifest.json").read_text())
+    assert warm["warm_start"] == cold["plan_hash"]
+    assert warm["solver"]["iterations"] < cold["solver"]["iterations"]
+    assert abs(warm["solver"]["cost"] - cold["solver"]["cost"]) < 1e-6 * cold["solver"]["cost"]
+
+
+def test_infeasible_task_exits_4_with_the_status(tmp_path):
+    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                 "--run-id", "inf", "--set", "task.goal_pose=[50, 0, 0]",
+                 "--set", "task.horizon=1.0", "--set", "transcription.intervals=10",
+                 "--set", "transcription.substeps=1")
+    assert r.returncode == 4
+    assert r.stderr.count("\n") == 1 and "Infeasible_Problem_Detected" in r.stderr
+    assert "Traceback" not in r.stderr
+    run = tmp_path / "cart_pendulum" / "inf"
+    assert not (run / "plan.json").exists() and (run / "plan.failed.json").exists()
+    assert json.loads((run / "manifest.json").read_text())["status"] == "infeasible"
+
+
+def test_iteration_limit_exits_5(tmp_path):
+    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                 "--set", "solver.max_iter=3", *FAST)
+    assert r.returncode == 5 and "Maximum_Iterations_Exceeded" in r.stderr
+
+
+@pytest.mark.parametrize(("args", "needle"), [
+    (["plan", "unicorn", "--task", "x"], "unknown system 'unicorn'"),
+    (["plan", "cart_pendulum", "--task", "fly"], "unknown task 'fly'"),
+    (["plan", "cart_pendulum", "--task", "swing_up", "--set", "task.bogus=1"], "task.bogus"),
+    (["plan", "cart_pendulum", "--task", "swing_up", "--set", "task.horizon=nan"],
+     "must be finite"),
+    (["plan", "cart_pendulum", "--task", "swing_up", "--set", "task.horizon=-2"],
+     "must be positive"),
+    (["plan", "cart_pendulum", "--task", "swing_up", "--set", "task.time_bounds=[3, 1]"],
+     "time_bounds"),
+    (["plan", "cart_pendulum", "--task", "swing_up", "--run-id", "../escape"], "run id"),
+    (["plan", "cart_pendulum", "--task", "swing_up", "--warm-start", "missing.json"],
+     "no such plan file"),
+    (["plan", "cart_pendulum"], "--task"),
+])
+def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, needle):
+    r = twinplan(*args, "--out", str(tmp_path / "logs"), cwd=tmp_path)
+    assert r.returncode == 2, r.stderr
+    assert needle in r.stderr and r.stderr.count("\n") == 1 and "Traceback" not in r.stderr
+    assert [f for f in final_files(tmp_path) if not f.endswith(".partial")] == []
+
+
+def test_unreadable_plan_for_warm_start(tmp_path):
+    bad = tmp_path / "plan.json"
+    bad.write_text("{not json")
+    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--warm-start", str(bad),
+                 "--out", str(tmp_path / "logs"))
+    assert r.returncode == 2 and "not a readable plan" in r.stderr
+    assert not (tmp_path / "logs").exists()

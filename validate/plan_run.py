@@ -1,0 +1,52 @@
+"""``twinplan plan``: solve a task into a run directory.
+
+The run directory receives ``config.toml`` (resolved), ``ipopt.log``, the plan and
+``manifest.json``. A converged plan is ``plan.json``; a failed solve leaves its last iterate as
+``plan.failed.json`` (for inspection; never replayed by default) and the manifest says why.
+"""
+
+from __future__ import annotations
+
+import logging
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+from planner.config import to_toml
+from planner.ocp import Status
+from planner.ocp.plan import Plan
+from planner.planning import Outcome, plan_task
+from validate.rundir import RunDir
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PlanRun:
+    run: RunDir
+    outcome: Outcome
+    exit_code: int
+    plan_path: Path
+
+
+def run_plan(system, config, out_root: str | Path, run_id: str | None = None,
+             warm_start: Plan | None = None, progress: bool | None = None,
+             run: RunDir | None = None) -> PlanRun:
+    """Plan ``config`` into a new run directory (or into ``run``)."""
+    run = run or RunDir(out_root, system.name, run_id)
+    run.write_text("config.toml", to_toml(config))
+    progress = sys.stderr.isatty() if progress is None else progress
+    outcome = plan_task(system, config, log_path=run.file("ipopt.log"),
+                        warm_start=warm_start, progress=progress)
+    run.record("ipopt.log")
+    result = outcome.result
+    code = result.status.exit_code(config.solver.strict)
+    name = "plan.json" if code == 0 else "plan.failed.json"
+    path = outcome.plan.save(run.file(name))  # written as name.partial, then renamed
+    run.record(name)
+    run.write_manifest(
+        command="plan", task=config.task.kind, plan=name, plan_hash=outcome.plan.hash,
+        status=result.status.value, acceptable=result.status is Status.ACCEPTABLE,
+        exit_code=code, solver=result.summary, versions=outcome.plan.versions,
+        warm_start=warm_start.hash if warm_start else None)
+    return PlanRun(run, outcome, code, path)
