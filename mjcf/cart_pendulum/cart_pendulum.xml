@@ -2,7 +2,8 @@
      Every number is explained in README.md beside this file. -->
 <mujoco model="cart_pendulum">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81"/>
+  <option timestep="0.001" integrator="implicitfast" gravity="0 0 -9.81" cone="elliptic"
+          impratio="10"/>
   <default>
     <geom contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1"/>
     <default class="tyre">
