@@ -7,7 +7,7 @@ import logging
 import sys
 
 from planner import __version__, systems
-from planner.errors import TwinplanError
+from planner.errors import ConfigError, TwinplanError
 
 log = logging.getLogger(__name__)
 
@@ -53,6 +53,39 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return pr.exit_code
 
 
+def cmd_study(args: argparse.Namespace) -> int:
+    import os
+
+    from planner import study
+    from validate.rundir import RunDir
+
+    system = systems.get(args.system)
+    if args.tasks < 1:
+        raise ConfigError(f"--tasks {args.tasks}: need at least 1")
+    system.load_config("large_rotation", args.set)  # bad overrides fail before any work
+    run = RunDir(args.out, system.name, args.run_id)
+    tty = sys.stderr.isatty()
+
+    def progress(i, n):
+        if tty:
+            sys.stderr.write(f"\r  solved {i}/{n}")
+            sys.stderr.flush()
+
+    result = study.run_study(system.name, args.tasks, args.seed, args.jobs or os.cpu_count(),
+                             extra=tuple(args.set), progress=progress)
+    if tty:
+        sys.stderr.write("\n")
+    run.write_text("study.json", study.to_json(result, args.tasks, args.seed))
+    md = study.markdown(result.table, args.tasks, args.seed)
+    run.write_text("study.md", md)
+    study.figure(result.table, run.partial("study.png"))
+    run.publish("study.png")
+    run.write_manifest(command="study", tasks=args.tasks, seed=args.seed, exit_code=0)
+    print(md, end="")
+    print(f"{run.path}: study.json, study.md, study.png")
+    return 0
+
+
 class _Parser(argparse.ArgumentParser):
     """Usage errors as one line and exit code 2."""
 
@@ -78,6 +111,16 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--strict", action="store_true",
                    help="treat a solve to the acceptable tolerances only as a failure")
     p.set_defaults(func=cmd_plan)
+
+    p = sub.add_parser("study", help="the chapter-4 study: representations x integrators")
+    p.add_argument("system")
+    p.add_argument("--tasks", type=int, default=20, help="number of random tasks")
+    p.add_argument("--seed", type=int, default=0, help="root seed of the tasks")
+    p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--out", default="logs")
+    p.add_argument("--run-id")
+    p.set_defaults(func=cmd_study)
     return parser
 
 

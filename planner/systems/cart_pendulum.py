@@ -222,6 +222,13 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
         state_equals("final_rest", nx, range(3 + n, nx), np.zeros(5)),
         upright, upright_sign,
     )
+    # A unit quaternion's components lie in [-1, 1]; the looser box keeps collocation's iterates
+    # near the unit sphere (without it the default swing-up by collocation hit 1000 iterations;
+    # with it, 74) and is never active at a solution. On DCM entries the same box made
+    # collocation fail, so DCMs stay unbounded.
+    x_lb = np.full(nx, -np.inf)
+    if tr.rotation == "quat":
+        x_lb[3:3 + n] = -1.2
     x_, u_ = ca.SX.sym("x", nx), ca.SX.sym("u", 2)
     effort = (task.force_weight * (u_[0] / task.force_max) ** 2
               + task.torque_weight * (u_[1] / task.torque_max) ** 2)
@@ -230,7 +237,7 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
         control_names=model.control_names, ode=model.ode, layout=model.layout,
         running_cost=ca.Function("effort", [x_, u_], [effort], ["x", "u"], ["l"]),
         intervals=N, horizon=task.horizon,
-        x_lb=np.full(nx, -np.inf), x_ub=np.full(nx, np.inf),
+        x_lb=x_lb, x_ub=-x_lb,
         u_lb=np.array([-task.force_max, -task.torque_max]),
         u_ub=np.array([task.force_max, task.torque_max]),
         initial=(state_equals("initial_state", nx, range(nx), x0),), final=final,

@@ -1,0 +1,41 @@
+"""The chapter-4 study on one small task: every column reported, files written, and any solve
+replays alone from its recorded seed."""
+
+import json
+import subprocess
+import sys
+
+from planner import study
+
+SMALL = ["--set", "transcription.intervals=12", "--set", "solver.max_iter=300"]
+
+
+def test_seeds_are_reproducible_and_distinct():
+    assert study.task_seeds(3, 4) == study.task_seeds(3, 4)
+    assert len(set(study.task_seeds(3, 50))) == 50
+    assert study.task_seeds(3, 2) != study.task_seeds(4, 2)
+
+
+def test_study_of_one_task(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "validate.cli", "study", "cart_pendulum",
+                        "--tasks", "1", "--seed", "5", "--jobs", "2", "--out", str(tmp_path),
+                        "--run-id", "s", *SMALL], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    run = tmp_path / "cart_pendulum" / "s"
+    doc = json.loads((run / "study.json").read_text())
+    assert [t["column"] for t in doc["table"]] == [f"{a}/{b}" for a, b in study.COLUMNS]
+    assert len(doc["solves"]) == len(study.COLUMNS)
+    assert (run / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "| quat/rkmk4 |" in (run / "study.md").read_text()
+    ok = [s for s in doc["solves"] if s["success"]]
+    assert ok, "no column solved the task"
+    best = min(s["cost"] for s in ok)
+    rel = [t["mean_relative_objective"] for t in doc["table"] if t["mean_relative_objective"]
+           is not None]
+    assert min(rel) >= 0 and min(abs(s["cost"] - best) for s in ok) == 0
+    # any solve replays alone from its recorded seed
+    row = ok[0]
+    rotation, method = row["column"].split("/")
+    again = study.solve_one(("cart_pendulum", "large_rotation", row["seed"], rotation, method,
+                             tuple(SMALL[1::2])))
+    assert again["cost"] == row["cost"] and again["iterations"] == row["iterations"]
