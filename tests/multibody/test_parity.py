@@ -29,20 +29,24 @@ def assert_rel(actual, expected, rtol=1e-9):
     np.testing.assert_allclose(actual, expected, rtol=0, atol=rtol * scale)
 
 
-@pytest.mark.parametrize(("fixture", "rotation"), CASES)
-def test_dynamics_match_mujoco(fixture, rotation):
-    path = FIXTURES / f"{fixture}.xml"
-    m = unconstrained(mujoco.MjModel.from_xml_path(str(path)))
-    d = mujoco.MjData(m)
-    tree = load_mjcf(path, rotation=rotation)
+def assert_parity(tree, m, seed):
+    """Mass matrix, bias forces and accelerations agree with MuJoCo on N_STATES random states."""
     assert (tree.nq, tree.nv) == (m.nq, m.nv)
-    rng = np.random.default_rng(2026)
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(seed)
     for _ in range(N_STATES):
         q, v, tau = random_state(m, rng)
         M, bias, qacc = mujoco_reference(m, d, q, v, tau)
         assert_rel(tree.mass_matrix(q), M)
         assert_rel(tree.bias_forces(q, v), bias)
         assert_rel(tree.forward_dynamics(q, v, tau), qacc)
+
+
+@pytest.mark.parametrize(("fixture", "rotation"), CASES)
+def test_dynamics_match_mujoco(fixture, rotation):
+    path = FIXTURES / f"{fixture}.xml"
+    m = unconstrained(mujoco.MjModel.from_xml_path(str(path)))
+    assert_parity(load_mjcf(path, rotation=rotation), m, 2026)
 
 
 def test_weld_by_name_matches_model_without_the_joint():
@@ -50,16 +54,8 @@ def test_weld_by_name_matches_model_without_the_joint():
     spec = mujoco.MjSpec.from_file(str(path))
     spec.delete(spec.body("upper").joints[0])
     m = unconstrained(spec.compile())
-    d = mujoco.MjData(m)
-    tree = load_mjcf(path, weld=("upper",))
-    assert (tree.nq, tree.nv) == (m.nq, m.nv) == (5, 4)
-    rng = np.random.default_rng(7)
-    for _ in range(N_STATES):
-        q, v, tau = random_state(m, rng)
-        M, bias, qacc = mujoco_reference(m, d, q, v, tau)
-        assert_rel(tree.mass_matrix(q), M)
-        assert_rel(tree.bias_forces(q, v), bias)
-        assert_rel(tree.forward_dynamics(q, v, tau), qacc)
+    assert (m.nq, m.nv) == (5, 4)
+    assert_parity(load_mjcf(path, weld=("upper",)), m, 7)
 
 
 @pytest.mark.parametrize("fixture", ["hinge_chain_3d", "branching_tree", "passive_joints"])
