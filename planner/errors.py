@@ -55,3 +55,11 @@ class CriteriaNotMet(TwinplanError):
     """The replay ran, but a validation criterion failed."""
 
     exit_code = 8
+
+
+class Interrupted(TwinplanError):
+    """Stopped by SIGINT (130) or SIGTERM (143)."""
+
+    def __init__(self, message: str, exit_code: int = 130):
+        super().__init__(message)
+        self.exit_code = exit_code

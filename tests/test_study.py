@@ -7,7 +7,8 @@ import sys
 
 from planner import study
 
-SMALL = ["--set", "transcription.intervals=12", "--set", "solver.max_iter=300"]
+SMALL = ["--set", "transcription.intervals=12", "--set", "solver.max_iter=300",
+         "--set", "task.horizon=3.0"]
 
 
 def test_seeds_are_reproducible_and_distinct():

@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import argparse
 import logging
+import signal
 import sys
 
-from planner import __version__, systems
-from planner.errors import ConfigError, TwinplanError
+from planner import __version__, interrupt, systems
+from planner.errors import ConfigError, Interrupted, TwinplanError
 
 log = logging.getLogger(__name__)
 
@@ -124,7 +125,18 @@ def build_parser() -> argparse.ArgumentParser:
     return parser
 
 
+def _interrupted(signum, frame):
+    """SIGINT → 130, SIGTERM → 143. A running solve is asked to stop (CasADi would swallow an
+    exception raised inside IPOPT's callbacks); elsewhere the exception unwinds at once, and open
+    outputs stay under their .partial names."""
+    code = 143 if signum == signal.SIGTERM else 130
+    interrupt.request_stop(code)
+    raise Interrupted(f"interrupted by signal {signum}", code)
+
+
 def main(argv: list[str] | None = None) -> int:
+    signal.signal(signal.SIGTERM, _interrupted)
+    signal.signal(signal.SIGINT, _interrupted)
     parser = build_parser()
     args = parser.parse_args(argv)
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.WARNING,

@@ -20,6 +20,8 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
+from planner import interrupt
+from planner.errors import Interrupted
 from planner.ocp.nlp import NLP
 
 log = logging.getLogger(__name__)
@@ -143,6 +145,8 @@ class _Watchdog(ca.Callback):
             sys.stderr.write(f"\r  iteration {self.iterations:4d}  cost {float(arg[1]):.6g}  "
                              f"{elapsed:6.1f} s")
             sys.stderr.flush()
+        if interrupt.STOP.is_set():
+            return [1]
         if elapsed > self.limit_s:
             self.fired = True
             return [1]
@@ -189,6 +193,9 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     if progress:
         sys.stderr.write("\n")
+    if interrupt.STOP.is_set():
+        raise Interrupted(f"interrupted during the solve (IPOPT stopped after "
+                          f"{watchdog.iterations} iterations)", interrupt.exit_code())
     stats = solver.stats()
     return_status = stats["return_status"]
     status = _STATUS.get(return_status, Status.FAILED)

@@ -105,3 +105,20 @@ def test_unreadable_plan_for_warm_start(tmp_path):
                  "--out", str(tmp_path / "logs"))
     assert r.returncode == 2 and "not a readable plan" in r.stderr
     assert not (tmp_path / "logs").exists()
+
+
+def test_sigterm_exits_143_and_leaves_no_final_plan(tmp_path):
+    import signal
+    import time
+
+    p = subprocess.Popen([sys.executable, "-m", "validate.cli", "plan", "cart_pendulum", "--task",
+                          "swing_up", "--out", str(tmp_path), "--run-id", "term"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE)
+    run = tmp_path / "cart_pendulum" / "term"
+    deadline = time.monotonic() + 60
+    while not (run / "config.toml").exists() and time.monotonic() < deadline:
+        time.sleep(0.05)
+    time.sleep(0.5)  # inside the solve
+    p.send_signal(signal.SIGTERM)
+    assert p.wait(timeout=60) == 143
+    assert not (run / "plan.json").exists() and not (run / "manifest.json").exists()
