@@ -122,3 +122,17 @@ def test_sigterm_exits_143_and_leaves_no_final_plan(tmp_path):
     p.send_signal(signal.SIGTERM)
     assert p.wait(timeout=60) == 143
     assert not (run / "plan.json").exists() and not (run / "manifest.json").exists()
+
+
+def test_time_limit_exits_5_within_the_limit(tmp_path):
+    import time
+
+    t0 = time.monotonic()
+    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                 "--run-id", "tl", "--set", "solver.time_limit=1.0")
+    elapsed = time.monotonic() - t0
+    assert r.returncode == 5, r.stderr
+    manifest = json.loads((tmp_path / "cart_pendulum" / "tl" / "manifest.json").read_text())
+    assert manifest["status"] == "time_limit"
+    assert manifest["solver"]["wall_s"] < 1.0 + 1.0  # stops within one iteration of the limit
+    assert elapsed < 30
