@@ -56,7 +56,7 @@ def test_twin_follows_the_analytic_model_under_the_actuator_map(force, yaw_torqu
     speed = d.qvel[0] * np.cos(yaw) + d.qvel[1] * np.sin(yaw)
     pivot = m.jnt_qposadr[m.joint("pivot").id]
     q_twin = d.qpos[pivot:pivot + 4]
-    # wheel rolling radius in the twin is 0.3% short of the geometric one (contact penetration)
+    # the twin's rolling radius is 0.2% short of the geometric one (contact penetration)
     np.testing.assert_allclose([d.qpos[0], speed], [x[0], x[7]], rtol=0.01, atol=2e-4)
     np.testing.assert_allclose([yaw, d.qvel[2]], [x[2], x[8]], rtol=0.02, atol=2e-4)
     assert np.linalg.norm(quat.log(quat.product(quat.conjugate(x[3:7]), q_twin))) < 0.01
