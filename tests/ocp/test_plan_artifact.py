@@ -59,3 +59,20 @@ def test_truncated_plan_is_rejected(tmp_path):
     path.write_bytes(path.read_bytes()[:200])
     with pytest.raises(ConfigError, match="not a readable plan"):
         Plan.load(path)
+
+
+def test_compiled_solve_leaves_no_build_files_behind(tmp_path, monkeypatch):
+    """CasADi's JIT writes C sources and objects into the working directory; a compiled solve
+    must not leave them there."""
+    import casadi as ca
+
+    from planner.ocp import NLP, SolverOptions, solve
+
+    monkeypatch.chdir(tmp_path)
+    nlp = NLP()
+    x = nlp.variable("x", 2, guess=0.0)
+    nlp.minimize(ca.sumsqr(x - 1))
+    r = solve(nlp, SolverOptions(compiled=True))
+    assert r.status.value == "success"
+    np.testing.assert_allclose(r.x, [1, 1], atol=1e-8)
+    assert list(tmp_path.iterdir()) == []
