@@ -15,8 +15,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from planner import systems
-from planner.integrators import integrator
-from planner.planning import plan_task
+from planner.planning import plan_task, resimulate
 from planner.systems import cart_pendulum as cp
 
 
@@ -25,11 +24,7 @@ def main() -> None:
     config = system.load_config("swing_up")
     plan = plan_task(system, config).plan
     model = cp.Model(config.transcription.rotation)
-    fine = integrator("rkmk4", model.ode, model.layout, 100)
-    x = plan.states[0]
-    for k, u in enumerate(plan.controls):
-        x = np.array(fine(x, u, plan.t[k + 1] - plan.t[k])[0]).ravel()
-    err = np.abs(x - plan.states[-1])
+    err = np.abs(resimulate(plan, model.ode, model.layout)[-1] - plan.states[-1])
     n = model.n_rot
     print(json.dumps({
         "transcription": config.transcription.label, "intervals": config.transcription.intervals,

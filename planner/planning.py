@@ -34,6 +34,18 @@ def resample(plan: Plan, intervals: int) -> tuple[np.ndarray, np.ndarray]:
     return X, plan.controls[np.maximum(idx, 0)]
 
 
+def resimulate(plan: Plan, ode: ca.Function, layout, substeps: int = 100) -> np.ndarray:
+    """The plan's nodes re-integrated from its first state under its own piecewise-constant
+    controls, with ``substeps`` RKMK4 steps per interval (N + 1 × nx)."""
+    from planner.integrators import integrator
+
+    fine = integrator("rkmk4", ode, layout, substeps)
+    X = [plan.states[0]]
+    for k, u in enumerate(plan.controls):
+        X.append(np.array(fine(X[-1], u, plan.t[k + 1] - plan.t[k])[0]).ravel())
+    return np.array(X)
+
+
 @dataclass(frozen=True)
 class Outcome:
     plan: Plan

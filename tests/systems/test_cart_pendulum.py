@@ -9,7 +9,7 @@ import pytest
 from planner import systems
 from planner.integrators import integrator
 from planner.lie import quat
-from planner.planning import plan_task
+from planner.planning import plan_task, resimulate
 from planner.systems import cart_pendulum as cp
 
 SYSTEM = systems.get("cart_pendulum")
@@ -87,11 +87,7 @@ def test_plan_resimulated_finely_reaches_its_final_state(swing_up):
     config, outcome = swing_up
     plan = outcome.plan
     model = cp.Model(config.transcription.rotation)
-    fine = integrator("rkmk4", model.ode, model.layout, 100)
-    x = plan.states[0]
-    for k, u in enumerate(plan.controls):
-        x = np.array(fine(x, u, plan.t[k + 1] - plan.t[k])[0]).ravel()
-    err = np.abs(x - plan.states[-1])
+    err = np.abs(resimulate(plan, model.ode, model.layout)[-1] - plan.states[-1])
     n = model.n_rot
     # RKMK4 at h = 0.04 s: pose and orientation coordinates within 5e-3, rates within 3e-2
     assert err[:3 + n].max() < 5e-3 and err[3 + n:].max() < 3e-2, err
