@@ -1,10 +1,11 @@
 """Solve time of the cart_pendulum swing-up: function evaluations vs IPOPT itself, interpreted vs
 compiled NLP functions, side by side in one run.
 
-Each configuration is solved ``--repeats`` times from the naive guess; the figures are medians.
+The task's multiple shooting (RKMK4) and Legendre collocation, each with interpreted and compiled
+NLP functions, are solved ``--repeats`` times from the naive guess; the figures are medians.
 "eval" is the wall time CasADi spent evaluating the NLP's functions (IPOPT's callbacks), "ipopt"
 the rest of the solve (the linear algebra and the algorithm). Compiled functions are built once
-(JIT, gcc -O1) before the timed solves; the build time is reported separately.
+into a fresh cache (gcc -O1) before the timed solves; the build time is reported separately.
 
     python benchmarks/plan_cart_pendulum.py [--repeats 3]
 """
@@ -13,7 +14,9 @@ from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
+import tempfile
 import time
 from dataclasses import replace
 from pathlib import Path
@@ -55,16 +58,26 @@ def main() -> None:
     args = parser.parse_args()
     system = systems.get("cart_pendulum")
     base = system.load_config("swing_up")
-    out = {"benchmark": "plan_cart_pendulum", "task": "swing_up",
-           "transcription": base.transcription.label, "repeats": args.repeats,
+    out = {"benchmark": "plan_cart_pendulum", "task": "swing_up", "repeats": args.repeats,
            "configurations": {}}
-    for label, compiled in (("interpreted", False), ("compiled", True)):
-        config = replace(base, solver=replace(base.solver, compiled=compiled))
-        out["configurations"][label] = measure(config, args.repeats)
-    c, i = out["configurations"]["compiled"], out["configurations"]["interpreted"]
-    c["build_s"] = c["first_call_s"] - c["median_solve_s"]
-    out["speedup_compiled"] = i["median_solve_s"] / c["median_solve_s"]
-    out["fastest_eval_fraction"] = min(c["eval_fraction"], i["eval_fraction"])
+    with tempfile.TemporaryDirectory() as cache:
+        os.environ["TWINPLAN_CACHE"] = cache  # a cold cache: the first compiled call builds
+        for method in ("multiple_shooting", "collocation"):
+            for compiled in (False, True):
+                config = replace(base, solver=replace(base.solver, compiled=compiled),
+                                 transcription=replace(base.transcription, method=method))
+                label = f"{config.transcription.label}/{'compiled' if compiled else 'interpreted'}"
+                row = measure(config, args.repeats)
+                if compiled:
+                    row["build_s"] = row["first_call_s"] - row["median_solve_s"]
+                out["configurations"][label] = row
+    rows = out["configurations"]
+    fastest = min(rows, key=lambda k: rows[k]["median_solve_s"])
+    interpreted = rows[f"{base.transcription.label}/interpreted"]
+    out["speedup_compiled"] = (interpreted["median_solve_s"]
+                               / rows[f"{base.transcription.label}/compiled"]["median_solve_s"])
+    out["fastest"] = fastest
+    out["fastest_eval_fraction"] = rows[fastest]["eval_fraction"]
     out["goal_eval_fraction_le_0.3"] = out["fastest_eval_fraction"] <= 0.3
     out["versions"] = versions()
     print(json.dumps(out, indent=2))

@@ -1,13 +1,17 @@
-"""Compile CasADi Functions to native code with the machine's C compiler.
+"""Compile CasADi-generated C to native code with the machine's C compiler, cached by content.
 
-The generated C source is hashed; the shared library is built once per hash into a cache
-directory (``$TWINPLAN_CACHE`` or ``~/.cache/twinplan``) and loaded with ``casadi.external``, so
-a second process reuses it. Without a C compiler the interpreted Function is returned and the
-fallback is logged.
+The generated C source is hashed together with the compiler and its flags; the shared library
+is built once per hash into a cache directory (``$TWINPLAN_CACHE`` or ``~/.cache/twinplan``)
+under a file lock, so concurrent processes asking for the same code build it once and every
+later process reuses it. ``compiled(f)`` does this for a Function (loaded back with
+``casadi.external``); ``compiled_nlp(solver)`` for all the functions an ``nlpsol`` evaluates
+(loaded back with ``nlpsol(name, plugin, library)``). Without a C compiler the interpreted
+objects are returned and the fallback is logged.
 """
 
 from __future__ import annotations
 
+import fcntl
 import hashlib
 import logging
 import os
@@ -21,6 +25,9 @@ import casadi as ca
 log = logging.getLogger(__name__)
 
 FLAGS = ("-O3", "-fPIC", "-shared")
+# The NLP's sources run to megabytes; at -O1 gcc builds them several times faster than at -O3
+# and the code runs about as fast (the evaluations are long straight-line arithmetic).
+NLP_FLAGS = ("-O1", "-fPIC", "-shared")
 
 
 def cache_dir() -> Path:
@@ -35,6 +42,27 @@ def compiler() -> str | None:
     return None
 
 
+def shared_library(source: Path, stem: str, cc: str, flags=FLAGS) -> tuple[Path, bool]:
+    """The cached library built from ``source``, and whether this call built it."""
+    digest = hashlib.sha256(source.read_bytes() + " ".join((cc, *flags)).encode()).hexdigest()
+    target = cache_dir() / f"{stem}_{digest[:16]}.so"
+    if target.exists():
+        return target, False
+    target.parent.mkdir(parents=True, exist_ok=True)
+    with open(target.with_suffix(".lock"), "w") as lock:
+        fcntl.flock(lock, fcntl.LOCK_EX)  # another process may be building the same library
+        if target.exists():
+            return target, False
+        partial = target.with_suffix(f".{os.getpid()}.partial")
+        try:
+            subprocess.run([cc, *flags, str(source), "-o", str(partial), "-lm"], check=True,
+                           capture_output=True)
+            os.replace(partial, target)
+        finally:
+            partial.unlink(missing_ok=True)
+    return target, True
+
+
 def compiled(f: ca.Function) -> ca.Function:
     """``f`` as native code (same name, inputs and outputs), or ``f`` itself without a compiler."""
     cc = compiler()
@@ -46,13 +74,25 @@ def compiled(f: ca.Function) -> ca.Function:
         gen = ca.CodeGenerator(source.name, {"with_header": False})
         gen.add(f)
         gen.generate(tmp + os.sep)
-        code = source.read_bytes()
-        digest = hashlib.sha256(code + " ".join((cc, *FLAGS)).encode()).hexdigest()[:16]
-        target = cache_dir() / f"{f.name()}_{digest}.so"
-        if not target.exists():
-            target.parent.mkdir(parents=True, exist_ok=True)
-            partial = target.with_suffix(f".{os.getpid()}.partial")
-            subprocess.run([cc, *FLAGS, str(source), "-o", str(partial), "-lm"], check=True,
-                           capture_output=True)
-            os.replace(partial, target)
+        target, _ = shared_library(source, f.name(), cc)
     return ca.external(f.name(), str(target))
+
+
+def compiled_nlp(solver: ca.Function, plugin: str, options: dict) -> tuple[ca.Function, bool]:
+    """A solver like ``solver`` whose NLP functions (objective, constraints, gradient,
+    Jacobian, Lagrangian Hessian) run as native code, and whether the library had to be built.
+    NLPs that differ only in bounds and initial guess share one library."""
+    cc = compiler()
+    if cc is None:
+        log.warning("no C compiler found; the NLP stays interpreted")
+        return solver, False
+    with tempfile.TemporaryDirectory() as tmp:
+        source = Path(tmp) / "twinplan_nlp.c"
+        cwd = os.getcwd()
+        os.chdir(tmp)  # generate_dependencies writes relative to the working directory
+        try:
+            solver.generate_dependencies(source.name)
+        finally:
+            os.chdir(cwd)
+        target, built = shared_library(source, "nlp", cc, NLP_FLAGS)
+    return ca.nlpsol(solver.name(), plugin, str(target), options), built

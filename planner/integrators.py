@@ -14,7 +14,9 @@ Methods (κ in 1/s; keep κ h ≲ 1):
 - ``rkmk4``: Runge–Kutta–Munthe-Kaas: R(t) = R_n exp(Ω̂(t)), Ω̇ = J_r(Ω)⁻¹ ω_b (dexp⁻¹) by the
   RK4 tableau, vector parts with the same stages; invariants hold to round-off.
 - ``rk4_projection``: RK4, then each rotation projected back onto the manifold (quaternion
-  normalised; DCM by two Björck steps R ← R (3I − RᵀR)/2 towards its polar factor).
+  normalised; DCM by two Newton steps R ← (R + R⁻ᵀ)/2 towards its polar factor, which converge
+  from any non-singular R, where Björck's R (3I − RᵀR)/2 diverges once a singular value
+  exceeds √3, as iterates of an NLP can).
 """
 
 from __future__ import annotations
@@ -68,6 +70,13 @@ def invariant_defect(x, layout: StateLayout):
     return ca.mmax(ca.vertcat(*out)) if out else ca.DM(0)
 
 
+def _inverse_transpose(R):
+    """R⁻ᵀ of a 3 × 3 matrix from the cross products of its columns (its cofactors)."""
+    c = [R[:, i] for i in range(3)]
+    cof = ca.horzcat(ca.cross(c[1], c[2]), ca.cross(c[2], c[0]), ca.cross(c[0], c[1]))
+    return cof / ca.dot(c[0], cof[:, 0])
+
+
 def project(x, layout: StateLayout):
     """Each rotation of ``x`` moved back onto its manifold."""
     x = ca.SX(x) if isinstance(x, ca.DM) else x
@@ -78,7 +87,7 @@ def project(x, layout: StateLayout):
         else:
             R = so3.from_vec(r)
             for _ in range(2):
-                R = R @ (3 * ca.DM.eye(3) - R.T @ R) / 2
+                R = (R + _inverse_transpose(R)) / 2
             x[b.coords] = so3.to_vec(R)
     return x
 

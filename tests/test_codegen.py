@@ -2,6 +2,7 @@
 
 import casadi as ca
 import numpy as np
+import pytest
 
 from planner import codegen
 from planner.multibody import load_mjcf
@@ -29,3 +30,31 @@ def test_without_compiler_the_function_stays_interpreted(monkeypatch):
     x = ca.SX.sym("x")
     f = ca.Function("sq", [x], [x**2])
     assert codegen.compiled(f) is f
+
+
+def _bounded_nlp(upper: float):
+    from planner.ocp import NLP
+
+    nlp = NLP()
+    x = nlp.variable("x", 3, lb=-10.0, ub=upper, guess=0.0)
+    nlp.minimize(ca.sumsqr(x - ca.DM([1.0, 2.0, 3.0])) + ca.sum1(x) ** 4 / 100)
+    nlp.constrain("ring", ca.sumsqr(x), 0.5, 6.0)
+    return nlp
+
+
+def test_compiled_nlps_differing_only_in_bounds_share_one_library(tmp_path, monkeypatch):
+    """The study's tasks differ only in bounds and guess: the second compiled solve reuses the
+    first one's library, and compiled solves return what interpreted ones do."""
+    from planner.ocp import SolverOptions, solve
+
+    monkeypatch.setenv("TWINPLAN_CACHE", str(tmp_path))
+    for upper in (10.0, 1.5):
+        nlp = _bounded_nlp(upper)
+        native = solve(nlp, SolverOptions(compiled=True))
+        plain = solve(nlp, SolverOptions())
+        assert native.status.value == plain.status.value == "success"
+        assert native.iterations == plain.iterations
+        np.testing.assert_allclose(native.x, plain.x, rtol=1e-10, atol=1e-12)
+    assert native.x.max() == pytest.approx(1.5)  # the second bound is active
+    assert len(list(tmp_path.glob("nlp_*.so"))) == 1
+    assert not list(tmp_path.glob("*.partial"))

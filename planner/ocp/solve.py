@@ -2,20 +2,20 @@
 
 CasADi's ``nlpsol`` returns normally whatever IPOPT's outcome; ``solve`` reads the return status
 into a ``Status``, re-evaluates the constraints at the returned point (the largest violation and
-the named row where it occurs), and returns a frozen ``SolveResult``. A wall-clock time limit is
-enforced twice: IPOPT's ``max_wall_time`` and an iteration callback that requests a stop once the
-limit has passed (IPOPT checks its own limit only at convergence checks).
+the named row where it occurs), and returns a frozen ``SolveResult``. With ``compiled`` the
+NLP's functions run as native code from a library cached by source (``planner.codegen``):
+NLPs that differ only in bounds and guess, such as the study's tasks, share one build. A
+wall-clock time limit is enforced twice: IPOPT's ``max_wall_time`` and an iteration callback
+that requests a stop once the limit has passed (IPOPT checks its own limit only at convergence
+checks).
 """
 
 from __future__ import annotations
 
-import contextlib
 import enum
 import logging
-import os
 import re
 import sys
-import tempfile
 import time
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -23,7 +23,7 @@ from pathlib import Path
 import casadi as ca
 import numpy as np
 
-from planner import interrupt
+from planner import codegen, interrupt
 from planner.errors import Interrupted
 from planner.ocp.nlp import NLP
 
@@ -163,23 +163,6 @@ def _ipopt_version(log_path: Path | None) -> str:
     return m.group(1).rstrip(",") if m else ""
 
 
-@contextlib.contextmanager
-def _build_directory(active: bool):
-    """CasADi's JIT writes its C source and objects into the working directory: build in a
-    temporary one, removed afterwards (solves run one per process, so changing directory is
-    safe)."""
-    if not active:
-        yield
-        return
-    cwd = os.getcwd()
-    with tempfile.TemporaryDirectory(prefix="twinplan-jit-") as tmp:
-        os.chdir(tmp)
-        try:
-            yield
-        finally:
-            os.chdir(cwd)
-
-
 def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Path | None = None,
           x0: np.ndarray | None = None, progress: bool = False) -> SolveResult:
     """Solve ``nlp`` from its guess (or ``x0``); IPOPT's iteration log goes to ``log_path``."""
@@ -202,16 +185,17 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
         log_path = Path(log_path)
         opts["ipopt.output_file"] = str(log_path)
         opts["ipopt.file_print_level"] = 5
+    solver = ca.nlpsol("solver", "ipopt", {"x": x, "f": nlp.objective, "g": g}, opts)
     if options.compiled:
-        opts.update({"jit": True, "compiler": "shell", "jit_name": "nlp",
-                     "jit_options": {"flags": ["-O1"], "verbose": False}, "jit_cleanup": True})
-    with _build_directory(options.compiled):
-        solver = ca.nlpsol("solver", "ipopt", {"x": x, "f": nlp.objective, "g": g}, opts)
-        wall0, cpu0 = time.perf_counter(), time.process_time()
-        watchdog.start = wall0
-        sol = solver(x0=nlp.x0 if x0 is None else x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg,
-                     ubg=nlp.ubg)
-        wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
+        t0 = time.perf_counter()
+        solver, built = codegen.compiled_nlp(solver, "ipopt", opts)
+        if built:
+            log.info("compiled the NLP's functions in %.1f s", time.perf_counter() - t0)
+    wall0, cpu0 = time.perf_counter(), time.process_time()
+    watchdog.start = wall0
+    sol = solver(x0=nlp.x0 if x0 is None else x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg,
+                 ubg=nlp.ubg)
+    wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     if progress:
         sys.stderr.write("\n")
     if interrupt.STOP.is_set():

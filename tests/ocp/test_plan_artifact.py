@@ -62,12 +62,13 @@ def test_truncated_plan_is_rejected(tmp_path):
 
 
 def test_compiled_solve_leaves_no_build_files_behind(tmp_path, monkeypatch):
-    """CasADi's JIT writes C sources and objects into the working directory; a compiled solve
-    must not leave them there."""
+    """CasADi writes generated C sources into the working directory; a compiled solve must not
+    leave them there."""
     import casadi as ca
 
     from planner.ocp import NLP, SolverOptions, solve
 
+    monkeypatch.setenv("TWINPLAN_CACHE", str(tmp_path.parent / f"{tmp_path.name}-cache"))
     monkeypatch.chdir(tmp_path)
     nlp = NLP()
     x = nlp.variable("x", 2, guess=0.0)
