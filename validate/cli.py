@@ -54,6 +54,96 @@ def cmd_plan(args: argparse.Namespace) -> int:
     return pr.exit_code
 
 
+def cmd_validate(args: argparse.Namespace) -> int:
+    from planner.ocp.plan import Plan
+    from validate import scenario as scenario_mod
+    from validate.rundir import RunDir
+    from validate.validate_run import find_plan, validate_into
+
+    plan_path = find_plan(args.plan)
+    plan = Plan.load(plan_path)
+    system = systems.get(plan.system)
+    scenario = scenario_mod.load(system, args.scenario)
+    run = RunDir(args.out, system.name, args.run_id)
+    code = validate_into(run, system, plan_path, scenario, args.seed, args.draws, args.jobs)
+    _spawn(args, run)
+    _say_verdict(run, code)
+    return code
+
+
+def cmd_run(args: argparse.Namespace) -> int:
+    from validate import scenario as scenario_mod
+    from validate.plan_run import run_plan
+    from validate.rundir import RunDir
+    from validate.validate_run import validate_into
+
+    system = systems.get(args.system)
+    config = system.load_config(args.task, args.set)
+    scenario = scenario_mod.load(system, args.scenario)  # checked before a long solve
+    run = RunDir(args.out, system.name, args.run_id)
+    pr = run_plan(system, config, args.out, run=run)
+    r = pr.outcome.result
+    print(f"{run.path}: plan {r.status.value} after {r.iterations} iterations, cost "
+          f"{r.cost:.6g}, {r.wall_s:.1f} s")
+    if pr.exit_code:
+        print(f"error: {pr.plan_path}: plan failed: IPOPT {r.return_status}; not validated",
+              file=sys.stderr)
+        return pr.exit_code
+    code = validate_into(run, system, pr.plan_path, scenario, args.seed, args.draws, args.jobs)
+    _spawn(args, run)
+    _say_verdict(run, code)
+    return code
+
+
+def _say_verdict(run, code: int) -> None:
+    import json
+
+    rep = json.loads(run.file("report.json").read_text())
+    v = rep["validation"]
+    failed = [k for k, c in v["criteria"].items() if not c["passed"]]
+    print(f"{run.path}: validation {'passed' if v['passed'] else 'failed'} "
+          f"({v['scenario']}, {v['draws']} draw(s)); report {run.file('report.md')}")
+    if code == 6:
+        dv = v["metrics"].get("divergence", {})
+        print(f"error: {run.file('replay.mcap')}: the twin diverged at t = "
+              f"{dv.get('time_s', float('nan')):.4f} s ({dv.get('cause', '?')})", file=sys.stderr)
+    elif code == 8:
+        print(f"error: {run.file('report.json')}: criteria not met: {', '.join(failed)}",
+              file=sys.stderr)
+
+
+def _spawn(args, run) -> None:
+    if not getattr(args, "spawn", False):
+        return
+    import rerun as rr
+
+    rr.init("twinplan", spawn=True)
+    rr.log_file_from_path(run.file("view.rrd"))
+
+
+def cmd_inspect(args: argparse.Namespace) -> int:
+    from validate.record_mcap import summarize
+
+    s = summarize(args.file)
+    state = "complete" if s["complete"] else "INCOMPLETE (truncated; try twinplan recover)"
+    span = (f"{s['start_s']:.3f} – {s['end_s']:.3f} s" if s["start_s"] is not None else "empty")
+    print(f"{s['file']}: {state}, {s['messages']} messages, {span}")
+    for topic, t in sorted(s["topics"].items()):
+        print(f"  {topic:20s} {t['schema']:28s} {t['messages']:8d}")
+    for name, meta in sorted(s["metadata"].items()):
+        print(f"  metadata {name}: {', '.join(sorted(meta))}")
+    return 0
+
+
+def cmd_recover(args: argparse.Namespace) -> int:
+    from validate.record_mcap import recover
+
+    r = recover(args.input, args.output)
+    print(f"{r['output']}: {r['messages']} messages recovered"
+          f"{'' if r['complete'] else ' (the input was truncated or damaged)'}")
+    return 0
+
+
 def cmd_study(args: argparse.Namespace) -> int:
     import os
 
@@ -122,6 +212,38 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--out", default="logs")
     p.add_argument("--run-id")
     p.set_defaults(func=cmd_study)
+
+    def validation_options(p):
+        p.add_argument("--scenario", help="a shipped scenario's name or a scenario file "
+                       "(default: nominal)")
+        p.add_argument("--seed", type=int, help="draw seed (default: the scenario's)")
+        p.add_argument("--draws", type=int, default=1, help="number of draws (a campaign)")
+        p.add_argument("--jobs", type=int, default=0,
+                       help="worker processes for a campaign (default: all cores)")
+        p.add_argument("--out", default="logs", help="output root (default: logs)")
+        p.add_argument("--run-id", help="name of the run directory (default: time + random)")
+        p.add_argument("--spawn", action="store_true", help="open the Rerun viewer afterwards")
+
+    p = sub.add_parser("validate", help="replay a plan in its MuJoCo twin and judge it")
+    p.add_argument("plan", metavar="PLAN_OR_RUN_DIR")
+    validation_options(p)
+    p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("run", help="plan a task, then validate the plan in the twin")
+    p.add_argument("system")
+    p.add_argument("--task", required=True)
+    p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    validation_options(p)
+    p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("inspect", help="summarise an MCAP file")
+    p.add_argument("file")
+    p.set_defaults(func=cmd_inspect)
+
+    p = sub.add_parser("recover", help="rescue the complete chunks of a truncated MCAP file")
+    p.add_argument("input")
+    p.add_argument("output")
+    p.set_defaults(func=cmd_recover)
     return parser
 
 

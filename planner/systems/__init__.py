@@ -17,6 +17,32 @@ TASKS = Path(__file__).with_name("tasks")
 
 
 @dataclass(frozen=True)
+class Criterion:
+    """A validation criterion: the metric ``metric`` must not exceed ``limit``."""
+
+    metric: str
+    limit: float
+    unit: str = ""
+
+
+@dataclass(frozen=True)
+class Twin:
+    """How a plan drives the system's MuJoCo twin, in names, never in MuJoCo array offsets
+    (``validate.conventions`` resolves those): plan state → per-joint (qpos, qvel) values, the
+    twin's joints → plan state, plan controls → per-actuator ctrl; which bodies to draw and
+    push; the error signals that say how far the twin is from the plan (name → (function of
+    (planned states, simulated states) → per-time values, tolerance that marks divergence,
+    unit)); and the default criteria."""
+
+    joints_of_state: Callable  # x (nx,) -> {joint: (qpos values, qvel values)}
+    state_of_joints: Callable  # {joint: (qpos values, qvel values)} -> x (nx,)
+    actuators_of_control: Callable  # u (nu,) -> {actuator: ctrl}
+    bodies: tuple[str, ...]
+    errors: dict  # name -> (fn(X_plan, X_sim) -> (T,), tolerance, unit)
+    criteria: tuple[Criterion, ...]
+
+
+@dataclass(frozen=True)
 class System:
     """What a registered system provides (DESIGN.md, "Contracts")."""
 
@@ -27,6 +53,14 @@ class System:
     mjcf: Path
     phase_name: str = "free"
     contacts: tuple[str, ...] = ()
+    twin: Callable | None = None  # rotation ("quat"/"dcm") -> Twin
+
+    @property
+    def scenarios_dir(self) -> Path:
+        return TASKS.with_name("scenarios") / self.name
+
+    def scenarios(self) -> list[str]:
+        return sorted(p.stem for p in self.scenarios_dir.glob("*.toml"))
 
     @property
     def tasks_dir(self) -> Path:

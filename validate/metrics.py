@@ -1,0 +1,126 @@
+"""How far the twin strayed from the plan, and the verdict against the criteria.
+
+On the plan's grid (the simulated state at every plan node): per state coordinate the RMS and
+max deviation and the final error; per error signal of the system (position, heading, …) the
+max, RMS and final values, and the time at which it first exceeds its tolerance (the time to
+divergence; None if it never does). Also the plan's own invariant drift, the planned and
+simulated mechanical energy at the end, and the contact events: steps where a planned contact
+was missing in the twin. A criterion names a metric and the limit it must not exceed.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+
+@dataclass(frozen=True)
+class Verdict:
+    metrics: dict
+    criteria: dict  # name -> {limit, value, passed, unit}
+    passed: bool
+
+
+def on_plan_grid(trace, X_sim: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
+    """Indices of the plan nodes the replay reached, and the simulated states there."""
+    idx = np.arange(n_nodes) * trace.steps_per_interval
+    idx = idx[idx < len(X_sim)]
+    return idx, X_sim[idx]
+
+
+def compute(plan, trace, X_sim: np.ndarray, twin, m: mujoco.MjModel) -> dict:
+    """The metrics of one replay (plain JSON-ready values)."""
+    idx, Xs = on_plan_grid(trace, X_sim, len(plan.t))
+    Xp = plan.states[:len(idx)]
+    dev = Xs - Xp
+    out: dict = {
+        "status": trace.status, "steps": int(trace.steps), "timestep_s": trace.timestep,
+        "nodes_reached": len(idx), "nodes_planned": len(plan.t),
+        "per_state": {name: {"rms": float(np.sqrt(np.mean(dev[:, i] ** 2))),
+                             "max": float(np.max(np.abs(dev[:, i]))),
+                             "final": float(dev[-1, i])}
+                      for i, name in enumerate(plan.state_names)},
+        "errors": {},
+    }
+    for name, (fn, tol, unit) in twin.errors.items():
+        e = np.asarray(fn(Xp, Xs), dtype=float)
+        over = np.flatnonzero(e > tol)
+        out["errors"][name] = {"unit": unit, "tolerance": tol, "max": float(e.max()),
+                               "rms": float(np.sqrt(np.mean(e ** 2))), "final": float(e[-1]),
+                               "divergence_time_s": float(plan.t[over[0]]) if len(over)
+                               else None}
+        out[f"max_{name}_error"] = float(e.max())
+        out[f"rms_{name}_error"] = float(np.sqrt(np.mean(e ** 2)))
+        out[f"final_{name}_error"] = float(e[-1]) if len(idx) == len(plan.t) else float("inf")
+    expected = trace.contact_counts[:trace.plan_steps]
+    planned = max(len(plan.phases[0].contacts), 0) if plan.phases else 0
+    out["contacts"] = {"planned_per_step": planned,
+                       "steps_missing_a_planned_contact": int(np.sum(expected < planned)),
+                       "steps_with_extra_contacts": int(np.sum(expected > planned)),
+                       "mean_per_step": float(np.mean(trace.contact_counts))
+                       if len(trace.contact_counts) else 0.0}
+    out["energy"] = _energy(m, trace)
+    out["plan_invariant_drift"] = plan_invariant_drift(plan)
+    if trace.divergence:
+        out["divergence"] = trace.divergence
+    return out
+
+
+def plan_invariant_drift(plan) -> float | None:
+    """Largest |‖q‖² − 1| (quaternion) or ‖RᵀR − I‖_F (DCM) along the plan, found by the state
+    names; None for a plan without rotation coordinates."""
+    names = list(plan.state_names)
+    if "q_w" in names:
+        i = names.index("q_w")
+        q = plan.states[:, i:i + 4]
+        return float(np.max(np.abs(np.sum(q * q, axis=1) - 1)))
+    if "R_00" in names:
+        i = names.index("R_00")
+        R = plan.states[:, i:i + 9].reshape(-1, 3, 3)
+        E = np.einsum("kji,kjl->kil", R, R) - np.eye(3)
+        return float(np.max(np.linalg.norm(E, axis=(1, 2))))
+    return None
+
+
+def _energy(m: mujoco.MjModel, trace) -> dict:
+    """Kinetic + potential energy of the twin at the start and the end of the replay."""
+    mm = m
+    d = mujoco.MjData(mm)
+    flags = mm.opt.enableflags
+    mm.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    out = {}
+    for key, k in (("start_J", 0), ("end_J", len(trace.t) - 1)):
+        d.qpos[:], d.qvel[:] = trace.qpos[k], trace.qvel[k]
+        mujoco.mj_forward(mm, d)
+        out[key] = float(d.energy[0] + d.energy[1])
+    mm.opt.enableflags = flags
+    return out
+
+
+def judge(metrics: dict, defaults, overrides: dict) -> Verdict:
+    """Each criterion (system default, limit overridden by the scenario) against its metric;
+    a replay that diverged fails every criterion it could not reach."""
+    limits = {c.metric: (c.limit, c.unit) for c in defaults}
+    for name, limit in overrides.items():
+        unit = limits.get(name, (0.0, ""))[1]
+        limits[name] = (limit, unit)
+    criteria = {}
+    for name, (limit, unit) in limits.items():
+        value = metrics.get(name)
+        passed = value is not None and np.isfinite(value) and value <= limit
+        if metrics.get("status") == "diverged":
+            passed = False
+        criteria[name] = {"limit": limit, "value": value, "unit": unit, "passed": bool(passed)}
+    return Verdict(metrics, criteria, all(c["passed"] for c in criteria.values()))
+
+
+def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float, float]:
+    """Wilson score 95% interval of a rate."""
+    if n == 0:
+        return (0.0, 1.0)
+    p = successes / n
+    centre = (p + z * z / (2 * n)) / (1 + z * z / n)
+    half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
+    return (float(max(centre - half, 0.0)), float(min(centre + half, 1.0)))

@@ -1,0 +1,151 @@
+"""Rerun recording of a replay: ``view.rrd`` with plan beside simulation (DESIGN.md, "Rerun").
+
+Entities: ``world/plan/<body>`` (the planned motion, drawn as a translucent ghost) and
+``world/sim/<body>`` (the twin), their geometry logged once in body coordinates; contact-force
+arrows at ``world/sim/contacts``; ``plots/<quantity>/{plan,sim}`` for every state, control and
+the total contact normal force; an ``events`` text log (disturbances, contact changes,
+divergence). Timeline ``sim_time``. Everything is sent with ``send_columns`` after the replay,
+with an embedded blueprint, and the stream is disconnected so the file is complete; it is
+written as ``view.rrd.partial`` and renamed.
+"""
+
+from __future__ import annotations
+
+import os
+from pathlib import Path
+
+import mujoco
+import numpy as np
+import rerun as rr
+import rerun.blueprint as rrb
+
+from planner.errors import OutputError
+from validate.conventions import xyzw
+
+PLAN_COLOR = [80, 160, 255, 90]
+SIM_COLOR = [230, 120, 40, 255]
+FORCE_SCALE = 0.01  # m per N, as in the MCAP arrows
+
+
+def _geometry(rec, m: mujoco.MjModel, body: int, path: str, color) -> None:
+    for g in np.flatnonzero(m.geom_bodyid == body):
+        kind = mujoco.mjtGeom(m.geom_type[g])
+        size, pos = m.geom_size[g], m.geom_pos[g]
+        q = m.geom_quat[g]
+        R = np.zeros(9)
+        mujoco.mju_quat2Mat(R, q)
+        R = R.reshape(3, 3)
+        entity = f"{path}/geom{g}"
+        if kind == mujoco.mjtGeom.mjGEOM_SPHERE:
+            arch = rr.Ellipsoids3D(half_sizes=[[size[0]] * 3], centers=[pos], colors=[color],
+                                   fill_mode="solid")
+        elif kind == mujoco.mjtGeom.mjGEOM_CAPSULE:
+            arch = rr.Capsules3D(lengths=[2 * size[1]], radii=[size[0]],
+                                 translations=[pos - R[:, 2] * size[1]],
+                                 quaternions=[xyzw(q)], colors=[color])
+        elif kind == mujoco.mjtGeom.mjGEOM_BOX:
+            arch = rr.Boxes3D(half_sizes=[size], centers=[pos], quaternions=[xyzw(q)],
+                              colors=[color], fill_mode="solid")
+        elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
+            arch = rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], centers=[pos],
+                                  quaternions=[xyzw(q)], colors=[color])
+        else:
+            continue
+        rec.log(entity, arch, static=True)
+
+
+def _scalars(rec, entity: str, t, values) -> None:
+    values = np.asarray(values, dtype=float)
+    keep = np.isfinite(values)
+    if not keep.any():
+        return
+    rec.send_columns(entity, indexes=[rr.TimeColumn("sim_time", duration=np.asarray(t)[keep])],
+                     columns=rr.Scalars.columns(scalars=values[keep]))
+
+
+def blueprint(state_names, control_names) -> rrb.Blueprint:
+    plots = [rrb.TimeSeriesView(name=n, origin=f"/plots/{n}") for n in state_names]
+    controls = [rrb.TimeSeriesView(name=n, origin=f"/plots/{n}") for n in control_names]
+    return rrb.Blueprint(
+        rrb.Horizontal(
+            rrb.Vertical(
+                rrb.Spatial3DView(name="plan (ghost) and twin", origin="/world"),
+                rrb.TextLogView(name="events", origin="/events"),
+                row_shares=[4, 1]),
+            rrb.Tabs(
+                rrb.Grid(*plots, name="states"),
+                rrb.Grid(*controls, rrb.TimeSeriesView(name="contact force",
+                                                       origin="/plots/contact_normal_force"),
+                         name="controls and contacts")),
+            column_shares=[3, 2]),
+        rrb.TimePanel(state="collapsed"), collapse_panels=True)
+
+
+def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, trace,
+          X_sim: np.ndarray, events: list, run_name: str) -> Path:
+    """Write the recording to ``path`` (via ``.partial``)."""
+    path = Path(path)
+    partial = path.with_name(path.name + ".partial")
+    rec = rr.RecordingStream("twinplan", recording_id=run_name)
+    try:
+        bp = blueprint(plan.state_names, plan.control_names)
+        rec.save(str(partial), default_blueprint=bp)
+        rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
+        rec.log("world/ground", rr.Boxes3D(half_sizes=[[3.0, 3.0, 0.001]],
+                                           centers=[[0.0, 0.0, -0.001]],
+                                           colors=[[200, 200, 190, 255]], fill_mode="solid"),
+                static=True)
+        for who, color in (("plan", PLAN_COLOR), ("sim", SIM_COLOR)):
+            for name, b in body_ids.items():
+                _geometry(rec, m, b, f"world/{who}/{name}", color)
+        for i, name in enumerate(body_ids):
+            for who, t, xpos, xquat in (("plan", plan.t, plan_view["xpos"], plan_view["xquat"]),
+                                        ("sim", trace.t, trace.xpos, trace.xquat)):
+                rec.send_columns(
+                    f"world/{who}/{name}",
+                    indexes=[rr.TimeColumn("sim_time", duration=np.asarray(t))],
+                    columns=rr.Transform3D.columns(translation=xpos[:, i],
+                                                   quaternion=xyzw(xquat[:, i])))
+        steps_t = trace.t[:len(trace.contact_counts)]
+        if len(trace.contact_pos):
+            rec.send_columns(
+                "world/sim/contacts", indexes=[rr.TimeColumn("sim_time", duration=steps_t)],
+                columns=rr.Arrows3D.columns(origins=trace.contact_pos,
+                                            vectors=trace.contact_force * FORCE_SCALE)
+                .partition(trace.contact_counts))
+        for who, color in (("plan", PLAN_COLOR[:3]), ("sim", SIM_COLOR[:3])):
+            for name in (*plan.state_names, *plan.control_names, "contact_normal_force"):
+                rec.log(f"plots/{name}/{who}", rr.SeriesLines(colors=[color], names=[who]),
+                        static=True)
+        for i, name in enumerate(plan.state_names):
+            _scalars(rec, f"plots/{name}/plan", plan.t, plan.states[:, i])
+            _scalars(rec, f"plots/{name}/sim", trace.t, X_sim[:, i])
+        for i, name in enumerate(plan.control_names):
+            _scalars(rec, f"plots/{name}/plan", plan.t[:-1], plan.controls[:, i])
+            _scalars(rec, f"plots/{name}/sim", steps_t, trace.u_plan[:, i])
+        offsets = np.concatenate([[0], np.cumsum(trace.contact_counts)])
+        normal = np.array([trace.contact_force[offsets[k]:offsets[k + 1], 2].sum()
+                           for k in range(len(trace.contact_counts))])
+        _scalars(rec, "plots/contact_normal_force/sim", steps_t, normal)
+        if events:
+            times, levels, texts = zip(*events, strict=True)
+            rec.send_columns("events", indexes=[rr.TimeColumn("sim_time", duration=times)],
+                             columns=rr.TextLog.columns(text=list(texts), level=list(levels)))
+        rec.flush()
+    finally:
+        rec.disconnect()
+    try:
+        os.replace(partial, path)
+    except OSError as e:
+        raise OutputError(f"{path}: cannot publish ({e})") from None
+    return path
+
+
+def contact_events(trace) -> list:
+    """(t, level, text) whenever the number of active contacts changes."""
+    out = []
+    counts = trace.contact_counts
+    for k in np.flatnonzero(np.diff(counts) != 0) + 1:
+        out.append((float(trace.t[k]), "INFO",
+                    f"contacts {int(counts[k - 1])} → {int(counts[k])}"))
+    return out

@@ -1,0 +1,137 @@
+"""``report.json`` (the verdict users' CI reads; DESIGN.md, schema 1), ``report.md`` and the
+PNG of the key plan-vs-sim curves."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+
+SCHEMA = 1
+
+
+def report_json(system: str, plan, exit_code: int, scenario, results, summary: dict,
+                files: dict) -> dict:
+    first = results[0]
+    return {
+        "schema": SCHEMA, "system": system, "task": plan.task, "exit_code": exit_code,
+        "plan": {"status": plan.solver.get("status"), "iterations": plan.solver.get("iterations"),
+                 "cost": plan.solver.get("cost"), "wall_s": plan.solver.get("wall_s"),
+                 "state_names": list(plan.state_names),
+                 "control_names": list(plan.control_names), "horizon_s": plan.horizon,
+                 "hash": plan.hash},
+        "validation": {
+            "scenario": scenario.name, "draws": len(results),
+            "seeds": [r.seed for r in results],
+            "criteria": first.criteria if len(results) == 1 else {
+                name: {"limit": first.criteria[name]["limit"],
+                       "value": summary["criteria"][name]["pass_rate_ci95"],
+                       "passed": summary["criteria"][name]["passed"] == len(results)}
+                for name in first.criteria},
+            "passed": summary["campaign_passed"],
+            "metrics": first.metrics if len(results) == 1 else summary,
+        },
+        "files": files,
+    }
+
+
+def _fmt(v) -> str:
+    if v is None:
+        return "–"
+    if isinstance(v, float):
+        return f"{v:.4g}"
+    return str(v)
+
+
+def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
+    v = report["validation"]
+    lines = [f"# Validation of {report['system']} / {report['task']}", "",
+             f"Scenario `{v['scenario']}`, {v['draws']} draw(s), seeds {v['seeds'][:5]}"
+             f"{' …' if len(v['seeds']) > 5 else ''}. Verdict: "
+             f"**{'passed' if v['passed'] else 'failed'}** (exit {report['exit_code']}).", ""]
+    p = report["plan"]
+    lines += [f"Plan: {p['status']} after {p['iterations']} iterations, cost {_fmt(p['cost'])}, "
+              f"horizon {p['horizon_s']} s, hash `{p['hash'][:12]}`.", ""]
+    if len(results) == 1:
+        r = results[0]
+        lines += ["| criterion | value | limit | passed |", "|---|---|---|---|"]
+        for name, c in r.criteria.items():
+            lines.append(f"| {name} | {_fmt(c['value'])} {c['unit']} | {_fmt(c['limit'])} | "
+                         f"{'yes' if c['passed'] else 'NO'} |")
+        lines += ["", "Error signals on the plan grid (time to divergence: first node where the "
+                  "error exceeds its tolerance):", "",
+                  "| signal | max | RMS | final | tolerance | divergence at |",
+                  "|---|---|---|---|---|---|"]
+        for name, e in r.metrics["errors"].items():
+            lines.append(f"| {name} [{e['unit']}] | {_fmt(e['max'])} | {_fmt(e['rms'])} | "
+                         f"{_fmt(e['final'])} | {_fmt(e['tolerance'])} | "
+                         f"{_fmt(e['divergence_time_s'])} s |")
+        lines += ["", "Per coordinate (simulated − planned, on the plan grid):", "",
+                  "| coordinate | RMS | max | final |", "|---|---|---|---|"]
+        for name, s in r.metrics["per_state"].items():
+            lines.append(f"| {name} | {_fmt(s['rms'])} | {_fmt(s['max'])} | "
+                         f"{_fmt(s['final'])} |")
+        if r.metrics.get("divergence"):
+            dv = r.metrics["divergence"]
+            lines += ["", f"**Diverged** at step {dv['step']} (t = {dv['time_s']:.4f} s): "
+                      f"{dv['cause']}."]
+    else:
+        lo, hi = summary["pass_rate_ci95"]
+        lines += [f"Passed {summary['passed']}/{summary['draws']} draws "
+                  f"({summary['pass_rate']:.1%}, 95% CI [{lo:.1%}, {hi:.1%}]); diverged "
+                  f"{summary['diverged']}.", "",
+                  "| criterion | draws passed | 95% CI | median | p95 | max |",
+                  "|---|---|---|---|---|---|"]
+        for name, c in summary["criteria"].items():
+            a, b = c["pass_rate_ci95"]
+            lines.append(f"| {name} | {c['passed']} | [{a:.1%}, {b:.1%}] | {_fmt(c['median'])} "
+                         f"| {_fmt(c['p95'])} | {_fmt(c['max'])} |")
+    if figure:
+        lines += ["", f"![plan vs sim]({figure})"]
+    lines += ["", "Files: " + ", ".join(f"`{f}`" for f in report["files"]), ""]
+    return "\n".join(lines)
+
+
+def figure(path, plan, trace_t, X_sim, twin, max_panels: int = 6) -> None:
+    """The plan's states (dots at the nodes) against the twin's (lines), and the error signals."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = list(plan.state_names)
+    shown = [i for i in range(len(names)) if np.ptp(plan.states[:, i]) > 1e-6][:max_panels]
+    fig, axes = plt.subplots(2, (len(shown) + 2) // 2 + 1, figsize=(14, 5.5), squeeze=False)
+    flat = axes.ravel()
+    for ax, i in zip(flat, shown, strict=False):
+        ax.plot(trace_t, X_sim[:, i], color="#e07828", lw=1.2, label="twin")
+        ax.plot(plan.t, plan.states[:, i], "o", ms=2.5, color="#3c78d8", label="plan")
+        ax.set_title(names[i], fontsize=9)
+        ax.tick_params(labelsize=7)
+    ax = flat[len(shown)]
+    idx = np.arange(len(plan.t)) * round((plan.t[1] - plan.t[0]) / (trace_t[1] - trace_t[0]))
+    idx = idx[idx < len(X_sim)]
+    for name, (fn, _, unit) in twin.errors.items():
+        ax.semilogy(plan.t[:len(idx)], np.maximum(fn(plan.states[:len(idx)], X_sim[idx]), 1e-9),
+                    label=f"{name} [{unit}]")
+    ax.set_title("error signals", fontsize=9)
+    ax.legend(fontsize=7)
+    ax.tick_params(labelsize=7)
+    for extra in flat[len(shown) + 1:]:
+        extra.axis("off")
+    flat[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100, format="png")
+    plt.close(fig)
+
+
+def dumps(report: dict) -> str:
+    return json.dumps(report, indent=2, default=_default) + "\n"
+
+
+def _default(o):
+    if isinstance(o, np.floating | np.integer):
+        return o.item()
+    if isinstance(o, np.ndarray):
+        return o.tolist()
+    raise TypeError(type(o))

@@ -1,0 +1,105 @@
+"""``twinplan validate`` and ``twinplan run`` into a run directory.
+
+The run directory gets the plan (copied in when validating a saved one, so the run stands
+alone), ``scenario.toml`` (resolved), one ``.mcap`` per replay, ``view.rrd`` for the first draw,
+``report.json``, ``report.md`` with ``report.png``, and ``manifest.json`` (files and hashes,
+seeds, the SHA-256 of each draw's ``/sim/state`` stream, versions, statuses). Exit codes: 0 all
+criteria hold, 8 a criterion failed, 6 a single replay diverged.
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import sys
+from pathlib import Path
+
+import tomli_w
+
+from planner.errors import ConfigError
+from planner.ocp.plan import Plan
+from planner.planning import versions
+from validate import report as report_mod
+from validate.rundir import RunDir
+from validate.validation import aggregate, campaign, draw_seeds
+
+
+def find_plan(path: str | Path) -> Path:
+    """A plan file, or the ``plan.json`` in a run directory."""
+    path = Path(path)
+    if path.is_dir():
+        if (path / "plan.json").is_file():
+            return path / "plan.json"
+        if (path / "plan.failed.json").is_file():
+            raise ConfigError(f"{path}: its plan failed (plan.failed.json); a failed plan is "
+                              "not validated — pass the file itself to replay it anyway")
+        raise ConfigError(f"{path}: no plan.json in this directory")
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such plan file or run directory")
+    return path
+
+
+def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | None, draws: int,
+                  jobs: int = 0, progress: bool | None = None) -> int:
+    """Validate the plan at ``plan_path`` into ``run``; returns the exit code."""
+    plan = Plan.load(plan_path)
+    if plan.system != system.name:
+        raise ConfigError(f"{plan_path}: a plan of {plan.system!r}, not {system.name!r}")
+    if draws < 1:
+        raise ConfigError(f"--draws: need at least 1, got {draws}")
+    if plan_path.parent != run.path:
+        shutil.copyfile(plan_path, run.partial("plan.json"))
+        run.publish("plan.json")
+        plan_path = run.file("plan.json")
+    run.write_text("scenario.toml", tomli_w.dumps(scenario.to_dict()))
+    seed = scenario.settings.seed if seed is None else seed
+    seeds = draw_seeds(seed, draws)
+    meta = {"run": {"system": system.name, "task": plan.task, "plan_hash": plan.hash,
+                    "scenario": scenario.name, "root_seed": seed, "draws": draws,
+                    "versions": versions(plan.versions.get("ipopt", "")),
+                    "config": plan.config, "scenario_config": scenario.to_dict()}}
+    progress = sys.stderr.isatty() if progress is None else progress
+    results = campaign(system, plan_path, scenario, seeds, run.path, meta,
+                       jobs or os.cpu_count() or 1, progress and draws > 1)
+    for r in results:
+        for name in r.files:
+            run.manifest["files"][name] = _entry(run.file(name))
+    summary = aggregate(results)
+    passed = summary["pass_rate"] >= scenario.settings.pass_rate
+    summary["campaign_passed"] = passed
+    summary["required_pass_rate"] = scenario.settings.pass_rate
+    diverged = draws == 1 and results[0].status == "diverged"
+    code = 6 if diverged else 0 if passed else 8
+    figure = _figure(run, system, plan, scenario, results[0])
+    files = sorted(set(run.manifest["files"]) | {"report.json", "report.md"})
+    rep = report_mod.report_json(system.name, plan, code, scenario, results, summary, files)
+    run.write_text("report.json", report_mod.dumps(rep))
+    run.write_text("report.md", report_mod.report_md(rep, results, summary, figure))
+    run.write_manifest(
+        command="validate", plan=plan_path.name, plan_hash=plan.hash, scenario=scenario.name,
+        root_seed=seed, exit_code=code, passed=passed,
+        draws=[{"index": r.index, "seed": r.seed, "status": r.status, "passed": r.passed,
+                "sim_state_sha256": r.sim_state_sha256, "files": sorted(r.files)}
+               for r in results],
+        versions=versions(plan.versions.get("ipopt", "")))
+    return code
+
+
+def _entry(path: Path) -> dict:
+    from validate.rundir import sha256
+
+    return {"sha256": sha256(path), "bytes": path.stat().st_size}
+
+
+def _figure(run: RunDir, system, plan, scenario, first) -> str:
+    """Re-run the first draw's replay cheaply (deterministic) for the figure's curves."""
+    from validate.disturbances import Disturbances
+    from validate.replay import plan_states_of, replay
+
+    trace, tw = replay(system, plan, Disturbances(scenario.disturbances, first.seed),
+                       scenario.settings.run_on, scenario.settings.cycles)
+    X_sim = plan_states_of(trace, system, plan, tw.map)
+    twin = system.twin(plan.config.get("transcription", {}).get("rotation", "quat"))
+    report_mod.figure(run.partial("report.png"), plan, trace.t, X_sim, twin)
+    run.publish("report.png")
+    return "report.png"

@@ -1,0 +1,170 @@
+"""``twinplan validate``: replay a plan in its twin under a scenario, record, measure, judge.
+
+One draw: build the twin with the draw's parameter errors, replay, convert the simulated states
+to the plan's coordinates, compute the metrics, judge them against the criteria, and record
+``<name>.mcap`` (and, for the first draw, ``view.rrd``). A campaign of K draws runs on a local
+process pool; draw i has its own seed (``draw_seeds``) and replays alone with ``--seed``.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import hashlib
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+
+import mujoco
+import numpy as np
+
+from planner.ocp.plan import Plan
+from validate import metrics as metrics_mod
+from validate import record_mcap, record_rerun
+from validate.disturbances import Disturbances
+from validate.replay import build_twin, plan_states_of, replay
+
+
+def draw_seeds(seed: int, draws: int) -> list[int]:
+    """The seed of every draw: the seed itself for one draw, else independent seeds spawned
+    from it (so any draw replays alone with ``--seed`` and its seed)."""
+    if draws == 1:
+        return [seed]
+    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(draws)]
+
+
+def plan_view(system, plan: Plan, tw) -> dict:
+    """The plan as the twin would show it: qpos/qvel and body poses at the nodes, and the
+    actuator commands of each interval."""
+    spec = system.twin(plan.config.get("transcription", {}).get("rotation", "quat"))
+    m, tmap = tw.m, tw.map
+    d = mujoco.MjData(m)
+    bodies = list(tmap.bodies.values())
+    out = {"qpos": [], "qvel": [], "xpos": [], "xquat": [], "ctrl": []}
+    for x in plan.states:
+        tmap.set_state(d, spec.joints_of_state(x))
+        mujoco.mj_kinematics(m, d)
+        out["qpos"].append(d.qpos.copy())
+        out["qvel"].append(d.qvel.copy())
+        out["xpos"].append(d.xpos[bodies].copy())
+        out["xquat"].append(d.xquat[bodies].copy())
+    out["ctrl"] = [tmap.ctrl(spec.actuators_of_control(u)) for u in plan.controls]
+    return {k: np.array(v) for k, v in out.items()}
+
+
+@dataclass(frozen=True)
+class DrawResult:
+    index: int
+    seed: int
+    status: str
+    passed: bool
+    criteria: dict
+    metrics: dict
+    files: dict  # name -> path
+    sim_state_sha256: str
+    disturbances: dict
+
+
+def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
+             mcap_name: str, rrd_name: str | None, metadata: dict) -> DrawResult:
+    """Replay, measure, judge and record one draw into ``out_dir``."""
+    dist = Disturbances(scenario.disturbances, seed)
+    trace, tw = replay(system, plan, dist, scenario.settings.run_on, scenario.settings.cycles)
+    twin = system.twin(plan.config.get("transcription", {}).get("rotation", "quat"))
+    X_sim = plan_states_of(trace, system, plan, tw.map)
+    metrics = metrics_mod.compute(plan, trace, X_sim, twin, tw.m)
+    verdict = metrics_mod.judge(metrics, twin.criteria, scenario.criteria)
+    pv = plan_view(system, plan, tw)
+    body_names = list(tw.map.bodies)
+    events = sorted(trace.events + record_rerun.contact_events(trace))
+    trace.events = events
+    meta = dict(metadata)
+    meta["draw"] = {"index": index, "seed": seed, "timestep_s": trace.timestep,
+                    "disturbances": trace.disturbance_report}
+    meta["names"] = {"state": list(plan.state_names), "control": list(plan.control_names),
+                     "bodies": body_names}
+    files = {}
+    mcap_path = out_dir / mcap_name
+    record_mcap.write(mcap_path, meta, plan, pv, trace, X_sim, body_names,
+                      {"passed": verdict.passed, **{k: v["value"] for k, v in
+                                                    verdict.criteria.items()}})
+    files[mcap_name] = mcap_path
+    if rrd_name:
+        files[rrd_name] = record_rerun.write(out_dir / rrd_name, tw.m, tw.map.bodies, plan, pv,
+                                             trace, X_sim, events, f"{mcap_name}")
+    return DrawResult(index, seed, trace.status, verdict.passed, verdict.criteria, metrics,
+                      {k: str(v) for k, v in files.items()}, sim_state_hash(trace),
+                      trace.disturbance_report)
+
+
+def sim_state_hash(trace) -> str:
+    """SHA-256 of the simulated (t, qpos, qvel) stream, bit for bit."""
+    h = hashlib.sha256()
+    for a in (trace.t, trace.qpos, trace.qvel):
+        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
+    return h.hexdigest()
+
+
+def _draw_job(args) -> DrawResult:
+    system_name, plan_path, scenario, seed, index, out_dir, mcap_name, rrd_name, meta = args
+    from planner import systems
+
+    return run_draw(systems.get(system_name), Plan.load(plan_path), scenario, seed, index,
+                    Path(out_dir), mcap_name, rrd_name, meta)
+
+
+def campaign(system, plan_path: Path, scenario, seeds: list[int], out_dir: Path, metadata: dict,
+             jobs: int, progress: bool) -> list[DrawResult]:
+    """Every draw, on ``jobs`` processes; draw 0 also writes ``view.rrd``."""
+    width = len(str(len(seeds) - 1))
+    work = [(system.name, str(plan_path), scenario, s, i, str(out_dir),
+             "replay.mcap" if len(seeds) == 1 else f"draw-{i:0{width}d}.mcap",
+             "view.rrd" if i == 0 else None, metadata) for i, s in enumerate(seeds)]
+    if len(work) == 1 or jobs <= 1:
+        results = []
+        for i, w in enumerate(work, 1):
+            results.append(_draw_job(w))
+            _progress(progress, i, len(work), results)
+        return results
+    results = []
+    with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
+        for i, r in enumerate(pool.map(_draw_job, work), 1):
+            results.append(r)
+            _progress(progress, i, len(work), results)
+    return results
+
+
+def _progress(on: bool, i: int, n: int, results) -> None:
+    if not on:
+        return
+    passed = sum(r.passed for r in results)
+    bar = "#" * (30 * i // n)
+    sys.stderr.write(f"\r  draws [{bar:<30s}] {i}/{n}  passed {passed}")
+    if i == n:
+        sys.stderr.write("\n")
+    sys.stderr.flush()
+
+
+def aggregate(results: list[DrawResult]) -> dict:
+    """Rates with Wilson 95% intervals, and the spread of each criterion's value."""
+    n = len(results)
+    passed = sum(r.passed for r in results)
+    diverged = sum(r.status == "diverged" for r in results)
+    out = {"draws": n, "passed": passed, "pass_rate": passed / n,
+           "pass_rate_ci95": metrics_mod.wilson(passed, n), "diverged": diverged,
+           "diverged_rate_ci95": metrics_mod.wilson(diverged, n), "criteria": {}}
+    for name in results[0].criteria:
+        values = np.array([r.criteria[name]["value"] if r.criteria[name]["value"] is not None
+                           else np.nan for r in results], dtype=float)
+        ok = sum(r.criteria[name]["passed"] for r in results)
+        finite = values[np.isfinite(values)]
+        out["criteria"][name] = {
+            "passed": ok, "pass_rate_ci95": metrics_mod.wilson(ok, n),
+            "median": float(np.median(finite)) if len(finite) else None,
+            "p95": float(np.percentile(finite, 95)) if len(finite) else None,
+            "max": float(finite.max()) if len(finite) else None}
+    return out
+
+
+def build_twin_only(system, plan: Plan):
+    """The nominal twin of a plan (no disturbances), e.g. to draw the plan alone."""
+    return build_twin(system, plan, Disturbances((), 0))
