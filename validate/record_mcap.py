@@ -28,7 +28,7 @@ from mcap.well_known import MessageEncoding, SchemaEncoding
 from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
-from planner.errors import OutputError
+from planner.errors import ConfigError, OutputError
 from validate.conventions import xyzw
 
 LIBRARY = "twinplan"  # fixed, so files are reproducible
@@ -254,6 +254,8 @@ def summarize(path: str | Path) -> dict:
     from mcap.reader import NonSeekingReader, make_reader
 
     path = Path(path)
+    if not path.is_file():
+        raise ConfigError(f"{path}: no such file")
     try:
         with path.open("rb") as f:
             reader = make_reader(f)
@@ -296,7 +298,7 @@ def summarize(path: str | Path) -> dict:
     except OSError as e:
         raise OutputError(f"{path}: cannot read ({e})") from None
     if not n and not topics:
-        raise OutputError(f"{path}: not an MCAP file, or nothing in it is readable")
+        raise ConfigError(f"{path}: not an MCAP file, or nothing in it is readable")
     return {"file": str(path), "complete": False, "messages": n,
             "start_s": min(times) / 1e9 if times else None,
             "end_s": max(times) / 1e9 if times else None, "topics": topics, "metadata": meta}
@@ -323,6 +325,8 @@ def recover(src: str | Path, dst: str | Path) -> dict:
     from mcap.stream_reader import StreamReader
 
     src, dst = Path(src), Path(dst)
+    if not src.is_file():
+        raise ConfigError(f"{src}: no such file")
     if dst.exists() and dst.resolve() == src.resolve():
         raise OutputError(f"{dst}: the output must not be the input")
     if dst.exists():
@@ -359,12 +363,12 @@ def recover(src: str | Path, dst: str | Path) -> dict:
             except Exception:
                 complete = False
             if not started:
-                raise OutputError(f"{src}: not an MCAP file (no header)")
+                raise ConfigError(f"{src}: not an MCAP file (no header)")
             w.finish()
             out.flush()
             os.fsync(out.fileno())
         os.replace(partial, dst)
-    except OutputError:
+    except (OutputError, ConfigError):
         partial.unlink(missing_ok=True)
         raise
     except OSError as e:

@@ -70,7 +70,7 @@ def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | No
     summary["required_pass_rate"] = scenario.settings.pass_rate
     diverged = draws == 1 and results[0].status == "diverged"
     code = 6 if diverged else 0 if passed else 8
-    figure = _figure(run, system, plan, scenario, results[0])
+    figure = "report.png" if "report.png" in results[0].files else None
     files = sorted(set(run.manifest["files"]) | {"report.json", "report.md"})
     rep = report_mod.report_json(system.name, plan, code, scenario, results, summary, files)
     run.write_text("report.json", report_mod.dumps(rep))
@@ -89,17 +89,3 @@ def _entry(path: Path) -> dict:
     from validate.rundir import sha256
 
     return {"sha256": sha256(path), "bytes": path.stat().st_size}
-
-
-def _figure(run: RunDir, system, plan, scenario, first) -> str:
-    """Re-run the first draw's replay cheaply (deterministic) for the figure's curves."""
-    from validate.disturbances import Disturbances
-    from validate.replay import plan_states_of, replay
-
-    trace, tw = replay(system, plan, Disturbances(scenario.disturbances, first.seed),
-                       scenario.settings.run_on, scenario.settings.cycles)
-    X_sim = plan_states_of(trace, system, plan, tw.map)
-    twin = system.twin(plan.config.get("transcription", {}).get("rotation", "quat"))
-    report_mod.figure(run.partial("report.png"), plan, trace.t, X_sim, twin)
-    run.publish("report.png")
-    return "report.png"

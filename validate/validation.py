@@ -20,8 +20,9 @@ import numpy as np
 from planner.ocp.plan import Plan
 from validate import metrics as metrics_mod
 from validate import record_mcap, record_rerun
+from validate import report as report_mod
 from validate.disturbances import Disturbances
-from validate.replay import build_twin, plan_states_of, replay
+from validate.replay import plan_states_of, replay
 
 
 def draw_seeds(seed: int, draws: int) -> list[int]:
@@ -88,9 +89,12 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
                       {"passed": verdict.passed, **{k: v["value"] for k, v in
                                                     verdict.criteria.items()}})
     files[mcap_name] = mcap_path
-    if rrd_name:
+    if rrd_name:  # the first draw also gets the viewer recording and the report's figure
         files[rrd_name] = record_rerun.write(out_dir / rrd_name, tw.m, tw.map.bodies, plan, pv,
                                              trace, X_sim, events, f"{mcap_name}")
+        png = out_dir / "report.png"
+        report_mod.figure(png.with_name("report.png.partial"), plan, trace.t, X_sim, twin)
+        files["report.png"] = png.with_name("report.png.partial").replace(png)
     return DrawResult(index, seed, trace.status, verdict.passed, verdict.criteria, metrics,
                       {k: str(v) for k, v in files.items()}, sim_state_hash(trace),
                       trace.disturbance_report)
@@ -164,7 +168,3 @@ def aggregate(results: list[DrawResult]) -> dict:
             "max": float(finite.max()) if len(finite) else None}
     return out
 
-
-def build_twin_only(system, plan: Plan):
-    """The nominal twin of a plan (no disturbances), e.g. to draw the plan alone."""
-    return build_twin(system, plan, Disturbances((), 0))
