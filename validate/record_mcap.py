@@ -251,7 +251,7 @@ def _flatten(d: dict, prefix: str = "") -> dict:
 def summarize(path: str | Path) -> dict:
     """Topics (schema, count), time span and metadata of an MCAP file; a truncated file is
     read linearly and reported as incomplete."""
-    from mcap.reader import NonSeekingReader, make_reader
+    from mcap.reader import make_reader
 
     path = Path(path)
     if not path.is_file():
@@ -281,7 +281,7 @@ def summarize(path: str | Path) -> dict:
     schemas, channels = {}, {}
     try:
         with path.open("rb") as f:
-            for rec in _records(NonSeekingReader(f)):
+            for rec in _records(f):
                 kind = type(rec).__name__
                 if kind == "Schema":
                     schemas[rec.id] = rec.name
@@ -304,15 +304,14 @@ def summarize(path: str | Path) -> dict:
             "end_s": max(times) / 1e9 if times else None, "topics": topics, "metadata": meta}
 
 
-def _records(reader):
-    """Every record a linear reader yields, stopping quietly at a cut or a damaged record."""
-    from mcap.records import Chunk
-    it = reader.iter_records() if hasattr(reader, "iter_records") else reader.records
+def _records(f):
+    """Every record of a file read linearly (chunks opened), stopping quietly at a cut or a
+    damaged record."""
+    from mcap.stream_reader import StreamReader
+
     try:
-        for rec in it:
-            if isinstance(rec, Chunk):
-                continue
-            yield rec
+        yield from StreamReader(f, skip_magic=False, emit_chunks=False,
+                                validate_crcs=True).records
     except Exception:
         return
 

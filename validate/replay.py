@@ -34,7 +34,8 @@ RUNAWAY_SPEED = 1e3  # rad/s or m/s: chosen, two orders above anything these sys
 
 def _route_mujoco_messages() -> None:
     # MuJoCo's default handler appends to MUJOCO_LOG.TXT in the working directory
-    mujoco.set_mju_user_warning(lambda msg: log.warning("mujoco: %s", msg.strip()))
+    # (the replay reports the warning itself as a divergence; the text goes to the debug log)
+    mujoco.set_mju_user_warning(lambda msg: log.info("mujoco: %s", msg.strip()))
 
 
 _route_mujoco_messages()
