@@ -104,3 +104,18 @@ def test_divergence_stops_the_replay_and_is_reported(swing_up_plan):
     assert len(trace.ctrl) == dv["step"] + 1 and np.isfinite(trace.qpos).all()
     assert trace.t[-1] < 1.1  # nothing after the divergence, and time never rewound
     assert np.all(np.diff(trace.t) > 0)
+
+
+def test_run_on_past_the_horizon_with_the_actuators_off(swing_up_plan):
+    plan = Plan.load(swing_up_plan)
+    trace, _ = replay(SYSTEM, plan, Disturbances((), 0), run_on=0.5)
+    assert trace.steps == 4500 and trace.t[-1] == pytest.approx(4.5)
+    assert not trace.ctrl[4000:].any() and np.isnan(trace.u_plan[4000:]).all()
+    assert trace.ctrl[3999].any()
+
+
+def test_cycles_repeat_the_controls(swing_up_plan):
+    plan = Plan.load(swing_up_plan)
+    trace, _ = replay(SYSTEM, plan, Disturbances((), 0), cycles=2)
+    assert trace.plan_steps == 8000
+    np.testing.assert_array_equal(trace.u_plan[4000:4080], plan.controls[[0] * 80])
