@@ -65,7 +65,8 @@ def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
         for name, e in r.metrics["errors"].items():
             lines.append(f"| {name} [{e['unit']}] | {_fmt(e['max'])} | {_fmt(e['rms'])} | "
                          f"{_fmt(e['final'])} | {_fmt(e['tolerance'])} | "
-                         f"{_fmt(e['divergence_time_s'])} s |")
+                         f"{_fmt(e['divergence_time_s'])}"
+                         f"{'' if e['divergence_time_s'] is None else ' s'} |")
         lines += ["", "Per coordinate (simulated − planned, on the plan grid):", "",
                   "| coordinate | RMS | max | final |", "|---|---|---|---|"]
         for name, s in r.metrics["per_state"].items():

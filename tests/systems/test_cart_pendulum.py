@@ -95,9 +95,6 @@ def test_plan_resimulated_finely_reaches_its_final_state(swing_up):
 
 SOLVES = [(rot, m) for rot in ("quat", "dcm")
           for m in ("rk4", "baumgarte", "rkmk4", "rk4_projection", "collocation")]
-FAILS_FROM_NAIVE = pytest.mark.xfail(
-    strict=True, reason="DCM nodes with an integrator that does not pull them back onto SO(3) "
-    "end locally infeasible from the naive guess (README, 'Known limits')")
 
 
 def _sets(rotation, method):
@@ -107,9 +104,7 @@ def _sets(rotation, method):
 
 
 @pytest.mark.slow
-@pytest.mark.parametrize(("rotation", "method"), [
-    pytest.param(r, m, marks=FAILS_FROM_NAIVE) if (r, m) in {("dcm", "rk4"), ("dcm", "rkmk4")}
-    else (r, m) for r, m in SOLVES])
+@pytest.mark.parametrize(("rotation", "method"), SOLVES)
 def test_swing_up_from_naive_guess(rotation, method):
     outcome = plan_task(SYSTEM, SYSTEM.load_config("swing_up", _sets(rotation, method)))
     assert outcome.result.status.value == "success"
