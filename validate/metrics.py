@@ -30,7 +30,8 @@ def on_plan_grid(trace, X_sim: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np
     return idx, X_sim[idx]
 
 
-def compute(plan, trace, X_sim: np.ndarray, twin, m: mujoco.MjModel) -> dict:
+def compute(plan, trace, X_sim: np.ndarray, twin, m: mujoco.MjModel,
+            plan_qpos=None, plan_qvel=None) -> dict:
     """The metrics of one replay (plain JSON-ready values)."""
     idx, Xs = on_plan_grid(trace, X_sim, len(plan.t))
     Xp = plan.states[:len(idx)]
@@ -61,7 +62,7 @@ def compute(plan, trace, X_sim: np.ndarray, twin, m: mujoco.MjModel) -> dict:
                        "steps_with_extra_contacts": int(np.sum(expected > planned)),
                        "mean_per_step": float(np.mean(trace.contact_counts))
                        if len(trace.contact_counts) else 0.0}
-    out["energy"] = _energy(m, trace)
+    out["energy"] = _energy(m, trace, plan_qpos, plan_qvel)
     out["plan_invariant_drift"] = plan_invariant_drift(plan)
     if trace.divergence:
         out["divergence"] = trace.divergence
@@ -84,18 +85,24 @@ def plan_invariant_drift(plan) -> float | None:
     return None
 
 
-def _energy(m: mujoco.MjModel, trace) -> dict:
-    """Kinetic + potential energy of the twin at the start and the end of the replay."""
-    mm = m
-    d = mujoco.MjData(mm)
-    flags = mm.opt.enableflags
-    mm.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
-    out = {}
-    for key, k in (("start_J", 0), ("end_J", len(trace.t) - 1)):
-        d.qpos[:], d.qvel[:] = trace.qpos[k], trace.qvel[k]
-        mujoco.mj_forward(mm, d)
-        out[key] = float(d.energy[0] + d.energy[1])
-    mm.opt.enableflags = flags
+def _energy(m: mujoco.MjModel, trace, plan_qpos=None, plan_qvel=None) -> dict:
+    """Mechanical energy (kinetic + potential) of the twin at the start and end of the replay
+    and, given the plan's qpos/qvel at its nodes, of the plan at its first and last node."""
+    d = mujoco.MjData(m)
+    flags = m.opt.enableflags
+    m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+
+    def energy(qpos, qvel) -> float:
+        d.qpos[:], d.qvel[:] = qpos, qvel
+        mujoco.mj_forward(m, d)
+        return float(d.energy[0] + d.energy[1])
+
+    out = {"sim_start_J": energy(trace.qpos[0], trace.qvel[0]),
+           "sim_end_J": energy(trace.qpos[-1], trace.qvel[-1])}
+    if plan_qpos is not None:
+        out["plan_start_J"] = energy(plan_qpos[0], plan_qvel[0])
+        out["plan_end_J"] = energy(plan_qpos[-1], plan_qvel[-1])
+    m.opt.enableflags = flags
     return out
 
 

@@ -72,9 +72,9 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
     trace, tw = replay(system, plan, dist, scenario.settings.run_on, scenario.settings.cycles)
     twin = system.twin(plan.config.get("transcription", {}).get("rotation", "quat"))
     X_sim = plan_states_of(trace, system, plan, tw.map)
-    metrics = metrics_mod.compute(plan, trace, X_sim, twin, tw.m)
-    verdict = metrics_mod.judge(metrics, twin.criteria, scenario.criteria)
     pv = plan_view(system, plan, tw)
+    metrics = metrics_mod.compute(plan, trace, X_sim, twin, tw.m, pv["qpos"], pv["qvel"])
+    verdict = metrics_mod.judge(metrics, twin.criteria, scenario.criteria)
     body_names = list(tw.map.bodies)
     events = sorted(trace.events + record_rerun.contact_events(trace))
     trace.events = events

@@ -119,3 +119,19 @@ def test_cycles_repeat_the_controls(swing_up_plan):
     trace, _ = replay(SYSTEM, plan, Disturbances((), 0), cycles=2)
     assert trace.plan_steps == 8000
     np.testing.assert_array_equal(trace.u_plan[4000:4080], plan.controls[[0] * 80])
+
+
+def test_energy_of_plan_and_twin_agree_at_the_start_and_differ_at_the_end(nominal,
+                                                                          swing_up_plan):
+    """The swing-up lifts the bob (0.5 kg, centre of mass 0.42 m below the pivot) by twice
+    0.42 m: ΔE ≈ 0.5 · 9.81 · 0.84 ≈ 4.1 J plus the rod's share, in the plan and the twin."""
+    from validate.validation import plan_view
+
+    plan, trace, tw, X_sim, _ = nominal
+    pv = plan_view(SYSTEM, plan, tw)
+    e = metrics.compute(plan, trace, X_sim, SYSTEM.twin("quat"), tw.m, pv["qpos"],
+                        pv["qvel"])["energy"]
+    assert e["plan_start_J"] == pytest.approx(e["sim_start_J"], abs=1e-9)
+    lift = e["plan_end_J"] - e["plan_start_J"]
+    assert 3.5 < lift < 5.0
+    assert abs(e["sim_end_J"] - e["plan_end_J"]) < 0.5 * lift
