@@ -60,3 +60,28 @@ def test_run_with_a_bad_scenario_fails_before_planning(tmp_path):
                  str(tmp_path))
     assert r.returncode == 2 and "unknown scenario 'nope'" in r.stderr
     assert not (tmp_path / "cart_pendulum").exists()
+
+
+def test_sigterm_during_a_campaign_exits_143_and_leaves_no_torn_file(swing_up_plan, tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    from mcap.reader import make_reader
+
+    p = subprocess.Popen([sys.executable, "-m", "validate.cli", "validate", str(swing_up_plan),
+                          "--draws", "8", "--jobs", "1", "--out", str(tmp_path), "--run-id",
+                          "t"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    run = tmp_path / "cart_pendulum" / "t"
+    deadline = time.time() + 120
+    while not (run / "draw-0.mcap").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate(timeout=120)
+    assert p.returncode == 143, err
+    assert len(err.strip().splitlines()) == 1 and "interrupted" in err
+    assert not (run / "report.json").exists() and not (run / "manifest.json").exists()
+    for f in run.glob("*.mcap"):  # every file under a final name is complete and indexed
+        with f.open("rb") as fh:
+            assert make_reader(fh).get_summary().statistics.message_count > 16000
