@@ -14,6 +14,7 @@ complete chunks of a truncated file, ``summarize`` describes a file.
 
 from __future__ import annotations
 
+import hashlib
 import json
 import os
 from pathlib import Path
@@ -70,6 +71,9 @@ TOPICS = {
 }
 
 
+HASHED = ("/sim/state",)  # the stream whose SHA-256 (log times and bytes) proves determinism
+
+
 def ns(t: float) -> int:
     return round(t * 1e9)
 
@@ -100,13 +104,17 @@ class Recorder:
                                        for k, v in record.items()})
         self.sequence = 0
         self.counts = {t: 0 for t in TOPICS}
+        self.hashes = {t: hashlib.sha256() for t in HASHED}
 
     def add(self, topic: str, t: float, msg) -> None:
         self.sequence += 1
         self.counts[topic] += 1
         stamp = ns(t)
+        data = msg.SerializeToString()
+        if topic in self.hashes:
+            self.hashes[topic].update(stamp.to_bytes(8, "little") + data)
         self.w.add_message(self.channels[topic], log_time=stamp, publish_time=stamp,
-                           sequence=self.sequence, data=msg.SerializeToString())
+                           sequence=self.sequence, data=data)
 
     def flush(self) -> None:
         self.w.flush()

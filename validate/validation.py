@@ -9,7 +9,6 @@ process pool; draw i has its own seed (``draw_seeds``) and replays alone with ``
 from __future__ import annotations
 
 import concurrent.futures as cf
-import hashlib
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -85,9 +84,9 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
                      "bodies": body_names}
     files = {}
     mcap_path = out_dir / mcap_name
-    record_mcap.write(mcap_path, meta, plan, pv, trace, X_sim, body_names,
-                      {"passed": verdict.passed, **{k: v["value"] for k, v in
-                                                    verdict.criteria.items()}})
+    recorder = record_mcap.write(mcap_path, meta, plan, pv, trace, X_sim, body_names,
+                                 {"passed": verdict.passed, **{k: v["value"] for k, v in
+                                                               verdict.criteria.items()}})
     files[mcap_name] = mcap_path
     if rrd_name:  # the first draw also gets the viewer recording and the report's figure
         files[rrd_name] = record_rerun.write(out_dir / rrd_name, tw.m, tw.map.bodies, plan, pv,
@@ -96,16 +95,8 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
         report_mod.figure(png.with_name("report.png.partial"), plan, trace.t, X_sim, twin)
         files["report.png"] = png.with_name("report.png.partial").replace(png)
     return DrawResult(index, seed, trace.status, verdict.passed, verdict.criteria, metrics,
-                      {k: str(v) for k, v in files.items()}, sim_state_hash(trace),
-                      trace.disturbance_report)
-
-
-def sim_state_hash(trace) -> str:
-    """SHA-256 of the simulated (t, qpos, qvel) stream, bit for bit."""
-    h = hashlib.sha256()
-    for a in (trace.t, trace.qpos, trace.qvel):
-        h.update(np.ascontiguousarray(a, dtype=np.float64).tobytes())
-    return h.hexdigest()
+                      {k: str(v) for k, v in files.items()},
+                      recorder.hashes["/sim/state"].hexdigest(), trace.disturbance_report)
 
 
 def _draw_job(args) -> DrawResult:

@@ -89,6 +89,15 @@ def test_mcap_holds_plan_and_simulation(noisy_run):
         contacts = [m for *_, m in reader.iter_decoded_messages(topics=["/sim/contacts"])]
         events = [m.message for *_, m in reader.iter_decoded_messages(topics=["/events"])]
     assert len(sim) == 4001 and sim[-1][0] == 4_000_000_000  # log_time is sim time in ns
+    # the manifest's determinism hash is that of the recorded /sim/state stream itself
+    import hashlib
+
+    h = hashlib.sha256()
+    with path.open("rb") as f:
+        for _, _, msg in make_reader(f).iter_messages(topics=["/sim/state"]):
+            h.update(msg.log_time.to_bytes(8, "little") + msg.data)
+    manifest = json.loads((path.parent / "manifest.json").read_text())
+    assert manifest["draws"][0]["sim_state_sha256"] == h.hexdigest()
     np.testing.assert_allclose(np.array([m.x for m in plan_states]), plan.states, atol=0)
     # every step carries the force noise; the push shows as xfrc rows on the pendulum
     assert len(disturb) == 4000 and disturb[0].bodies == ["pendulum"]
