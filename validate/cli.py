@@ -171,7 +171,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     run.write_text("study.md", md)
     study.figure(result.table, run.partial("study.png"))
     run.publish("study.png")
-    run.write_manifest(command="study", tasks=args.tasks, seed=args.seed, exit_code=0)
+    run.write_manifest(command="study", tasks=args.tasks, seed=args.seed,
+                       overrides=list(args.set), exit_code=0)
     print(md, end="")
     print(f"{run.path}: study.json, study.md, study.png")
     return 0
