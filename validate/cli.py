@@ -63,7 +63,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
     plan_path = find_plan(args.plan)
     plan = Plan.load(plan_path)
     system = systems.get(plan.system)
-    scenario = scenario_mod.load(system, args.scenario)
+    scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)
     run = RunDir(args.out, system.name, args.run_id)
     code = validate_into(run, system, plan_path, scenario, args.seed, args.draws, args.jobs)
     _spawn(args, run)
@@ -79,7 +79,8 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     system = systems.get(args.system)
     config = system.load_config(args.task, args.set)
-    scenario = scenario_mod.load(system, args.scenario)  # checked before a long solve
+    # checked before a long solve
+    scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)
     run = RunDir(args.out, system.name, args.run_id)
     pr = run_plan(system, config, args.out, run=run)
     r = pr.outcome.result
@@ -217,6 +218,11 @@ def build_parser() -> argparse.ArgumentParser:
     def validation_options(p):
         p.add_argument("--scenario", help="a shipped scenario's name or a scenario file "
                        "(default: nominal)")
+        p.add_argument("--disturbance", action="append", default=[], metavar='"kind=K k=v ..."',
+                       help="add a disturbance to the scenario, e.g. "
+                       '"kind=push body=pendulum start=1.0 duration=0.1 magnitude=2"')
+        p.add_argument("--criterion", action="append", default=[], metavar="NAME=LIMIT",
+                       help="set a criterion's limit, e.g. final_rod_angle_error=0.5")
         p.add_argument("--seed", type=int, help="draw seed (default: the scenario's)")
         p.add_argument("--draws", type=int, default=1, help="number of draws (a campaign)")
         p.add_argument("--jobs", type=int, default=0,

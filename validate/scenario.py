@@ -78,8 +78,28 @@ def from_dict(data: dict, name: str, source: str) -> Scenario:
                     {k: float(v) for k, v in criteria.items()}, source)
 
 
-def load(system, name_or_path: str | None) -> Scenario:
-    """A shipped scenario of ``system`` by name, or a scenario file; None is ``nominal``."""
+def flag_table(text: str, flag: str) -> dict:
+    """``"kind=push body=pendulum magnitude=2"`` → a table (values parsed as TOML)."""
+    from planner.config import parse_override
+
+    table = {}
+    for item in text.split():
+        if "=" not in item:
+            raise ConfigError(f"{flag} {text!r}: {item!r} is not key=value")
+        keys, value = parse_override(item)
+        if len(keys) != 1:
+            raise ConfigError(f"{flag} {text!r}: {item!r} is not key=value")
+        table[keys[0]] = value
+    if not table:
+        raise ConfigError(f"{flag}: empty")
+    return table
+
+
+def load(system, name_or_path: str | None, disturbances: list[str] = (),
+         criteria: list[str] = ()) -> Scenario:
+    """A shipped scenario of ``system`` by name, or a scenario file (None is ``nominal``),
+    with disturbances added (``--disturbance "kind=push body=… …"``) and criteria set
+    (``--criterion name=limit``) from the command line."""
     name_or_path = name_or_path or "nominal"
     path = Path(name_or_path)
     if not path.suffix:
@@ -88,4 +108,15 @@ def load(system, name_or_path: str | None) -> Scenario:
             raise ConfigError(f"unknown scenario {name_or_path!r} for {system.name} (known: "
                               f"{', '.join(system.scenarios()) or 'none'}; or give a file)")
         path = shipped
-    return from_dict(load_toml(path), path.stem, str(path))
+    data = load_toml(path)
+    source = str(path)
+    if disturbances or criteria:
+        data = dict(data)
+        data["disturbance"] = list(data.get("disturbance", [])) + [
+            flag_table(t, "--disturbance") for t in disturbances]
+        extra = dict(data.get("criteria", {}))
+        for text in criteria:
+            extra.update(flag_table(text, "--criterion"))
+        data["criteria"] = extra
+        source += " with command-line additions"
+    return from_dict(data, path.stem, source)

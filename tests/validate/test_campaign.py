@@ -85,3 +85,21 @@ def test_sigterm_during_a_campaign_exits_143_and_leaves_no_torn_file(swing_up_pl
     for f in run.glob("*.mcap"):  # every file under a final name is complete and indexed
         with f.open("rb") as fh:
             assert make_reader(fh).get_summary().statistics.message_count > 16000
+
+
+def test_disturbances_and_criteria_from_the_command_line(swing_up_plan, tmp_path):
+    from tests.validate.conftest import SYSTEM
+    from validate import scenario as scenario_mod
+
+    s = scenario_mod.load(SYSTEM, "nominal", ['kind=push body=chassis start=0.5 '
+                                              'duration=0.2 force=[3.0,0.0,0.0]'],
+                          ["final_rod_angle_error=0.3"])
+    assert [k for k, _ in s.disturbances] == ["push"]
+    assert s.disturbances[0][1].force == (3.0, 0.0, 0.0) and s.criteria == {
+        "final_rod_angle_error": 0.3}
+    r = twinplan("validate", str(swing_up_plan), "--disturbance", "kind=push body=nowhere",
+                 "--out", str(tmp_path))
+    assert r.returncode == 2 and "no body 'nowhere'" in r.stderr
+    r = twinplan("validate", str(swing_up_plan), "--disturbance", "kind=push duration",
+                 "--out", str(tmp_path))
+    assert r.returncode == 2 and "--disturbance" in r.stderr
