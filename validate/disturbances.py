@@ -316,10 +316,6 @@ class Disturbances:
             u = np.where(limited, np.clip(u, mid - half, mid + half), u)
         return u
 
-    @property
-    def any_per_step(self) -> bool:
-        return bool(self.xfrc) or bool(self.qfrc.any())
-
 
 def _per_actuator(values, nu: int, index: int, key: str) -> np.ndarray:
     v = np.asarray(values, dtype=float)

@@ -193,12 +193,10 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
         n_states, n_steps = K + 1, K
     else:
         n_states = n_steps = k + 1  # states up to the diverging step; its own outputs kept
-    names = {v: n for n, v in tmap.bodies.items()}
     body_names = {b: mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_BODY, b) for b in xfrc_bodies}
     events = list(disturbances.events)
     if divergence:
         events.append((divergence["time_s"], "ERROR", f"diverged: {divergence['cause']}"))
-    del names
     trace = Trace(
         t=t[:n_states], qpos=qpos[:n_states], qvel=qvel[:n_states],
         ctrl_cmd=ctrl_cmd[:n_steps], ctrl=ctrl[:n_steps], u_plan=u_plan[:n_steps],
