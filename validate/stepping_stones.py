@@ -1,0 +1,82 @@
+"""Two-lane stepping stones for straight-legged walkers, and an open-loop walk across them.
+
+Straight-legged walkers scuff: in the rigid compass-gait model the swing foot passes up to
+3.5 mm below the slope just before mid-stance. The twin's legs walk in two lanes (y = ±0.1 m);
+each lane is a row of stones with a pit around every foothold of the *other* leg, where this
+leg's foot swings through (the dip spans 0.26 m behind to 0.02 m ahead of the stance foot; the
+pits run from 0.3 m behind to 0.2 m ahead, the margin absorbing the twin's drift). Stance phases
+touch only stones, so the pits change nothing while a foot is down.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import mujoco
+import numpy as np
+
+PIT_BEHIND, PIT_AHEAD = 0.3, 0.2  # m along the slope, around the other leg's footholds
+STONE_DEPTH = 0.1  # m
+LANES = (0.1, -0.1)  # m: leg a, leg b
+
+
+def stepping_stones(spec: mujoco.MjSpec, slope: float, step: float, n: int) -> None:
+    """Stones for footholds k·step (k = −1 … n+1) along a slope descending towards +x: lane
+    +0.1 m for leg a (even k), −0.1 m for leg b (odd k)."""
+    along = np.array([np.cos(slope), 0.0, -np.sin(slope)])
+    normal = np.array([np.sin(slope), 0.0, np.cos(slope)])
+    for k in range(-1, n + 2):
+        lane = LANES[k % 2]
+        start, stop = (k - 1) * step + PIT_AHEAD, (k + 1) * step - PIT_BEHIND
+        centre = (start + stop) / 2 * along + np.array([0.0, lane, 0.0]) \
+            - STONE_DEPTH / 2 * normal
+        g = spec.worldbody.add_geom(name=f"stone_{k + 1}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                                    size=[(stop - start) / 2, 0.05, STONE_DEPTH / 2],
+                                    pos=centre, euler=[0.0, slope, 0.0])
+        g.contype, g.conaffinity = 0, 1
+        g.rgba = [0.55, 0.5, 0.45, 1.0]
+
+
+@dataclass(frozen=True)
+class Walk:
+    strike_times: np.ndarray  # s
+    pre_impact_states: np.ndarray  # (steps, 4): θ_st, θ_sw, θ̇_st, θ̇_sw at each heel strike
+    footholds: np.ndarray  # m along the slope
+    fell_at: float | None
+
+
+def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, steps: int,
+         max_time: float) -> Walk:
+    """Step ``d`` with zero controls until ``steps`` heel strikes, a fall (hip lower than 0.7
+    leg lengths above the slope) or ``max_time``. A heel strike is a foot touching a stone
+    after more than 0.2 s in the air; the state is read at that step, in the convention of
+    ``planner.systems.compass_gait`` (θ = −hinge angle)."""
+    feet = [m.geom("foot_a").id, m.geom("foot_b").id]
+    hip = m.body("hip").id
+    airborne_since = [None, 0.0]
+    times, states, footholds = [], [], []
+    along = np.array([np.cos(slope), -np.sin(slope)])
+    normal = np.array([np.sin(slope), np.cos(slope)])
+    fell = None
+    while d.time < max_time and len(times) < steps:
+        mujoco.mj_step(m, d)
+        touching = [False, False]
+        for c in d.contact[:d.ncon]:
+            for i, f in enumerate(feet):
+                if f in (c.geom1, c.geom2):
+                    touching[i] = True
+        for i in range(2):
+            if not touching[i] and airborne_since[i] is None:
+                airborne_since[i] = d.time
+            if touching[i]:
+                if airborne_since[i] is not None and d.time - airborne_since[i] > 0.2:
+                    stance = 1 - i  # the other leg carried the walker until now
+                    th, w = -d.qpos[2:4], -d.qvel[2:4]
+                    times.append(d.time)
+                    states.append([th[stance], th[i], w[stance], w[i]])
+                    footholds.append(d.geom_xpos[feet[i]][[0, 2]] @ along)
+                airborne_since[i] = None
+        if d.xpos[hip][[0, 2]] @ normal < 0.7 * leg_length:
+            fell = float(d.time)
+            break
+    return Walk(np.array(times), np.array(states).reshape(-1, 4), np.array(footholds), fell)
