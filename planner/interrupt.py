@@ -1,8 +1,10 @@
 """A stop request from a signal handler to long-running library code.
 
-An exception raised inside IPOPT's callbacks would be swallowed by CasADi, so a handler sets
-``STOP`` (with the exit code to report) and the solver's iteration callback stops at its next
-iteration; the library then raises ``Interrupted``.
+An exception raised inside IPOPT's callbacks would be swallowed by CasADi (and one raised
+inside Rerun's logging calls is turned into a warning by the SDK), so a handler sets ``STOP``
+(with the exit code to report) as well as raising; the solver's iteration callback stops at its
+next iteration, and code after such library calls runs ``check()``, which raises
+``Interrupted`` if a stop was requested.
 """
 
 from __future__ import annotations
@@ -20,3 +22,11 @@ def request_stop(exit_code: int) -> None:
 
 def exit_code() -> int:
     return _CODE[0]
+
+
+def check() -> None:
+    """Raise ``Interrupted`` if a signal asked to stop (its exception may have been swallowed)."""
+    if STOP.is_set():
+        from planner.errors import Interrupted
+
+        raise Interrupted("interrupted by a signal", _CODE[0])

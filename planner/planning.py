@@ -58,6 +58,8 @@ def plan_task(system, config, log_path: Path | None = None, warm_start: Plan | N
     decides what a failed solve means)."""
     from planner.ocp import solve
 
+    if system.plan is not None:
+        return system.plan(system, config, log_path, warm_start, progress)
     problem, X, U = system.build(config)
     tr = config.transcription.apply(problem)
     T0 = problem.horizon

@@ -20,7 +20,7 @@ def test_twin_steps_under_random_controls_without_warnings(name):
         d.ctrl[:] = rng.uniform(lo, hi)
         mujoco.mj_step(m, d, nstep=100)
     assert [w.number for w in d.warning] == [0] * len(d.warning)
-    assert np.all(np.isfinite(d.qpos)) and d.time == pytest.approx(2.0)
+    assert np.all(np.isfinite(d.qpos)) and d.time == pytest.approx(2000 * m.opt.timestep)
 
 
 @pytest.mark.parametrize("name", sorted(REGISTRY))

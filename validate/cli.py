@@ -75,9 +75,10 @@ def cmd_run(args: argparse.Namespace) -> int:
     from validate import scenario as scenario_mod
     from validate.plan_run import run_plan
     from validate.rundir import RunDir
-    from validate.validate_run import validate_into
+    from validate.validate_run import require_twin, validate_into
 
     system = systems.get(args.system)
+    require_twin(system)
     config = system.load_config(args.task, args.set)
     # checked before a long solve
     scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)

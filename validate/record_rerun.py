@@ -12,13 +12,19 @@ written as ``view.rrd.partial`` and renamed.
 from __future__ import annotations
 
 import os
+import warnings
 from pathlib import Path
+
+# The SDK's Rust side logs to stderr (e.g. "Dropping data in MemorySink" when a signal ends a
+# run mid-recording); keep that to errors so a failure stays one line. Set before importing.
+os.environ.setdefault("RUST_LOG", "error")
 
 import mujoco
 import numpy as np
 import rerun as rr
 import rerun.blueprint as rrb
 
+from planner import interrupt
 from planner.errors import OutputError
 from validate.conventions import xyzw
 
@@ -86,9 +92,27 @@ def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, 
     """Write the recording to ``path`` (via ``.partial``)."""
     path = Path(path)
     partial = path.with_name(path.name + ".partial")
+    # The SDK reports a logging mistake (and an exception raised inside its calls, such as a
+    # signal's) as a RerunWarning instead of raising: catch them and decide afterwards.
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", rr.error_utils.RerunWarning)
+        _log_all(partial, m, body_ids, plan, plan_view, trace, X_sim, events, run_name)
+    interrupt.check()
+    if caught:
+        raise OutputError(f"{path}: the Rerun recording is incomplete "
+                          f"({' '.join(str(caught[0].message).split())})")
+    try:
+        os.replace(partial, path)
+    except OSError as e:
+        raise OutputError(f"{path}: cannot publish ({e})") from None
+    return path
+
+
+def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,
+             run_name) -> None:
+    bp = blueprint(plan.state_names, plan.control_names)
     rec = rr.RecordingStream("twinplan", recording_id=run_name)
     try:
-        bp = blueprint(plan.state_names, plan.control_names)
         rec.save(str(partial), default_blueprint=bp)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         rec.log("world/ground", rr.Boxes3D(half_sizes=[[3.0, 3.0, 0.001]],
@@ -134,11 +158,6 @@ def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, 
         rec.flush()
     finally:
         rec.disconnect()
-    try:
-        os.replace(partial, path)
-    except OSError as e:
-        raise OutputError(f"{path}: cannot publish ({e})") from None
-    return path
 
 
 def contact_events(trace) -> list:

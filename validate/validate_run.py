@@ -39,10 +39,18 @@ def find_plan(path: str | Path) -> Path:
     return path
 
 
+def require_twin(system) -> None:
+    """Systems without a twin map cannot be replayed: say so in one line (exit 2)."""
+    if system.twin is None:
+        raise ConfigError(f"{system.name}: replay in its twin is not available yet; "
+                          "use twinplan plan")
+
+
 def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | None, draws: int,
                   jobs: int = 0, progress: bool | None = None) -> int:
     """Validate the plan at ``plan_path`` into ``run``; returns the exit code."""
     plan = Plan.load(plan_path)
+    require_twin(system)
     if plan.system != system.name:
         raise ConfigError(f"{plan_path}: a plan of {plan.system!r}, not {system.name!r}")
     if draws < 1:

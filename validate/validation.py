@@ -16,6 +16,7 @@ from pathlib import Path
 import mujoco
 import numpy as np
 
+from planner import interrupt
 from planner.ocp.plan import Plan
 from validate import metrics as metrics_mod
 from validate import record_mcap, record_rerun
@@ -129,6 +130,7 @@ def campaign(system, plan_path: Path, scenario, seeds: list[int], out_dir: Path,
 
 
 def _progress(on: bool, i: int, n: int, results) -> None:
+    interrupt.check()
     if not on:
         return
     passed = sum(r.passed for r in results)

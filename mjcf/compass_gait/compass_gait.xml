@@ -41,4 +41,10 @@
       </body>
     </body>
   </worldbody>
+  <actuator>
+    <!-- the hip torque acts between the legs: the plan's u drives the two hinges with opposite
+         signs, so the non-rotating hip body takes no net torque -->
+    <motor name="hip_a" joint="leg_a" ctrlrange="-20 20"/>
+    <motor name="hip_b" joint="leg_b" ctrlrange="-20 20"/>
+  </actuator>
 </mujoco>

@@ -12,7 +12,7 @@ from pathlib import Path
 from planner.config import apply_overrides, build, load_toml
 from planner.errors import ConfigError
 
-MODULES = ("cart_pendulum",)
+MODULES = ("cart_pendulum", "compass_gait")
 TASKS = Path(__file__).with_name("tasks")
 
 
@@ -54,6 +54,7 @@ class System:
     phase_name: str = "free"
     contacts: tuple[str, ...] = ()
     twin: Callable | None = None  # rotation ("quat"/"dcm") -> Twin
+    plan: Callable | None = None  # its own planning (hybrid problems), else plan_task's
 
     @property
     def scenarios_dir(self) -> Path:

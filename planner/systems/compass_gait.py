@@ -21,16 +21,22 @@ about the new stance foot is conserved by this impulse (tested).
 
 from __future__ import annotations
 
+from dataclasses import dataclass, field
 from functools import cached_property
 from pathlib import Path
+from typing import Literal
 
 import casadi as ca
 import mujoco
 import numpy as np
 
 import mjcf
+from planner.config import require
 from planner.errors import ConfigError
 from planner.multibody import load_mjcf
+from planner.ocp.problem import Constraint
+from planner.ocp.settings import Solver
+from planner.systems import System, register
 
 NAME = "compass_gait"
 MJCF = mjcf.path(NAME)
@@ -198,3 +204,137 @@ def floquet(monodromy: np.ndarray, tol: float = 1e-8) -> list[dict]:
     ev = ev[np.argsort(-np.abs(ev))]
     return [{"value": [float(e.real), float(e.imag)], "trivial": bool(abs(e) < tol)}
             for e in ev]
+
+
+# -- tasks and planning ------------------------------------------------------------------------
+
+@dataclass(frozen=True)
+class Task:
+    """``passive``: zero torque on a slope, the periodic OCP finds the limit cycle near the
+    guess. ``actuated``: a gait at ``speed`` (m/s along the slope) minimising the integral of
+    the hip torque squared, |u| ≤ ``torque_max``. The guess is a post-impact state and step
+    time (the published stable gait by default)."""
+
+    kind: Literal["passive", "actuated"] = "passive"
+    slope_deg: float = 3.0
+    speed: float = 0.0
+    torque_max: float = 10.0
+    step_time_bounds: tuple[float, float] = (0.3, 1.5)
+    guess: tuple[float, float, float, float] = (0.2187, -0.3234, -1.0918, -0.3772)
+    guess_step_time: float = 0.735
+
+    def check(self, where: str) -> None:
+        w = f"{where}." if where else ""
+        require(-10 < self.slope_deg < 20, f"{w}slope_deg", f"need -10 < slope < 20 degrees, "
+                f"got {self.slope_deg}")
+        lo, hi = self.step_time_bounds
+        require(0 < lo < hi, f"{w}step_time_bounds", f"need 0 < min < max, got {[lo, hi]}")
+        require(lo <= self.guess_step_time <= hi, f"{w}guess_step_time",
+                "lies outside step_time_bounds")
+        require(self.torque_max > 0, f"{w}torque_max", "must be positive")
+        if self.kind == "actuated":
+            require(self.speed > 0, f"{w}speed", f"an actuated gait needs a speed > 0, got "
+                    f"{self.speed}")
+
+
+@dataclass(frozen=True)
+class Transcription:
+    """Multiple shooting of the stance phase: ``intervals`` × ``substeps`` RK4 steps."""
+
+    method: Literal["multiple_shooting"] = "multiple_shooting"
+    integrator: Literal["rk4"] = "rk4"
+    intervals: int = 40
+    substeps: int = 4
+
+    def check(self, where: str) -> None:
+        w = f"{where}." if where else ""
+        require(self.intervals >= 2, f"{w}intervals", f"need at least 2, got {self.intervals}")
+        require(self.substeps >= 1, f"{w}substeps", f"need at least 1, got {self.substeps}")
+
+    @property
+    def label(self) -> str:
+        return f"hybrid/multiple_shooting/{self.integrator}x{self.substeps}"
+
+
+@dataclass(frozen=True)
+class Config:
+    task: Task = field(default_factory=Task)
+    transcription: Transcription = field(default_factory=Transcription)
+    solver: Solver = field(default_factory=Solver)
+
+
+def build_problem(config: Config):
+    """The periodic hybrid OCP of a configuration and its guess (x0, xT, T)."""
+    from planner.ocp.hybrid import HybridProblem, Phase
+
+    task, tr = config.task, config.transcription
+    model = Model(np.deg2rad(task.slope_deg))
+    x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
+    bound = 0.0 if task.kind == "passive" else task.torque_max
+    effort = ca.Function("effort", [x, u], [u[0] ** 2], ["x", "u"], ["l"])
+    stance = Phase("stance", model.ode, tr.intervals, task.step_time_bounds,
+                   task.guess_step_time, effort, np.full(1, -bound), np.full(1, bound),
+                   guard=model.guard, jump=model.impact, contacts=("foot_st",))
+    initial = ()
+    if task.kind == "actuated":
+        T = ca.SX.sym("T")
+        chord = 2 * model.leg_length * ca.sin((x[0] - x[1]) / 2)  # post-impact feet apart
+        initial = (Constraint("speed", ca.Function("speed", [x, T], [chord / T], ["x", "T"],
+                                                   ["speed"]),
+                              np.full(1, task.speed), np.full(1, task.speed)),)
+    problem = HybridProblem(f"{NAME}/{task.kind}", STATE_NAMES, ("hip_torque",), (stance,),
+                            np.full(4, -np.inf), np.full(4, np.inf), periodic=True,
+                            initial=initial)
+    x0 = np.asarray(task.guess, dtype=float)
+    xT = np.array([x0[1], x0[0], 1.4 * x0[2], 4.8 * x0[3]])  # the legs swapped, faster
+    return problem, model, (x0, xT, task.guess_step_time)
+
+
+def plan(system, config: Config, log_path=None, warm_start=None, progress: bool = False):
+    """Solve the periodic gait; the plan carries its ``periodic`` report (DESIGN.md)."""
+    from planner.config import to_dict
+    from planner.ocp import solve
+    from planner.ocp.hybrid import monodromy, multiple_shooting
+    from planner.ocp.plan import Phase as PlanPhase
+    from planner.ocp.plan import Plan
+    from planner.planning import Outcome, versions
+
+    problem, _, (x0, xT, T0) = build_problem(config)
+    tr = multiple_shooting(problem, config.transcription.integrator,
+                           config.transcription.substeps)
+    N = config.transcription.intervals
+    if warm_start is not None:
+        X, U, T0 = warm_start.states, warm_start.controls, warm_start.horizon
+        if len(X) != N + 1:
+            raise ConfigError(f"warm start has {len(X) - 1} intervals, the task {N}")
+    else:
+        s = np.linspace(0.0, 1.0, N + 1)[:, None]
+        X, U = (1 - s) * x0 + s * xT, np.zeros((N, 1))
+    tr.set_guess("stance", X, U, T0)
+    result = solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
+    seg = tr.unpack(result.x)[0]
+    extra = {}
+    if result.status.converged:
+        M = monodromy(tr, result.x, config.transcription.integrator,
+                      config.transcription.substeps)
+        multipliers = floquet(M)
+        extra["periodic"] = {
+            "period_s": seg["duration"], "fixed_point": seg["states"][0].tolist(),
+            "floquet_multipliers": multipliers,
+            "spectral_radius": max(np.hypot(*f["value"]) for f in multipliers
+                                   if not f["trivial"]),
+            "convention": "absolute leg angles from the vertical just after heel strike, "
+                          "foot = hip + l (sin θ, −cos θ)"}
+    p = Plan(system=system.name, task=config.task.kind, config=to_dict(config), t=seg["t"],
+             states=seg["states"], controls=seg["controls"], state_names=problem.state_names,
+             control_names=problem.control_names,
+             phases=(PlanPhase("stance", 0, N, ("foot_st",)),), solver=result.summary,
+             versions=versions(result.ipopt_version), transcription=config.transcription.label,
+             extra=extra)
+    return Outcome(p, result)
+
+
+SYSTEM = register(System(
+    name=NAME, summary="planar compass-gait biped, passive and actuated gaits (thesis ch. 7)",
+    config_class=Config, build=lambda config: build_problem(config)[0], mjcf=MJCF,
+    phase_name="stance", contacts=("foot_st",), plan=plan))
