@@ -65,6 +65,9 @@ class Task:
     torque_max: float = 5.0
     force_weight: float = 1.0
     torque_weight: float = 1.0
+    # the naive guess's pendulum rates: those of its constant-rate turn, or zero; "auto" takes
+    # the first for multiple shooting and the second for collocation (README, "Known limits")
+    guess_rates: Literal["auto", "consistent", "zero"] = "auto"
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -243,15 +246,18 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
         initial=(state_equals("initial_state", nx, range(nx), x0),), final=final,
         free_time=task.free_time, time_bounds=task.time_bounds, time_weight=task.time_weight)
     # naive guess: poses interpolated linearly, the pendulum turned along the shortest way to
-    # upright at a constant rate, the cart's speeds zero
+    # upright at a constant rate, the cart's speeds zero, the pendulum's rates per guess_rates
     s = np.linspace(0.0, 1.0, N + 1)
     phi = upright_rotation(q0, task.start_pose[2])
     X = np.zeros((N + 1, nx))
     X[:, 0:3] = np.outer(1 - s, task.start_pose) + np.outer(s, task.goal_pose)
     for k in range(N + 1):
         X[k, 3:3 + n] = model.rotation_coords(quat.product(quat.exp(s[k] * phi), q0))
-    # the body angular velocity of that constant-rate turn, the same at every node
-    X[:, nx - 3:] = quat.to_dcm(q0).T @ phi / task.horizon
+    rates = task.guess_rates
+    if rates == "auto":
+        rates = "zero" if tr.method == "collocation" else "consistent"
+    if rates == "consistent":  # the body angular velocity of that constant-rate turn
+        X[:, nx - 3:] = quat.to_dcm(q0).T @ phi / task.horizon
     U = np.zeros((N, 2))
     return problem, X, U, model
 

@@ -146,3 +146,22 @@ def test_energy_of_a_state_is_the_trees():
     assert T > 0 and np.isfinite(U)
     assert float(model.energy(model.state((0, 0, 0), [1, 0, 0, 0]))[0]) == 0.0
     assert isinstance(model.ode(ca.SX.sym("x", model.nx), ca.SX.sym("u", 2)), ca.SX)
+
+
+@pytest.mark.parametrize(("sets", "rates"), [
+    ([], "consistent"), (["transcription.method=collocation"], "zero"),
+    (["transcription.method=collocation", "task.guess_rates=consistent"], "consistent"),
+    (["task.guess_rates=zero"], "zero"),
+])
+def test_naive_guess_rates(sets, rates):
+    """Shooting starts from the rates of the guess's constant-rate turn (from zero rates DCM
+    nodes under RK4 or RKMK4 end infeasible), collocation from zero rates (from the consistent
+    ones it hits 1000 iterations)."""
+    config = SYSTEM.load_config("swing_up", sets)
+    X = cp.build_problem(config)[1]
+    w = X[:, -3:]
+    if rates == "zero":
+        assert not w.any()
+    else:
+        # π rad about the lateral axis in 4 s, the same body rate at every node
+        np.testing.assert_allclose(np.linalg.norm(w, axis=1), np.pi / 4.0, rtol=1e-12)
