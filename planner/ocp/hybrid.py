@@ -6,8 +6,9 @@ controls, a duration T_p (a decision variable within bounds), a guard g(x) that 
 its end, and a jump x⁺ = Δ(x⁻) (impact and relabelling) into the next phase. A periodic problem
 closes the cycle: the state after the last jump equals the first state, except for the
 coordinates listed in ``periodic_skip`` (a horizontal translation, say). Transcription is direct
-multiple shooting with any integrator of ``planner.integrators``, per phase; constraint blocks
-are named ``<phase>.dyn_gap[k]``, ``<phase>.guard``, ``<phase>.jump``, ``periodicity``.
+multiple shooting with any integrator of ``planner.integrators``, or direct collocation, per
+phase; constraint blocks are named ``<phase>.dyn_gap[k]`` (or ``<phase>.collocation[k]`` and
+``<phase>.continuity[k]``), ``<phase>.guard``, ``<phase>.jump``, ``periodicity``.
 """
 
 from __future__ import annotations
@@ -65,6 +66,8 @@ class HybridTranscription:
     problem: HybridProblem
     nlp: NLP
     method: str
+    degree: int = 0  # collocation only
+    scheme: str = ""
 
     def unpack(self, w) -> list[dict]:
         """Per phase: node times (from the phase's start), states (N+1 × nx), controls
@@ -81,7 +84,13 @@ class HybridTranscription:
         return out
 
     def set_guess(self, phase: str, X, U=None, T: float | None = None) -> None:
-        self.nlp.set_guess(f"{phase}.x", np.asarray(X, dtype=float).T)
+        X = np.asarray(X, dtype=float)
+        self.nlp.set_guess(f"{phase}.x", X.T)
+        if self.degree:  # collocation states on the straight lines between the nodes
+            tau = np.asarray(ca.collocation_points(self.degree, self.scheme))
+            Xc = np.concatenate([X[k] + np.outer(tau, X[k + 1] - X[k])
+                                 for k in range(len(X) - 1)])
+            self.nlp.set_guess(f"{phase}.xc", Xc.T)
         if U is not None:
             self.nlp.set_guess(f"{phase}.u", np.asarray(U, dtype=float).T)
         if T is not None:
@@ -127,6 +136,60 @@ def multiple_shooting(problem: HybridProblem, method: Method = "rk4", n_sub: int
         keep = [k for k in range(nx) if k not in set(problem.periodic_skip)]
         nlp.constrain("periodicity", ends[-1][1][keep] - first[0][keep])
     return HybridTranscription(problem, nlp, f"multiple_shooting/{method}")
+
+
+def collocation(problem: HybridProblem, degree: int = 3,
+                scheme: str = "legendre") -> HybridTranscription:
+    """Direct collocation of every phase (``degree`` points per interval, Legendre or Radau),
+    joined by guards and jumps as in ``multiple_shooting``."""
+    if scheme not in ("legendre", "radau"):
+        raise ValueError(f"unknown collocation scheme {scheme!r}")
+    nlp = NLP()
+    nx, d = problem.nx, degree
+    tau = ca.collocation_points(d, scheme)
+    C, D, B = (np.asarray(m) for m in ca.collocation_coeff(tau))
+    ends, first = [], None
+    for p in problem.phases:
+        N = p.intervals
+        lb, ub = np.asarray(problem.x_lb)[:, None], np.asarray(problem.x_ub)[:, None]
+        X = nlp.variable(f"{p.name}.x", nx, N + 1, lb, ub)
+        Xc = nlp.variable(f"{p.name}.xc", nx, N * d, lb, ub)
+        U = nlp.variable(f"{p.name}.u", problem.nu, N, np.asarray(p.u_lb)[:, None],
+                         np.asarray(p.u_ub)[:, None])
+        T = nlp.variable(f"{p.name}.T", 1, 1, p.duration_bounds[0], p.duration_bounds[1],
+                         p.duration_guess)
+        if first is None:
+            first = (X[:, 0], T)
+        h = T / N
+        Uc = ca.repmat(U, d, 1).reshape((problem.nu, N * d))
+        F = p.ode.map(N * d)(Xc, Uc)
+        L = p.running_cost.map(N * d)(Xc, Uc)
+        defects, finals = [], []
+        for k in range(N):
+            Z = ca.horzcat(X[:, k], Xc[:, k * d:(k + 1) * d])
+            defects.append(ca.vec(Z @ C - h * F[:, k * d:(k + 1) * d]))
+            finals.append(Z @ D)
+        nlp.constrain(f"{p.name}.collocation", ca.horzcat(*defects))
+        nlp.constrain(f"{p.name}.continuity", ca.horzcat(*finals) - X[:, 1:])
+        nlp.minimize(h * (L @ ca.repmat(ca.DM(B), N, 1)))
+        for c in p.path:
+            nlp.constrain(f"{p.name}.{c.name}", c.fn.map(N)(X[:, :N], U),
+                          np.asarray(c.lb)[:, None], np.asarray(c.ub)[:, None])
+        x_end = X[:, N]
+        if p.guard is not None:
+            nlp.constrain(f"{p.name}.guard", p.guard(x_end))
+        x_next = p.jump(x_end) if p.jump is not None else x_end
+        if ends:
+            nlp.constrain(f"{ends[-1][0]}.jump", ends[-1][1] - X[:, 0])
+        ends.append((p.name, x_next))
+    for c in problem.initial:
+        nlp.constrain(c.name, c.fn(first[0], first[1]), c.lb, c.ub)
+    if problem.periodic:
+        keep = [k for k in range(nx) if k not in set(problem.periodic_skip)]
+        nlp.constrain("periodicity", ends[-1][1][keep] - first[0][keep])
+    tr = HybridTranscription(problem, nlp, f"collocation/{scheme}{d}")
+    tr.degree, tr.scheme = d, scheme
+    return tr
 
 
 def monodromy(tr: HybridTranscription, w, method: Method = "rk4", n_sub: int = 1) -> np.ndarray:

@@ -61,3 +61,27 @@ def test_constraint_blocks_are_named_by_phase(model):
                      0.7)
     names = {b.name for b, *_ in tr.nlp.constraints}
     assert names == {"stance.dyn_gap", "stance.guard", "periodicity"}
+
+
+def test_collocation_finds_the_same_passive_gait(model):
+    from planner.ocp.hybrid import collocation
+
+    x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
+    stance = Phase("stance", model.ode, N, (0.3, 1.2), 0.7,
+                   ca.Function("effort", [x, u], [u[0] ** 2]), np.zeros(1), np.zeros(1),
+                   guard=model.guard, jump=model.impact)
+    problem = HybridProblem("compass_gait/passive", STATE_NAMES, ("hip_torque",), (stance,),
+                            np.full(4, -np.inf), np.full(4, np.inf))
+    tr = collocation(problem, 3, "legendre")
+    s = np.linspace(0.0, 1.0, N + 1)[:, None]
+    x0, xT = np.array([0.2187, -0.3234, -1.0918, -0.3772]), np.array([-0.3234, 0.2187, -1.5,
+                                                                      -1.8])
+    tr.set_guess("stance", (1 - s) * x0 + s * xT, np.zeros((N, 1)), 0.7)
+    r = solve(tr.nlp, SolverOptions())
+    assert r.status.value == "success"
+    seg = tr.unpack(r.x)[0]
+    x_star, T_star = model.passive_gait([*x0, 0.735])
+    np.testing.assert_allclose(seg["states"][0], x_star, atol=1e-6)
+    assert abs(seg["duration"] - T_star) < 1e-6
+    names = {b.name for b, *_ in tr.nlp.constraints}
+    assert names == {"stance.collocation", "stance.continuity", "stance.guard", "periodicity"}
