@@ -239,20 +239,26 @@ class Task:
 
 @dataclass(frozen=True)
 class Transcription:
-    """Multiple shooting of the stance phase: ``intervals`` × ``substeps`` RK4 steps."""
+    """The stance phase by multiple shooting (``intervals`` × ``substeps`` RK4 steps) or by
+    collocation (``degree`` Legendre or Radau points per interval)."""
 
-    method: Literal["multiple_shooting"] = "multiple_shooting"
+    method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
     integrator: Literal["rk4"] = "rk4"
     intervals: int = 40
     substeps: int = 4
+    degree: int = 3
+    scheme: Literal["legendre", "radau"] = "legendre"
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
         require(self.intervals >= 2, f"{w}intervals", f"need at least 2, got {self.intervals}")
         require(self.substeps >= 1, f"{w}substeps", f"need at least 1, got {self.substeps}")
+        require(1 <= self.degree <= 9, f"{w}degree", f"need 1..9, got {self.degree}")
 
     @property
     def label(self) -> str:
+        if self.method == "collocation":
+            return f"hybrid/collocation/{self.scheme}{self.degree}"
         return f"hybrid/multiple_shooting/{self.integrator}x{self.substeps}"
 
 
@@ -294,14 +300,15 @@ def plan(system, config: Config, log_path=None, warm_start=None, progress: bool 
     """Solve the periodic gait; the plan carries its ``periodic`` report (DESIGN.md)."""
     from planner.config import to_dict
     from planner.ocp import solve
-    from planner.ocp.hybrid import monodromy, multiple_shooting
+    from planner.ocp.hybrid import collocation, monodromy, multiple_shooting
     from planner.ocp.plan import Phase as PlanPhase
     from planner.ocp.plan import Plan
     from planner.planning import Outcome, versions
 
     problem, _, (x0, xT, T0) = build_problem(config)
-    tr = multiple_shooting(problem, config.transcription.integrator,
-                           config.transcription.substeps)
+    ts = config.transcription
+    tr = collocation(problem, ts.degree, ts.scheme) if ts.method == "collocation" else \
+        multiple_shooting(problem, ts.integrator, ts.substeps)
     N = config.transcription.intervals
     if warm_start is not None:
         X, U, T0 = warm_start.states, warm_start.controls, warm_start.horizon
@@ -315,8 +322,8 @@ def plan(system, config: Config, log_path=None, warm_start=None, progress: bool 
     seg = tr.unpack(result.x)[0]
     extra = {}
     if result.status.converged:
-        M = monodromy(tr, result.x, config.transcription.integrator,
-                      config.transcription.substeps)
+        # the orbit's multipliers, from RK4 sensitivities at the solution's nodes and controls
+        M = monodromy(tr, result.x, "rk4", ts.substeps)
         multipliers = floquet(M)
         extra["periodic"] = {
             "period_s": seg["duration"], "fixed_point": seg["states"][0].tolist(),

@@ -42,3 +42,15 @@ def test_bad_gait_config_and_unavailable_replay_exit_2(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1
     manifest = tmp_path / "compass_gait"
     assert not manifest.exists() or not list(manifest.rglob("*.json"))
+
+
+def test_passive_plan_by_collocation_agrees_with_shooting(tmp_path):
+    r = twinplan("plan", "compass_gait", "--task", "passive", "--set",
+                 "transcription.method=collocation", "--out", str(tmp_path), "--run-id", "c")
+    assert r.returncode == 0, r.stderr
+    plan = Plan.load(tmp_path / "compass_gait" / "c" / "plan.json")
+    periodic = plan.extra["periodic"]
+    np.testing.assert_allclose(periodic["fixed_point"], [0.21867, -0.32339, -1.09183, -0.37718],
+                               atol=2e-5)
+    assert plan.transcription == "hybrid/collocation/legendre3"
+    assert 0.5 < periodic["spectral_radius"] < 0.7
