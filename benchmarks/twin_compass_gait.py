@@ -53,6 +53,7 @@ def main() -> None:
         "max_heel_strike_rate_error_rad_s": float(errors[:, 2:].max()) if len(drift) else None,
         "planned_pre_impact_state": x_minus.tolist(),
         "last_pre_impact_state": w.pre_impact_states[-1].tolist() if len(drift) else None,
+        "max_stance_foot_slip_m": w.max_slip, "bounces": w.bounces,
         "timestep_s": m.opt.timestep, "mujoco": mujoco.__version__,
     }
     print(json.dumps(out, indent=2))

@@ -43,6 +43,8 @@ class Walk:
     pre_impact_states: np.ndarray  # (steps, 4): θ_st, θ_sw, θ̇_st, θ̇_sw at each heel strike
     footholds: np.ndarray  # m along the slope
     fell_at: float | None
+    max_slip: float = 0.0  # m: largest drift of a foot along the slope while it touches
+    bounces: int = 0  # touch-downs after less than 0.2 s in the air (not heel strikes)
 
 
 def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, steps: int,
@@ -58,6 +60,8 @@ def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, s
     along = np.array([np.cos(slope), -np.sin(slope)])
     normal = np.array([np.sin(slope), np.cos(slope)])
     fell = None
+    anchor = [d.geom_xpos[feet[0]][[0, 2]] @ along, None]  # where each touching foot landed
+    max_slip, bounces = 0.0, 0
     while d.time < max_time and len(times) < steps:
         mujoco.mj_step(m, d)
         touching = [False, False]
@@ -69,14 +73,21 @@ def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, s
             if not touching[i] and airborne_since[i] is None:
                 airborne_since[i] = d.time
             if touching[i]:
+                here = d.geom_xpos[feet[i]][[0, 2]] @ along
                 if airborne_since[i] is not None and d.time - airborne_since[i] > 0.2:
                     stance = 1 - i  # the other leg carried the walker until now
                     th, w = -d.qpos[2:4], -d.qvel[2:4]
                     times.append(d.time)
                     states.append([th[stance], th[i], w[stance], w[i]])
-                    footholds.append(d.geom_xpos[feet[i]][[0, 2]] @ along)
+                    footholds.append(here)
+                    anchor[i] = here
+                elif airborne_since[i] is not None and anchor[i] is not None:
+                    bounces += 1
+                if anchor[i] is not None:
+                    max_slip = max(max_slip, abs(here - anchor[i]))
                 airborne_since[i] = None
         if d.xpos[hip][[0, 2]] @ normal < 0.7 * leg_length:
             fell = float(d.time)
             break
-    return Walk(np.array(times), np.array(states).reshape(-1, 4), np.array(footholds), fell)
+    return Walk(np.array(times), np.array(states).reshape(-1, 4), np.array(footholds), fell,
+                max_slip, bounces)
