@@ -74,7 +74,7 @@ class Trace:
 
 
 @dataclass
-class Twin:
+class CompiledTwin:
     """A compiled twin ready to replay plans of one system."""
 
     m: mujoco.MjModel
@@ -88,7 +88,7 @@ def timestep_for(interval: float, nominal: float) -> tuple[float, int]:
     return interval / n, n
 
 
-def build_twin(system, plan, disturbances: Disturbances) -> Twin:
+def build_twin(system, plan, disturbances: Disturbances) -> CompiledTwin:
     """Compile the system's MJCF with the draw's parameter errors and the plan's timestep."""
     twin = system.twin(_rotation(plan))
     try:
@@ -108,7 +108,7 @@ def build_twin(system, plan, disturbances: Disturbances) -> Twin:
         raise ModelError(f"{system.mjcf}: {' '.join(str(e).split())}") from None
     joints = twin.joints_of_state(plan.states[0])
     actuators = twin.actuators_of_control(plan.controls[0])
-    return Twin(m, TwinMap(m, joints, actuators, twin.bodies), changes)
+    return CompiledTwin(m, TwinMap(m, joints, actuators, twin.bodies), changes)
 
 
 def _rotation(plan) -> str:
@@ -125,7 +125,7 @@ def _control_at(plan, k: int, steps_per_interval: int, plan_steps: int, cycles: 
 
 
 def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
-           cycles: int = 1) -> tuple[Trace, Twin]:
+           cycles: int = 1) -> tuple[Trace, CompiledTwin]:
     """Replay ``plan`` open-loop in the twin under ``disturbances``."""
     tw = build_twin(system, plan, disturbances)
     m, tmap = tw.m, tw.map
