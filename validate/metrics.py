@@ -64,6 +64,8 @@ def compute(plan, trace, X_sim: np.ndarray, twin, m: mujoco.MjModel,
                        if len(trace.contact_counts) else 0.0}
     out["energy"] = _energy(m, trace, plan_qpos, plan_qvel)
     out["plan_invariant_drift"] = plan_invariant_drift(plan)
+    if twin.metrics is not None:
+        out.update(twin.metrics(plan, trace, m))
     if trace.divergence:
         out["divergence"] = trace.divergence
     return out

@@ -88,7 +88,7 @@ def timestep_for(interval: float, nominal: float) -> tuple[float, int]:
     return interval / n, n
 
 
-def build_twin(system, plan, disturbances: Disturbances) -> CompiledTwin:
+def build_twin(system, plan, disturbances: Disturbances, cycles: int = 1) -> CompiledTwin:
     """Compile the system's MJCF with the draw's parameter errors and the plan's timestep."""
     twin = system.twin(_rotation(plan))
     try:
@@ -96,6 +96,8 @@ def build_twin(system, plan, disturbances: Disturbances) -> CompiledTwin:
     except (ValueError, mujoco.FatalError) as e:
         raise ModelError(f"{system.mjcf}: {' '.join(str(e).split())}") from None
     changes = disturbances.edit(spec)
+    if twin.terrain is not None:  # e.g. stepping stones at the plan's footholds
+        changes = changes + twin.terrain(spec, plan, cycles)
     h = float(plan.t[1] - plan.t[0])
     if not np.allclose(np.diff(plan.t), h, rtol=1e-9, atol=1e-12):
         raise ConfigError("the plan's time grid is not uniform; replay needs equal intervals")
@@ -107,7 +109,7 @@ def build_twin(system, plan, disturbances: Disturbances) -> CompiledTwin:
     except (ValueError, mujoco.FatalError) as e:
         raise ModelError(f"{system.mjcf}: {' '.join(str(e).split())}") from None
     joints = twin.joints_of_state(plan.states[0])
-    actuators = twin.actuators_of_control(plan.controls[0])
+    actuators = twin.actuators_of_control(plan.controls[0], 0)
     return CompiledTwin(m, TwinMap(m, joints, actuators, twin.bodies), changes)
 
 
@@ -127,7 +129,7 @@ def _control_at(plan, k: int, steps_per_interval: int, plan_steps: int, cycles: 
 def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
            cycles: int = 1) -> tuple[Trace, CompiledTwin]:
     """Replay ``plan`` open-loop in the twin under ``disturbances``."""
-    tw = build_twin(system, plan, disturbances)
+    tw = build_twin(system, plan, disturbances, cycles)
     m, tmap = tw.m, tw.map
     spec = system.twin(_rotation(plan))
     d = mujoco.MjData(m)
@@ -162,7 +164,8 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
         u = _control_at(plan, k, spi, plan_steps, cycles)
         if u is not None:
             u_plan[k] = u
-            ctrl_cmd[k] = tmap.ctrl(spec.actuators_of_control(u))
+            cycle = k // (spi * len(plan.controls))
+            ctrl_cmd[k] = tmap.ctrl(spec.actuators_of_control(u, cycle))
         ctrl[k] = disturbances.actuate(k, ctrl_cmd[k] if u is not None else zero_ctrl, m)
         d.ctrl[:] = ctrl[k]
         for b in xfrc_bodies:

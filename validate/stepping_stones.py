@@ -1,12 +1,5 @@
-"""Two-lane stepping stones for straight-legged walkers, and an open-loop walk across them.
-
-Straight-legged walkers scuff: in the rigid compass-gait model the swing foot passes up to
-3.5 mm below the slope just before mid-stance. The twin's legs walk in two lanes (y = ±0.1 m);
-each lane is a row of stones with a pit around every foothold of the *other* leg, where this
-leg's foot swings through (the dip spans 0.26 m behind to 0.02 m ahead of the stance foot; the
-pits run from 0.3 m behind to 0.2 m ahead, the margin absorbing the twin's drift). Stance phases
-touch only stones, so the pits change nothing while a foot is down.
-"""
+"""An open-loop passive walk across the compass gait's two-lane stepping stones
+(``planner.systems.compass_gait.stepping_stones``), read step by step from MuJoCo."""
 
 from __future__ import annotations
 
@@ -15,26 +8,7 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
-PIT_BEHIND, PIT_AHEAD = 0.3, 0.2  # m along the slope, around the other leg's footholds
-STONE_DEPTH = 0.1  # m
-LANES = (0.1, -0.1)  # m: leg a, leg b
-
-
-def stepping_stones(spec: mujoco.MjSpec, slope: float, step: float, n: int) -> None:
-    """Stones for footholds k·step (k = −1 … n+1) along a slope descending towards +x: lane
-    +0.1 m for leg a (even k), −0.1 m for leg b (odd k)."""
-    along = np.array([np.cos(slope), 0.0, -np.sin(slope)])
-    normal = np.array([np.sin(slope), 0.0, np.cos(slope)])
-    for k in range(-1, n + 2):
-        lane = LANES[k % 2]
-        start, stop = (k - 1) * step + PIT_AHEAD, (k + 1) * step - PIT_BEHIND
-        centre = (start + stop) / 2 * along + np.array([0.0, lane, 0.0]) \
-            - STONE_DEPTH / 2 * normal
-        g = spec.worldbody.add_geom(name=f"stone_{k + 1}", type=mujoco.mjtGeom.mjGEOM_BOX,
-                                    size=[(stop - start) / 2, 0.05, STONE_DEPTH / 2],
-                                    pos=centre, euler=[0.0, slope, 0.0])
-        g.contype, g.conaffinity = 0, 1
-        g.rgba = [0.55, 0.5, 0.45, 1.0]
+from planner.systems.compass_gait import stepping_stones  # noqa: F401  (re-exported)
 
 
 @dataclass(frozen=True)

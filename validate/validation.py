@@ -48,7 +48,7 @@ def plan_view(system, plan: Plan, tw) -> dict:
         out["qvel"].append(d.qvel.copy())
         out["xpos"].append(d.xpos[bodies].copy())
         out["xquat"].append(d.xquat[bodies].copy())
-    out["ctrl"] = [tmap.ctrl(spec.actuators_of_control(u)) for u in plan.controls]
+    out["ctrl"] = [tmap.ctrl(spec.actuators_of_control(u, 0)) for u in plan.controls]
     return {k: np.array(v) for k, v in out.items()}
 
 

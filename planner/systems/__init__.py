@@ -36,10 +36,12 @@ class Twin:
 
     joints_of_state: Callable  # x (nx,) -> {joint: (qpos values, qvel values)}
     state_of_joints: Callable  # {joint: (qpos values, qvel values)} -> x (nx,)
-    actuators_of_control: Callable  # u (nu,) -> {actuator: ctrl}
+    actuators_of_control: Callable  # (u (nu,), cycle) -> {actuator: ctrl}
     bodies: tuple[str, ...]
     errors: dict  # name -> (fn(X_plan, X_sim) -> (T,), tolerance, unit)
     criteria: tuple[Criterion, ...]
+    terrain: Callable | None = None  # (MjSpec, plan, cycles) -> what was added, for the report
+    metrics: Callable | None = None  # (plan, trace, MjModel) -> more metrics (gaits)
 
 
 @dataclass(frozen=True)

@@ -293,7 +293,7 @@ def twin(rotation: Literal["quat", "dcm"] = "quat") -> Twin:
                                [vx * np.cos(yaw) + vy * np.sin(yaw), j["yaw"][1][0]],
                                j["pivot"][1]])
 
-    def actuators_of_control(u):
+    def actuators_of_control(u, cycle=0):
         left, right = model.wheel_torques(float(u[0]), float(u[1]))
         return {"drive_left": left, "drive_right": right}
 

@@ -36,7 +36,7 @@ from planner.errors import ConfigError
 from planner.multibody import load_mjcf
 from planner.ocp.problem import Constraint
 from planner.ocp.settings import Solver
-from planner.systems import System, register
+from planner.systems import Criterion, System, Twin, register
 
 NAME = "compass_gait"
 MJCF = mjcf.path(NAME)
@@ -341,7 +341,135 @@ def plan(system, config: Config, log_path=None, warm_start=None, progress: bool 
     return Outcome(p, result)
 
 
+# -- the twin ----------------------------------------------------------------------------------
+
+PIT_BEHIND, PIT_AHEAD = 0.3, 0.2  # m along the slope, around the other leg's footholds
+STONE_DEPTH = 0.1  # m
+LANES = (0.1, -0.1)  # m: leg a, leg b
+
+
+def stepping_stones(spec: mujoco.MjSpec, slope: float, step: float, n: int) -> None:
+    """Two-lane stepping stones against scuffing: in the rigid model the straight swing leg's
+    foot passes up to 3.5 mm below the slope between 0.26 m behind and 0.02 m ahead of the
+    stance foot, so each lane (y = ±0.1 m, one per leg) is a row of stones with a pit from
+    0.3 m behind to 0.2 m ahead of every foothold of the *other* leg; stance feet only ever
+    touch stones. Footholds are k·step along the slope (k = −1 … n+1), leg a on even k."""
+    along = np.array([np.cos(slope), 0.0, -np.sin(slope)])
+    normal = np.array([np.sin(slope), 0.0, np.cos(slope)])
+    for k in range(-1, n + 2):
+        lane = LANES[k % 2]
+        start, stop = (k - 1) * step + PIT_AHEAD, (k + 1) * step - PIT_BEHIND
+        centre = (start + stop) / 2 * along + np.array([0.0, lane, 0.0]) \
+            - STONE_DEPTH / 2 * normal
+        g = spec.worldbody.add_geom(name=f"stone_{k + 1}", type=mujoco.mjtGeom.mjGEOM_BOX,
+                                    size=[(stop - start) / 2, 0.05, STONE_DEPTH / 2],
+                                    pos=centre, euler=[0.0, slope, 0.0])
+        g.contype, g.conaffinity = 0, 1
+        g.rgba = [0.55, 0.5, 0.45, 1.0]
+
+
+def step_chord(x_minus, leg_length: float = 1.0) -> float:
+    """Distance between the feet at a heel strike."""
+    return float(2 * leg_length * np.sin((x_minus[1] - x_minus[0]) / 2))
+
+
+def heel_strikes(trace, m: mujoco.MjModel, airborne_s: float = 0.2) -> list[tuple[int, int]]:
+    """(step, foot 0 = leg a / 1 = leg b) of every heel strike in a replay's recorded contacts:
+    a foot touching after more than ``airborne_s`` in the air."""
+    feet = [m.geom("foot_a").id, m.geom("foot_b").id]
+    offsets = np.concatenate([[0], np.cumsum(trace.contact_counts)])
+    since = [None, 0.0]
+    out = []
+    for k in range(len(trace.contact_counts)):
+        g = trace.contact_geoms[offsets[k]:offsets[k + 1]]
+        for i, f in enumerate(feet):
+            touching = bool((g == f).any())
+            if not touching and since[i] is None:
+                since[i] = trace.t[k]
+            if touching:
+                if since[i] is not None and trace.t[k] - since[i] > airborne_s:
+                    out.append((k, i))
+                since[i] = None
+    return out
+
+
+def gait_metrics(plan, trace, m: mujoco.MjModel) -> dict:
+    """Steps walked, fall, per-step heel-strike state error against the plan's pre-impact
+    state, and the step-period error."""
+    cycles = max(round(trace.plan_steps / (trace.steps_per_interval * len(plan.controls))), 1)
+    strikes = heel_strikes(trace, m)
+    a = m.jnt_qposadr[m.joint("leg_a").id], m.jnt_qposadr[m.joint("leg_b").id]
+    va = m.jnt_dofadr[m.joint("leg_a").id], m.jnt_dofadr[m.joint("leg_b").id]
+    x_minus = plan.states[-1]
+    errors, times = [], []
+    for k, foot in strikes:
+        stance = 1 - foot
+        th = -trace.qpos[k, list(a)]
+        w = -trace.qvel[k, list(va)]
+        state = np.array([th[stance], th[foot], w[stance], w[foot]])
+        errors.append(np.abs(state - x_minus))
+        times.append(trace.t[k])
+    slope = np.deg2rad(plan.config["task"]["slope_deg"])
+    hip = trace.xpos[:, 0, :]  # the twin's first drawn body is the hip
+    height = hip[:, 0] * np.sin(slope) + hip[:, 2] * np.cos(slope)
+    fallen = np.flatnonzero(height < 0.7 * 1.0)
+    errors = np.array(errors).reshape(-1, 4)
+    return {
+        "steps_planned": cycles, "steps_walked": len(strikes),
+        "missing_steps": max(cycles - len(strikes), 0),
+        "fell_at_s": float(trace.t[fallen[0]]) if len(fallen) else None,
+        "max_heel_strike_angle_error": float(errors[:, :2].max()) if len(errors) else
+        float("inf"),
+        "max_heel_strike_rate_error": float(errors[:, 2:].max()) if len(errors) else
+        float("inf"),
+        "step_period_error": float(abs(np.mean(np.diff(times)) - plan.horizon))
+        if len(times) > 1 else float("inf"),
+        "heel_strike_times_s": [float(t) for t in times],
+    }
+
+
+def twin(rotation: str = "quat") -> Twin:
+    """How a gait plan drives the twin: leg a is the stance leg of the plan's first step; the
+    hip torque alternates between the hinges as the legs swap."""
+    model = Model()
+
+    def joints_of_state(x):
+        q, v = (np.array(ca.DM(e)).ravel() for e in model.floating(ca.DM(np.asarray(x,
+                                                                                      float))))
+        return {"x": ([q[0]], [v[0]]), "z": ([q[1]], [v[1]]), "leg_a": ([q[2]], [v[2]]),
+                "leg_b": ([q[3]], [v[3]])}
+
+    def state_of_joints(j):
+        return np.array([-j["leg_a"][0][0], -j["leg_b"][0][0], -j["leg_a"][1][0],
+                         -j["leg_b"][1][0]])
+
+    def actuators_of_control(u, cycle=0):
+        tau = float(u[0]) if cycle % 2 == 0 else -float(u[0])
+        return {"hip_a": tau, "hip_b": -tau}
+
+    def terrain(spec, plan, cycles):
+        slope = np.deg2rad(plan.config["task"]["slope_deg"])
+        step = step_chord(plan.states[-1], model.leg_length)
+        stepping_stones(spec, slope, step, cycles + 1)
+        return [{"stepping_stones": cycles + 4, "step_m": step}]
+
+    errors = {
+        # the first step on the plan's grid; later steps are judged at their heel strikes
+        "leg_angles": (lambda Xp, Xs: np.abs(Xs[:, :2] - Xp[:, :2]).max(axis=1), 0.01, "rad"),
+    }
+    # chosen: every planned step walked; heel strikes within 10 mrad and 0.2 rad/s of the plan
+    # (measured on the passive gait: 4.0 mrad, 0.097 rad/s over 60 steps); the period within
+    # 2 ms (measured 0.5 ms)
+    criteria = (Criterion("missing_steps", 0.0, "steps"),
+                Criterion("max_heel_strike_angle_error", 0.01, "rad"),
+                Criterion("max_heel_strike_rate_error", 0.2, "rad/s"),
+                Criterion("step_period_error", 0.002, "s"))
+    return Twin(joints_of_state, state_of_joints, actuators_of_control,
+                bodies=("hip", "leg_a", "leg_b"), errors=errors, criteria=criteria,
+                terrain=terrain, metrics=gait_metrics)
+
+
 SYSTEM = register(System(
     name=NAME, summary="planar compass-gait biped, passive and actuated gaits (thesis ch. 7)",
     config_class=Config, build=lambda config: build_problem(config)[0], mjcf=MJCF,
-    phase_name="stance", contacts=("foot_st",), plan=plan))
+    phase_name="stance", contacts=("foot_st",), plan=plan, twin=twin))

@@ -33,15 +33,29 @@ def test_actuated_plan_walks_at_the_prescribed_speed(tmp_path):
     assert plan.config["task"]["slope_deg"] == 1.5
 
 
-def test_bad_gait_config_and_unavailable_replay_exit_2(tmp_path):
+def test_bad_gait_config_exits_2(tmp_path):
     r = twinplan("plan", "compass_gait", "--task", "passive", "--set", "task.slope_deg=45",
                  "--out", str(tmp_path))
     assert r.returncode == 2 and "slope_deg" in r.stderr
-    r = twinplan("run", "compass_gait", "--task", "passive", "--out", str(tmp_path))
-    assert r.returncode == 2 and "not available yet" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
-    manifest = tmp_path / "compass_gait"
-    assert not manifest.exists() or not list(manifest.rglob("*.json"))
+    assert not (tmp_path / "compass_gait").exists()
+
+
+def test_the_passive_plan_walks_in_the_twin(tmp_path):
+    """twinplan run: the periodic plan repeated open-loop on stepping stones; every step
+    walked, heel strikes within the criteria."""
+    scenario = tmp_path / "short.toml"
+    scenario.write_text("[scenario]\ncycles = 6\n")
+    r = twinplan("run", "compass_gait", "--task", "passive", "--scenario", str(scenario),
+                 "--out", str(tmp_path), "--run-id", "w")
+    assert r.returncode == 0, r.stderr
+    import json
+
+    report = json.loads((tmp_path / "compass_gait" / "w" / "report.json").read_text())
+    m = report["validation"]["metrics"]
+    assert m["steps_planned"] == 6 and m["steps_walked"] == 6 and m["fell_at_s"] is None
+    assert m["max_heel_strike_angle_error"] < 0.01 and m["step_period_error"] < 0.002
+    assert report["validation"]["passed"]
 
 
 def test_passive_plan_by_collocation_agrees_with_shooting(tmp_path):
