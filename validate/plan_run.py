@@ -2,7 +2,8 @@
 
 The run directory receives ``config.toml`` (resolved), ``ipopt.log``, the plan and
 ``manifest.json``. A converged plan is ``plan.json``; a failed solve leaves its last iterate as
-``plan.failed.json`` (for inspection; never replayed by default) and the manifest says why.
+``plan.failed.json`` (for inspection; never replayed by default); ``report.json`` and
+``report.md`` then give IPOPT's status and the worst constraint, and the manifest says why.
 """
 
 from __future__ import annotations
@@ -44,6 +45,13 @@ def run_plan(system, config, out_root: str | Path, run_id: str | None = None,
     name = "plan.json" if code == 0 else "plan.failed.json"
     path = outcome.plan.save(run.file(name))  # written as name.partial, then renamed
     run.record(name)
+    if code:
+        from validate import report
+
+        files = sorted(set(run.manifest["files"]) | {"report.json", "report.md"})
+        rep = report.failed_plan_json(system.name, outcome.plan, code, files)
+        run.write_text("report.json", report.dumps(rep))
+        run.write_text("report.md", report.failed_plan_md(rep))
     run.write_manifest(
         command="plan", task=config.task.kind, plan=name, plan_hash=outcome.plan.hash,
         status=result.status.value, acceptable=result.status is Status.ACCEPTABLE,

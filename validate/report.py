@@ -10,16 +10,34 @@ import numpy as np
 SCHEMA = 1
 
 
+def plan_section(plan) -> dict:
+    """The plan's part of the report: the solver's outcome and the plan's shape."""
+    return {"status": plan.solver.get("status"), "iterations": plan.solver.get("iterations"),
+            "cost": plan.solver.get("cost"), "wall_s": plan.solver.get("wall_s"),
+            "return_status": plan.solver.get("return_status"),
+            "worst_constraint": plan.solver.get("worst_constraint"),
+            "state_names": list(plan.state_names), "control_names": list(plan.control_names),
+            "horizon_s": plan.horizon, "hash": plan.hash}
+
+
+def _head(system: str, plan, exit_code: int) -> dict:
+    head = {"schema": SCHEMA, "system": system, "task": plan.task, "exit_code": exit_code,
+            "plan": plan_section(plan)}
+    if "periodic" in plan.extra:
+        head["periodic"] = plan.extra["periodic"]
+    return head
+
+
+def failed_plan_json(system: str, plan, exit_code: int, files: list) -> dict:
+    """The report of a plan that failed: the solver's status, nothing validated."""
+    return {**_head(system, plan, exit_code), "validation": None, "files": files}
+
+
 def report_json(system: str, plan, exit_code: int, scenario, results, summary: dict,
-                files: dict) -> dict:
+                files: list) -> dict:
     first = results[0]
     return {
-        "schema": SCHEMA, "system": system, "task": plan.task, "exit_code": exit_code,
-        "plan": {"status": plan.solver.get("status"), "iterations": plan.solver.get("iterations"),
-                 "cost": plan.solver.get("cost"), "wall_s": plan.solver.get("wall_s"),
-                 "state_names": list(plan.state_names),
-                 "control_names": list(plan.control_names), "horizon_s": plan.horizon,
-                 "hash": plan.hash},
+        **_head(system, plan, exit_code),
         "validation": {
             "scenario": scenario.name, "draws": len(results),
             "seeds": [r.seed for r in results],
@@ -41,6 +59,17 @@ def _fmt(v) -> str:
     if isinstance(v, float):
         return f"{v:.4g}"
     return str(v)
+
+
+def failed_plan_md(report: dict) -> str:
+    p = report["plan"]
+    return "\n".join([
+        f"# Plan of {report['system']} / {report['task']}: failed", "",
+        f"IPOPT ended with {p['return_status']} ({p['status']}, exit {report['exit_code']}) "
+        f"after {p['iterations']} iterations, cost {_fmt(p['cost'])}; worst constraint "
+        f"{p['worst_constraint'] or '–'}. Nothing was validated; the last iterate is "
+        "`plan.failed.json`.", "",
+        "Files: " + ", ".join(f"`{f}`" for f in report["files"]), ""])
 
 
 def report_md(report: dict, results, summary: dict, figure: str | None) -> str:

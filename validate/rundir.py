@@ -22,9 +22,10 @@ _SAFE = re.compile(r"^[A-Za-z0-9][A-Za-z0-9._-]{0,99}$")
 
 
 def check_name(name: str, what: str) -> str:
-    """A plain file or directory name: letters, digits, '.', '_', '-', not starting with '.'."""
+    """A plain file or directory name: a letter or digit, then letters, digits, '.', '_', '-'."""
     if not _SAFE.match(name) or name in (".", "..") or ".." in name:
-        raise ConfigError(f"{what} {name!r}: use letters, digits, '.', '_' and '-' only")
+        raise ConfigError(f"{what} {name!r}: start with a letter or digit, then use letters, "
+                          f"digits, '.', '_' and '-' only (at most 100)")
     return name
 
 

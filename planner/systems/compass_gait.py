@@ -213,7 +213,10 @@ class Task:
     """``passive``: zero torque on a slope, the periodic OCP finds the limit cycle near the
     guess. ``actuated``: a gait at ``speed`` (m/s along the slope) minimising the integral of
     the hip torque squared, |u| ≤ ``torque_max``. The guess is a post-impact state and step
-    time (the published stable gait by default)."""
+    time (the published stable gait by default). Every gait steps forward by at least
+    ``min_step`` (m, the post-impact distance between the feet): this rules out the degenerate
+    orbit of a walker standing with its legs together, which meets the guard at rest on level
+    ground, and gaits walking backwards up the slope."""
 
     kind: Literal["passive", "actuated"] = "passive"
     slope_deg: float = 3.0
@@ -222,6 +225,7 @@ class Task:
     step_time_bounds: tuple[float, float] = (0.3, 1.5)
     guess: tuple[float, float, float, float] = (0.2187, -0.3234, -1.0918, -0.3772)
     guess_step_time: float = 0.735
+    min_step: float = 0.1  # m, chosen: a fifth of the published gait's 0.535 m
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -232,6 +236,8 @@ class Task:
         require(lo <= self.guess_step_time <= hi, f"{w}guess_step_time",
                 "lies outside step_time_bounds")
         require(self.torque_max > 0, f"{w}torque_max", "must be positive")
+        require(0 < self.min_step < 1, f"{w}min_step", f"need 0 < min_step < 1 m (the leg "
+                f"length), got {self.min_step}")
         if self.kind == "actuated":
             require(self.speed > 0, f"{w}speed", f"an actuated gait needs a speed > 0, got "
                     f"{self.speed}")
@@ -281,13 +287,15 @@ def build_problem(config: Config):
     stance = Phase("stance", model.ode, tr.intervals, task.step_time_bounds,
                    task.guess_step_time, effort, np.full(1, -bound), np.full(1, bound),
                    guard=model.guard, jump=model.impact, contacts=("foot_st",))
-    initial = ()
+    T = ca.SX.sym("T")
+    chord = 2 * model.leg_length * ca.sin((x[0] - x[1]) / 2)  # post-impact feet apart
+    initial = (Constraint("step_length", ca.Function("step", [x, T], [chord], ["x", "T"],
+                                                     ["step"]),
+                          np.full(1, task.min_step), np.full(1, 2 * model.leg_length)),)
     if task.kind == "actuated":
-        T = ca.SX.sym("T")
-        chord = 2 * model.leg_length * ca.sin((x[0] - x[1]) / 2)  # post-impact feet apart
-        initial = (Constraint("speed", ca.Function("speed", [x, T], [chord / T], ["x", "T"],
-                                                   ["speed"]),
-                              np.full(1, task.speed), np.full(1, task.speed)),)
+        initial += (Constraint("speed", ca.Function("speed", [x, T], [chord / T], ["x", "T"],
+                                                    ["speed"]),
+                               np.full(1, task.speed), np.full(1, task.speed)),)
     problem = HybridProblem(f"{NAME}/{task.kind}", STATE_NAMES, ("hip_torque",), (stance,),
                             np.full(4, -np.inf), np.full(4, np.inf), periodic=True,
                             initial=initial)

@@ -56,6 +56,10 @@ def test_the_passive_plan_walks_in_the_twin(tmp_path):
     assert m["steps_planned"] == 6 and m["steps_walked"] == 6 and m["fell_at_s"] is None
     assert m["max_heel_strike_angle_error"] < 0.01 and m["step_period_error"] < 0.002
     assert report["validation"]["passed"]
+    periodic = report["periodic"]  # DESIGN.md: the orbit's report beside the verdict
+    np.testing.assert_allclose(periodic["fixed_point"], [0.2187, -0.3234, -1.0918, -0.3772],
+                               atol=1e-3)
+    assert 0.5 < periodic["spectral_radius"] < 0.7
 
 
 def test_passive_plan_by_collocation_agrees_with_shooting(tmp_path):
@@ -68,3 +72,25 @@ def test_passive_plan_by_collocation_agrees_with_shooting(tmp_path):
                                atol=2e-5)
     assert plan.transcription == "hybrid/collocation/legendre3"
     assert 0.5 < periodic["spectral_radius"] < 0.7
+
+
+def test_no_passive_gait_on_level_ground_exits_4(tmp_path):
+    """Without a slope no energy enters to replace what heel strikes remove: the periodic OCP
+    must end infeasible (exit 4, IPOPT's status named), not settle on the degenerate orbit with
+    the legs together and the guard met at rest, nor on a gait walking backwards."""
+    import json
+
+    for command, slope in (("plan", "0"), ("run", "-2")):
+        r = twinplan(command, "compass_gait", "--task", "passive", "--set",
+                     f"task.slope_deg={slope}", "--out", str(tmp_path), "--run-id", f"s{slope}")
+        assert r.returncode == 4, (slope, r.stdout, r.stderr)
+        assert "IPOPT Infeasible_Problem_Detected" in r.stderr
+        assert len(r.stderr.strip().splitlines()) == 1
+        run = tmp_path / "compass_gait" / f"s{slope}"
+        assert (run / "plan.failed.json").exists() and not (run / "plan.json").exists()
+        report = json.loads((run / "report.json").read_text())
+        assert report["exit_code"] == 4 and report["validation"] is None
+        assert report["plan"]["status"] == "infeasible"
+        assert report["plan"]["return_status"] == "Infeasible_Problem_Detected"
+        assert "periodic" not in report and "infeasible" in (run / "report.md").read_text()
+        assert not list(run.glob("*.partial")) and not list(run.glob("*.mcap"))
