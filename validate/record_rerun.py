@@ -158,13 +158,3 @@ def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,
         rec.flush()
     finally:
         rec.disconnect()
-
-
-def contact_events(trace) -> list:
-    """(t, level, text) whenever the number of active contacts changes."""
-    out = []
-    counts = trace.contact_counts
-    for k in np.flatnonzero(np.diff(counts) != 0) + 1:
-        out.append((float(trace.t[k]), "INFO",
-                    f"contacts {int(counts[k - 1])} → {int(counts[k])}"))
-    return out

@@ -155,7 +155,8 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     counts = np.zeros(K, dtype=np.int64)
     c_pos, c_force, c_geoms = [], [], []
     xfrc_bodies = list(disturbances.xfrc)
-    warnings0 = np.array([w.number for w in d.warning])
+    warnings = d.warning.number  # a live view of MuJoCo's warning counters
+    warnings0 = warnings.copy()
     status, divergence = "completed", None
     zero_ctrl = np.zeros(m.nu)
     k = 0
@@ -183,7 +184,7 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
             c_geoms.append(np.array(c.geom))
             n += 1
         counts[k] = n
-        divergence = _diverged(m, d, warnings0, k)
+        divergence = _diverged(d, warnings, warnings0, k)
         if divergence:
             status = "diverged"
             break
@@ -214,23 +215,25 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     return trace, tw
 
 
-def _diverged(m, d, warnings0, k: int) -> dict | None:
-    for i, w in enumerate(d.warning):
-        if w.number > warnings0[i]:
-            kind = mujoco.mjtWarning(i).name
-            return {"step": k, "time_s": float(d.time), "cause": f"MuJoCo warning {kind}",
-                    "index": int(w.lastinfo)}
+def _diverged(d, warnings, warnings0, k: int) -> dict | None:
+    """The cause, if the step just taken raised a MuJoCo warning or left a non-finite state or a
+    runaway speed (checked every step, so the fast path is a few array reductions)."""
+    if (warnings != warnings0).any():
+        i = int(np.flatnonzero(warnings != warnings0)[0])
+        return {"step": k, "time_s": float(d.time),
+                "cause": f"MuJoCo warning {mujoco.mjtWarning(i).name}",
+                "index": int(d.warning[i].lastinfo)}
+    speed = np.abs(d.qvel).max(initial=0.0)
+    if speed <= RUNAWAY_SPEED and np.isfinite(d.qpos).all() and np.isfinite(d.qacc).all():
+        return None
     for name in ("qpos", "qvel", "qacc"):
         a = getattr(d, name)
         if not np.isfinite(a).all():
             return {"step": k, "time_s": float(d.time), "cause": f"non-finite {name}",
                     "index": int(np.flatnonzero(~np.isfinite(a))[0])}
-    fast = np.abs(d.qvel) > RUNAWAY_SPEED
-    if fast.any():
-        i = int(np.flatnonzero(fast)[0])
-        return {"step": k, "time_s": float(d.time),
-                "cause": f"runaway speed {d.qvel[i]:.3g} at DOF {i}", "index": i}
-    return None
+    i = int(np.argmax(np.abs(d.qvel)))
+    return {"step": k, "time_s": float(d.time),
+            "cause": f"runaway speed {d.qvel[i]:.3g} at DOF {i}", "index": i}
 
 
 def plan_states_of(trace: Trace, system, plan, tmap: TwinMap) -> np.ndarray:

@@ -21,6 +21,7 @@ from planner.ocp.plan import Plan
 from validate import metrics as metrics_mod
 from validate import record_mcap, record_rerun
 from validate import report as report_mod
+from validate.contacts import contact_events
 from validate.disturbances import Disturbances
 from validate.replay import plan_states_of, replay
 
@@ -76,7 +77,7 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
     metrics = metrics_mod.compute(plan, trace, X_sim, twin, tw.m, pv["qpos"], pv["qvel"])
     verdict = metrics_mod.judge(metrics, twin.criteria, scenario.criteria)
     body_names = list(tw.map.bodies)
-    events = sorted(trace.events + record_rerun.contact_events(trace))
+    events = sorted(trace.events + contact_events(trace, tw.m))
     trace.events = events
     meta = dict(metadata)
     meta["draw"] = {"index": index, "seed": seed, "timestep_s": trace.timestep,

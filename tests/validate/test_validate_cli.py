@@ -142,8 +142,13 @@ def test_the_same_seed_gives_bit_identical_sim_state_in_fresh_processes(noisy_ru
 def test_inspect_and_recover_a_truncated_file(noisy_run, tmp_path):
     root, _, _ = noisy_run
     path = root / "cart_pendulum" / "a" / "replay.mcap"
+    from mcap.reader import make_reader
+
+    with path.open("rb") as f:
+        total = sum(1 for _ in make_reader(f).iter_messages())
     r = twinplan("inspect", str(path))
-    assert r.returncode == 0 and "complete, 20157 messages, 0.000 – 4.000 s" in r.stdout
+    assert total > 20000  # 4000 steps of state, control, tf and contacts, and the rest
+    assert r.returncode == 0 and f"complete, {total} messages, 0.000 – 4.000 s" in r.stdout
     assert "/sim/state" in r.stdout
     data = path.read_bytes()
     cut = tmp_path / "cut.mcap"
@@ -154,7 +159,7 @@ def test_inspect_and_recover_a_truncated_file(noisy_run, tmp_path):
     r = twinplan("recover", str(cut), str(out))
     assert r.returncode == 0, r.stderr
     n = int(r.stdout.split(": ")[1].split()[0])
-    assert 1000 < n < 20157  # complete chunks of the first half
+    assert 1000 < n < total  # complete chunks of the first half
     with out.open("rb") as f:
         assert make_reader(f).get_summary().statistics.message_count == n
     # refusing to overwrite, and garbage in: one line, exit 2, nothing written
