@@ -71,6 +71,34 @@ def cmd_validate(args: argparse.Namespace) -> int:
     return code
 
 
+def cmd_recovery(args: argparse.Namespace) -> int:
+    from planner.ocp.plan import Plan
+    from validate import scenario as scenario_mod
+    from validate.rundir import RunDir
+    from validate.validate_run import find_plan, recovery_into
+
+    plan_path = find_plan(args.plan)
+    plan = Plan.load(plan_path)
+    system = systems.get(plan.system)
+    scenario = scenario_mod.load(system, args.scenario or "pushes", args.disturbance,
+                                 args.criterion)
+    impulses = _numbers(args.impulses, "--impulses")
+    run = RunDir(args.out, system.name, args.run_id)
+    data = recovery_into(run, system, plan_path, scenario, impulses, args.seed, args.draws,
+                         args.jobs)
+    rates = ", ".join(f"{r['impulse_Ns']:g} N s: {r['fell']}/{r['draws']}"
+                      for r in data["levels"])
+    print(f"{run.path}: fell {rates}; report {run.path / 'recovery.md'}")
+    return 0
+
+
+def _numbers(text: str, flag: str) -> list[float]:
+    try:
+        return [float(v) for v in text.split(",")]
+    except ValueError:
+        raise ConfigError(f"{flag} {text!r}: expected comma-separated numbers") from None
+
+
 def cmd_run(args: argparse.Namespace) -> int:
     from validate import scenario as scenario_mod
     from validate.plan_run import run_plan
@@ -216,7 +244,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--run-id")
     p.set_defaults(func=cmd_study)
 
-    def validation_options(p):
+    def validation_options(p, spawn: bool = True):
         p.add_argument("--scenario", help="a shipped scenario's name or a scenario file "
                        "(default: nominal)")
         p.add_argument("--disturbance", action="append", default=[], metavar='"kind=K k=v ..."',
@@ -230,12 +258,22 @@ def build_parser() -> argparse.ArgumentParser:
                        help="worker processes for a campaign (default: all cores)")
         p.add_argument("--out", default="logs", help="output root (default: logs)")
         p.add_argument("--run-id", help="name of the run directory (default: time + random)")
-        p.add_argument("--spawn", action="store_true", help="open the Rerun viewer afterwards")
+        if spawn:
+            p.add_argument("--spawn", action="store_true",
+                           help="open the Rerun viewer afterwards")
 
     p = sub.add_parser("validate", help="replay a plan in its MuJoCo twin and judge it")
     p.add_argument("plan", metavar="PLAN_OR_RUN_DIR")
     validation_options(p)
     p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("recovery", help="fall rate against push impulse: a sweep of a "
+                       "scenario's first push (default scenario: pushes)")
+    p.add_argument("plan", metavar="PLAN_OR_RUN_DIR")
+    p.add_argument("--impulses", required=True, metavar="J1,J2,...",
+                   help="push impulses in N s, e.g. 0,0.5,1,2")
+    validation_options(p, spawn=False)
+    p.set_defaults(draws=20, func=cmd_recovery)
 
     p = sub.add_parser("run", help="plan a task, then validate the plan in the twin")
     p.add_argument("system")

@@ -4,7 +4,8 @@ A scenario is a list of ``[[disturbance]]`` tables, each with a ``kind``:
 
 - ``push``: a world-frame wrench on a named body for ``duration`` s from ``start`` s, given as
   ``force`` (N) or as ``magnitude`` (N) and ``direction`` (a vector, ``"horizontal"`` for a
-  uniformly random horizontal direction, or ``"random"`` for uniform on the sphere); ``torque``
+  uniformly random horizontal direction, ``"sagittal"`` for uniform in the x–z plane, the plane
+  of a planar walker, or ``"random"`` for uniform on the sphere); ``torque``
   (N m) optional.
 - ``initial_error``: Gaussian errors of the named joints' positions and velocities (standard
   deviations ``qpos_std``, ``qvel_std``, one per joint DOF group); ball and free joints get a
@@ -57,7 +58,8 @@ class Push:
     duration: float = 0.1
     force: tuple[float, float, float] | None = None
     magnitude: Value = 0.0
-    direction: tuple[float, float, float] | Literal["horizontal", "random"] = "horizontal"
+    direction: tuple[float, float, float] | Literal["horizontal", "sagittal", "random"] = \
+        "horizontal"
     torque: tuple[float, float, float] = (0.0, 0.0, 0.0)
 
     def check(self, where: str) -> None:
@@ -261,6 +263,9 @@ class Disturbances:
                 if p.direction == "horizontal":
                     phi = a.rng.uniform(0.0, 2 * np.pi)
                     u = np.array([np.cos(phi), np.sin(phi), 0.0])
+                elif p.direction == "sagittal":
+                    phi = a.rng.uniform(0.0, 2 * np.pi)
+                    u = np.array([np.cos(phi), 0.0, np.sin(phi)])
                 elif p.direction == "random":
                     u = a.rng.normal(size=3)
                     u /= np.linalg.norm(u)

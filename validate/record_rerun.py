@@ -31,6 +31,8 @@ from validate.conventions import xyzw
 PLAN_COLOR = [80, 160, 255, 90]
 SIM_COLOR = [230, 120, 40, 255]
 FORCE_SCALE = 0.01  # m per N, as in the MCAP arrows
+VIEW_PERIOD = 0.001  # s, chosen: the twin's motion is drawn at ≤ 1 kHz, finer than any frame
+# rate and any feature of the plots (the MCAP keeps every step)
 
 
 def _geometry(rec, m: mujoco.MjModel, body: int, path: str, color) -> None:
@@ -52,6 +54,10 @@ def _geometry(rec, m: mujoco.MjModel, body: int, path: str, color) -> None:
         elif kind == mujoco.mjtGeom.mjGEOM_BOX:
             arch = rr.Boxes3D(half_sizes=[size], centers=[pos], quaternions=[xyzw(q)],
                               colors=[color], fill_mode="solid")
+        elif kind == mujoco.mjtGeom.mjGEOM_PLANE:  # a thin slab, at most 3 m each way
+            half = [min(size[0] or 3.0, 3.0), min(size[1] or 3.0, 3.0), 0.001]
+            arch = rr.Boxes3D(half_sizes=[half], centers=[pos - R[:, 2] * 0.001],
+                              quaternions=[xyzw(q)], colors=[color], fill_mode="solid")
         elif kind == mujoco.mjtGeom.mjGEOM_CYLINDER:
             arch = rr.Cylinders3D(lengths=[2 * size[1]], radii=[size[0]], centers=[pos],
                                   quaternions=[xyzw(q)], colors=[color])
@@ -115,42 +121,44 @@ def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,
     try:
         rec.save(str(partial), default_blueprint=bp)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
-        rec.log("world/ground", rr.Boxes3D(half_sizes=[[3.0, 3.0, 0.001]],
-                                           centers=[[0.0, 0.0, -0.001]],
-                                           colors=[[200, 200, 190, 255]], fill_mode="solid"),
-                static=True)
+        _geometry(rec, m, 0, "world/terrain", [200, 200, 190, 255])
         for who, color in (("plan", PLAN_COLOR), ("sim", SIM_COLOR)):
             for name, b in body_ids.items():
                 _geometry(rec, m, b, f"world/{who}/{name}", color)
+        K = len(trace.contact_counts)
+        stride = max(round(VIEW_PERIOD / trace.timestep), 1) if trace.timestep else 1
+        every = np.arange(0, len(trace.t), stride)
         for i, name in enumerate(body_ids):
             for who, t, xpos, xquat in (("plan", plan.t, plan_view["xpos"], plan_view["xquat"]),
-                                        ("sim", trace.t, trace.xpos, trace.xquat)):
+                                        ("sim", trace.t[every], trace.xpos[every],
+                                         trace.xquat[every])):
                 rec.send_columns(
                     f"world/{who}/{name}",
                     indexes=[rr.TimeColumn("sim_time", duration=np.asarray(t))],
                     columns=rr.Transform3D.columns(translation=xpos[:, i],
                                                    quaternion=xyzw(xquat[:, i])))
-        steps_t = trace.t[:len(trace.contact_counts)]
-        if len(trace.contact_pos):
+        steps = every[every < K]
+        steps_t = trace.t[steps]
+        step_of = np.repeat(np.arange(K), trace.contact_counts)
+        shown = step_of % stride == 0
+        if shown.any():
             rec.send_columns(
                 "world/sim/contacts", indexes=[rr.TimeColumn("sim_time", duration=steps_t)],
-                columns=rr.Arrows3D.columns(origins=trace.contact_pos,
-                                            vectors=trace.contact_force * FORCE_SCALE)
-                .partition(trace.contact_counts))
+                columns=rr.Arrows3D.columns(origins=trace.contact_pos[shown],
+                                            vectors=trace.contact_force[shown] * FORCE_SCALE)
+                .partition(trace.contact_counts[steps]))
         for who, color in (("plan", PLAN_COLOR[:3]), ("sim", SIM_COLOR[:3])):
             for name in (*plan.state_names, *plan.control_names, "contact_normal_force"):
                 rec.log(f"plots/{name}/{who}", rr.SeriesLines(colors=[color], names=[who]),
                         static=True)
         for i, name in enumerate(plan.state_names):
             _scalars(rec, f"plots/{name}/plan", plan.t, plan.states[:, i])
-            _scalars(rec, f"plots/{name}/sim", trace.t, X_sim[:, i])
+            _scalars(rec, f"plots/{name}/sim", trace.t[every], X_sim[every, i])
         for i, name in enumerate(plan.control_names):
             _scalars(rec, f"plots/{name}/plan", plan.t[:-1], plan.controls[:, i])
-            _scalars(rec, f"plots/{name}/sim", steps_t, trace.u_plan[:, i])
-        offsets = np.concatenate([[0], np.cumsum(trace.contact_counts)])
-        normal = np.array([trace.contact_force[offsets[k]:offsets[k + 1], 2].sum()
-                           for k in range(len(trace.contact_counts))])
-        _scalars(rec, "plots/contact_normal_force/sim", steps_t, normal)
+            _scalars(rec, f"plots/{name}/sim", steps_t, trace.u_plan[steps, i])
+        normal = np.bincount(step_of, weights=trace.contact_force[:, 2], minlength=K)
+        _scalars(rec, "plots/contact_normal_force/sim", steps_t, normal[steps])
         if events:
             times, levels, texts = zip(*events, strict=True)
             rec.send_columns("events", indexes=[rr.TimeColumn("sim_time", duration=times)],

@@ -55,11 +55,7 @@ def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | No
         raise ConfigError(f"{plan_path}: a plan of {plan.system!r}, not {system.name!r}")
     if draws < 1:
         raise ConfigError(f"--draws: need at least 1, got {draws}")
-    if plan_path.parent != run.path:
-        shutil.copyfile(plan_path, run.partial("plan.json"))
-        run.publish("plan.json")
-        plan_path = run.file("plan.json")
-    run.write_text("scenario.toml", tomli_w.dumps(scenario.to_dict()))
+    plan_path = _adopt(run, plan_path, scenario)
     seed = scenario.settings.seed if seed is None else seed
     seeds = draw_seeds(seed, draws)
     meta = {"run": {"system": system.name, "task": plan.task, "plan_hash": plan.hash,
@@ -91,6 +87,56 @@ def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | No
                for r in results],
         versions=versions(plan.versions.get("ipopt", "")))
     return code
+
+
+def _adopt(run: RunDir, plan_path: Path, scenario) -> Path:
+    """Copy the plan into the run (so the run stands alone) and write the resolved scenario."""
+    if plan_path.parent != run.path:
+        shutil.copyfile(plan_path, run.partial("plan.json"))
+        run.publish("plan.json")
+        plan_path = run.file("plan.json")
+    run.write_text("scenario.toml", tomli_w.dumps(scenario.to_dict()))
+    return plan_path
+
+
+def recovery_into(run: RunDir, system, plan_path: Path, scenario, impulses: list[float],
+                  seed: int | None, draws: int, jobs: int = 0,
+                  progress: bool | None = None) -> dict:
+    """The push-recovery sweep of the plan at ``plan_path`` into ``run``: ``recovery.json``,
+    ``recovery.md``, ``recovery.png`` and the manifest. Returns the sweep's data."""
+    from validate import recovery
+    from validate.validation import sweep
+
+    plan = Plan.load(plan_path)
+    require_twin(system)
+    if plan.system != system.name:
+        raise ConfigError(f"{plan_path}: a plan of {plan.system!r}, not {system.name!r}")
+    if draws < 1:
+        raise ConfigError(f"--draws: need at least 1, got {draws}")
+    scenarios = recovery.swept(scenario, impulses)
+    plan_path = _adopt(run, plan_path, scenario)
+    seed = scenario.settings.seed if seed is None else seed
+    seeds = draw_seeds(seed, draws)
+    progress = sys.stderr.isatty() if progress is None else progress
+    results = sweep(system, plan_path, scenarios, seeds, jobs or os.cpu_count() or 1, progress)
+    push = scenarios[0].disturbances[[k for k, _ in scenario.disturbances].index("push")][1]
+    data = {"schema": report_mod.SCHEMA, "system": system.name, "task": plan.task,
+            "plan_hash": plan.hash, "scenario": scenario.name, "root_seed": seed,
+            "seeds": seeds, "body": push.body, "duration_s": push.duration,
+            "direction": push.direction if isinstance(push.direction, str) else
+            list(push.direction), "start": push.start if isinstance(push.start, float) else
+            list(push.start),
+            "levels": [recovery.level(float(J), rs) for J, rs in zip(impulses, results,
+                                                                      strict=True)]}
+    png = run.partial("recovery.png")
+    recovery.figure(png, data)
+    run.publish("recovery.png")
+    run.write_text("recovery.json", report_mod.dumps(data))
+    run.write_text("recovery.md", recovery.markdown(data))
+    run.write_manifest(command="recovery", plan=plan_path.name, plan_hash=plan.hash,
+                       scenario=scenario.name, root_seed=seed, seeds=seeds, exit_code=0,
+                       versions=versions(plan.versions.get("ipopt", "")))
+    return data
 
 
 def _entry(path: Path) -> dict:

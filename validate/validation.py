@@ -62,13 +62,14 @@ class DrawResult:
     criteria: dict
     metrics: dict
     files: dict  # name -> path
-    sim_state_sha256: str
+    sim_state_sha256: str | None  # of the recorded /sim/state stream; None when not recorded
     disturbances: dict
 
 
 def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
-             mcap_name: str, rrd_name: str | None, metadata: dict) -> DrawResult:
-    """Replay, measure, judge and record one draw into ``out_dir``."""
+             mcap_name: str | None, rrd_name: str | None, metadata: dict) -> DrawResult:
+    """Replay, measure, judge and record one draw into ``out_dir`` (without ``mcap_name``:
+    measure and judge only, as a sweep of many draws does)."""
     dist = Disturbances(scenario.disturbances, seed)
     trace, tw = replay(system, plan, dist, scenario.settings.run_on, scenario.settings.cycles)
     twin = system.twin(plan.config.get("transcription", {}).get("rotation", "quat"))
@@ -76,6 +77,9 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
     pv = plan_view(system, plan, tw)
     metrics = metrics_mod.compute(plan, trace, X_sim, twin, tw.m, pv["qpos"], pv["qvel"])
     verdict = metrics_mod.judge(metrics, twin.criteria, scenario.criteria)
+    if mcap_name is None:
+        return DrawResult(index, seed, trace.status, verdict.passed, verdict.criteria, metrics,
+                          {}, None, trace.disturbance_report)
     body_names = list(tw.map.bodies)
     events = sorted(trace.events + contact_events(trace, tw.m))
     trace.events = events
@@ -116,13 +120,26 @@ def campaign(system, plan_path: Path, scenario, seeds: list[int], out_dir: Path,
     work = [(system.name, str(plan_path), scenario, s, i, str(out_dir),
              "replay.mcap" if len(seeds) == 1 else f"draw-{i:0{width}d}.mcap",
              "view.rrd" if i == 0 else None, metadata) for i, s in enumerate(seeds)]
+    return _run(work, jobs, progress)
+
+
+def sweep(system, plan_path: Path, scenarios: list, seeds: list[int], jobs: int,
+          progress: bool) -> list[list[DrawResult]]:
+    """Every scenario on the same seeds, measured and judged without recording, on one pool."""
+    work = [(system.name, str(plan_path), sc, s, i, "", None, None, {})
+            for sc in scenarios for i, s in enumerate(seeds)]
+    results = _run(work, jobs, progress)
+    n = len(seeds)
+    return [results[j * n:(j + 1) * n] for j in range(len(scenarios))]
+
+
+def _run(work: list, jobs: int, progress: bool) -> list[DrawResult]:
+    results = []
     if len(work) == 1 or jobs <= 1:
-        results = []
         for i, w in enumerate(work, 1):
             results.append(_draw_job(w))
             _progress(progress, i, len(work), results)
         return results
-    results = []
     with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
         for i, r in enumerate(pool.map(_draw_job, work), 1):
             results.append(r)

@@ -63,6 +63,16 @@ def test_random_push_direction_and_time_replay_bit_for_bit(swing_up_plan):
     assert 1.0 <= np.linalg.norm(push["force_N"]) <= 3.0
 
 
+def test_sagittal_pushes_lie_in_the_xz_plane_with_the_full_magnitude(swing_up_plan):
+    table = [{"kind": "push", "body": "chassis", "start": 1.0, "duration": 0.1,
+              "magnitude": 2.0, "direction": "sagittal"}]
+    forces = [np.array(_replay(swing_up_plan, table, seed=s)[1].disturbance_report["pushes"][0][
+        "force_N"]) for s in range(6)]
+    for f in forces:
+        assert f[1] == 0.0 and np.linalg.norm(f) == pytest.approx(2.0)
+    assert len({np.sign(f[0]) for f in forces} | {np.sign(f[2]) for f in forces}) == 2
+
+
 def test_force_noise_has_the_configured_covariance(swing_up_plan, tmp_path):
     """Per step qfrc ~ N(0, W/Δt); the recorded samples' variance matches within 4 standard
     errors (4 √(2/n) relative) and the DOFs are uncorrelated."""
