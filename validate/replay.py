@@ -237,7 +237,12 @@ def _diverged(d, warnings, warnings0, k: int) -> dict | None:
 
 
 def plan_states_of(trace: Trace, system, plan, tmap: TwinMap) -> np.ndarray:
-    """The simulated states in the plan's coordinates (K+1 × nx)."""
+    """The simulated states in the plan's coordinates (K+1 × nx), relabelled per cycle of a
+    repeated plan at the plan's period, the state at a boundary belonging to the cycle it ends
+    (the twin's own steps drift from the plan's period by the period error, so for that long
+    around each boundary the relabelled state is the other leg's)."""
     spec = system.twin(_rotation(plan))
-    return np.array([spec.state_of_joints(tmap.state_values(trace.qpos[k], trace.qvel[k]))
+    period = trace.steps_per_interval * len(plan.controls)
+    return np.array([spec.state_of_joints(tmap.state_values(trace.qpos[k], trace.qvel[k]),
+                                          max(k - 1, 0) // period)
                      for k in range(len(trace.t))])

@@ -81,6 +81,21 @@ def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
     p = report["plan"]
     lines += [f"Plan: {p['status']} after {p['iterations']} iterations, cost {_fmt(p['cost'])}, "
               f"horizon {p['horizon_s']} s, hash `{p['hash'][:12]}`.", ""]
+    if "periodic" in report:
+        o = report["periodic"]
+        mults = ", ".join(f"{complex(*f['value']):.4g}" + (" (trivial)" if f["trivial"] else "")
+                          for f in o["floquet_multipliers"])
+        lines += [f"Periodic orbit: period {o['period_s']:.6g} s, fixed point "
+                  f"{[round(x, 5) for x in o['fixed_point']]} ({o['convention']}); Floquet "
+                  f"multipliers {mults}; spectral radius {o['spectral_radius']:.4g} "
+                  f"({'stable' if o['spectral_radius'] < 1 else 'unstable'} open loop).", ""]
+    if len(results) == 1 and "steps_walked" in results[0].metrics:
+        g = results[0].metrics
+        fell = "did not fall" if g["fell_at_s"] is None else f"fell at {g['fell_at_s']:.3f} s"
+        lines += [f"Gait: {g['steps_walked']} heel strikes for {g['steps_planned']} planned "
+                  f"steps, {fell}; heel strikes within {_fmt(g['max_heel_strike_angle_error'])} "
+                  f"rad and {_fmt(g['max_heel_strike_rate_error'])} rad/s of the plan's "
+                  f"pre-impact state; step period {_fmt(g['step_period_error'])} s off.", ""]
     if len(results) == 1:
         r = results[0]
         lines += ["| criterion | value | limit | passed |", "|---|---|---|---|"]
@@ -122,21 +137,33 @@ def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
     return "\n".join(lines)
 
 
-def figure(path, plan, trace_t, X_sim, twin, max_panels: int = 6) -> None:
-    """The plan's states (dots at the nodes) against the twin's (lines), and the error signals."""
+def figure(path, plan, trace_t, X_sim, twin, metrics: dict | None = None, cycles: int = 1,
+           max_panels: int = 6, cycles_shown: int = 3) -> None:
+    """The plan's states (dots at the nodes) against the twin's (lines), and the error signals.
+    A repeated (periodic) plan is drawn over its first ``cycles_shown`` cycles, and a gait's
+    heel-strike errors step by step over the whole replay."""
     import matplotlib
 
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
 
     names = list(plan.state_names)
+    period = plan.horizon
+    shown_cycles = min(cycles, cycles_shown)
+    t_plan = np.concatenate([plan.t + c * period for c in range(shown_cycles)])
+    X_plan = np.tile(plan.states, (shown_cycles, 1))
+    in_view = trace_t <= shown_cycles * period + 1e-9
+    strikes = np.asarray((metrics or {}).get("heel_strike_errors", []), dtype=float)
     shown = [i for i in range(len(names)) if np.ptp(plan.states[:, i]) > 1e-6][:max_panels]
-    fig, axes = plt.subplots(2, (len(shown) + 2) // 2 + 1, figsize=(14, 5.5), squeeze=False)
+    n_extra = 2 if len(strikes) else 1
+    fig, axes = plt.subplots(2, (len(shown) + n_extra + 1) // 2, figsize=(14, 5.5),
+                             squeeze=False)
     flat = axes.ravel()
     for ax, i in zip(flat, shown, strict=False):
-        ax.plot(trace_t, X_sim[:, i], color="#e07828", lw=1.2, label="twin")
-        ax.plot(plan.t, plan.states[:, i], "o", ms=2.5, color="#3c78d8", label="plan")
-        ax.set_title(names[i], fontsize=9)
+        ax.plot(trace_t[in_view], X_sim[in_view, i], color="#e07828", lw=1.2, label="twin")
+        ax.plot(t_plan, X_plan[:, i], "o", ms=2.5, color="#3c78d8", label="plan")
+        ax.set_title(names[i] + (f" (first {shown_cycles} of {cycles} cycles)"
+                                 if cycles > 1 else ""), fontsize=9)
         ax.tick_params(labelsize=7)
     ax = flat[len(shown)]
     idx = np.arange(len(plan.t)) * round((plan.t[1] - plan.t[0]) / (trace_t[1] - trace_t[0]))
@@ -144,10 +171,19 @@ def figure(path, plan, trace_t, X_sim, twin, max_panels: int = 6) -> None:
     for name, (fn, _, unit) in twin.errors.items():
         ax.semilogy(plan.t[:len(idx)], np.maximum(fn(plan.states[:len(idx)], X_sim[idx]), 1e-9),
                     label=f"{name} [{unit}]")
-    ax.set_title("error signals", fontsize=9)
+    ax.set_title("error signals" + (", first cycle" if cycles > 1 else ""), fontsize=9)
     ax.legend(fontsize=7)
     ax.tick_params(labelsize=7)
-    for extra in flat[len(shown) + 1:]:
+    if len(strikes):
+        ax = flat[len(shown) + 1]
+        for j, name in enumerate(names):
+            ax.semilogy(np.arange(1, len(strikes) + 1), np.maximum(strikes[:, j], 1e-9), ".-",
+                        ms=3, lw=0.8, label=name)
+        ax.set_title("heel-strike error per step (|twin − plan|)", fontsize=9)
+        ax.set_xlabel("step", fontsize=8)
+        ax.legend(fontsize=7)
+        ax.tick_params(labelsize=7)
+    for extra in flat[len(shown) + n_extra:]:
         extra.axis("off")
     flat[0].legend(fontsize=7)
     fig.tight_layout()

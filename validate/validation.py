@@ -98,7 +98,8 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
         files[rrd_name] = record_rerun.write(out_dir / rrd_name, tw.m, tw.map.bodies, plan, pv,
                                              trace, X_sim, events, f"{mcap_name}")
         png = out_dir / "report.png"
-        report_mod.figure(png.with_name("report.png.partial"), plan, trace.t, X_sim, twin)
+        report_mod.figure(png.with_name("report.png.partial"), plan, trace.t, X_sim, twin,
+                          metrics, scenario.settings.cycles)
         files["report.png"] = png.with_name("report.png.partial").replace(png)
     return DrawResult(index, seed, trace.status, verdict.passed, verdict.criteria, metrics,
                       {k: str(v) for k, v in files.items()},

@@ -35,7 +35,9 @@ class Twin:
     unit)); and the default criteria."""
 
     joints_of_state: Callable  # x (nx,) -> {joint: (qpos values, qvel values)}
-    state_of_joints: Callable  # {joint: (qpos values, qvel values)} -> x (nx,)
+    # ({joint: (qpos values, qvel values)}, cycle) -> x (nx,); the cycle of a periodic plan
+    # relabels (a walker's legs swap roles every step)
+    state_of_joints: Callable
     actuators_of_control: Callable  # (u (nu,), cycle) -> {actuator: ctrl}
     bodies: tuple[str, ...]
     errors: dict  # name -> (fn(X_plan, X_sim) -> (T,), tolerance, unit)

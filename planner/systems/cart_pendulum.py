@@ -284,7 +284,7 @@ def twin(rotation: Literal["quat", "dcm"] = "quat") -> Twin:
             "pivot": (np.asarray(q, dtype=float), x[5 + n:8 + n]),
         }
 
-    def state_of_joints(j):
+    def state_of_joints(j, cycle=0):
         yaw = float(j["yaw"][0][0])
         vx, vy = float(j["x"][1][0]), float(j["y"][1][0])
         q = np.asarray(j["pivot"][0], dtype=float)

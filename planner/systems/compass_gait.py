@@ -433,6 +433,8 @@ def gait_metrics(plan, trace, m: mujoco.MjModel) -> dict:
         "step_period_error": float(abs(np.mean(np.diff(times)) - plan.horizon))
         if len(times) > 1 else float("inf"),
         "heel_strike_times_s": [float(t) for t in times],
+        # per strike |state − planned pre-impact state|, in the plan's state order
+        "heel_strike_errors": errors.tolist(),
     }
 
 
@@ -447,9 +449,9 @@ def twin(rotation: str = "quat") -> Twin:
         return {"x": ([q[0]], [v[0]]), "z": ([q[1]], [v[1]]), "leg_a": ([q[2]], [v[2]]),
                 "leg_b": ([q[3]], [v[3]])}
 
-    def state_of_joints(j):
-        return np.array([-j["leg_a"][0][0], -j["leg_b"][0][0], -j["leg_a"][1][0],
-                         -j["leg_b"][1][0]])
+    def state_of_joints(j, cycle=0):
+        st, sw = ("leg_a", "leg_b") if cycle % 2 == 0 else ("leg_b", "leg_a")
+        return np.array([-j[st][0][0], -j[sw][0][0], -j[st][1][0], -j[sw][1][0]])
 
     def actuators_of_control(u, cycle=0):
         tau = float(u[0]) if cycle % 2 == 0 else -float(u[0])

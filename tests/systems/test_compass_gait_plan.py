@@ -56,6 +56,11 @@ def test_the_passive_plan_walks_in_the_twin(tmp_path):
     assert m["steps_planned"] == 6 and m["steps_walked"] == 6 and m["fell_at_s"] is None
     assert m["max_heel_strike_angle_error"] < 0.01 and m["step_period_error"] < 0.002
     assert report["validation"]["passed"]
+    assert len(m["heel_strike_errors"]) == 6 and max(map(max, m["heel_strike_errors"])) < 0.2
+    # the twin's states in the plan's labels: leg b is the stance leg of odd steps
+    assert m["errors"]["leg_angles"]["final"] < 0.01
+    assert "Gait: 6 heel strikes for 6 planned steps, did not fall" in (
+        tmp_path / "compass_gait" / "w" / "report.md").read_text()
     periodic = report["periodic"]  # DESIGN.md: the orbit's report beside the verdict
     np.testing.assert_allclose(periodic["fixed_point"], [0.2187, -0.3234, -1.0918, -0.3772],
                                atol=1e-3)
