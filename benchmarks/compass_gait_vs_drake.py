@@ -7,10 +7,12 @@ Same problem on both sides: Goswami's compass gait (on Drake's side its textbook
 zero torque, free step time in [0.3, 1.2] s, heel strike θ_st + θ_sw + 2γ = 0 at the end, and
 periodicity through the impact map (Goswami's closed form on Drake's side, the multibody impulse
 balance on twinplan's), IPOPT with tol 1e-8 from the same straight-line guess. Drake's
-collocation is Hermite–Simpson (cubic states, first-order-hold inputs); twinplan's is degree-3
-Legendre, with interpreted and with compiled NLP functions (built once into a fresh cache,
-the build reported apart). Each solve is repeated ``--repeats`` times; medians; the goal
-compares twinplan's faster configuration with Drake. Needs the ``bench`` extra
+collocation is Hermite–Simpson (cubic states, first-order-hold inputs, fourth order);
+twinplan's is Gauss–Legendre of degree 2 (also fourth order: the same resolution) and of
+degree 3 (sixth order), with interpreted and with compiled NLP functions (built once into a
+fresh cache, the build reported apart). Each solve is repeated ``--repeats`` times; medians;
+the goal compares twinplan's degree-2 compiled configuration, the one of Drake's order, with
+Drake. Needs the ``bench`` extra
 (``pip install '.[bench]'``).
 
     python benchmarks/compass_gait_vs_drake.py [--repeats 5]
@@ -21,6 +23,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import sys
 import tempfile
 import time
@@ -123,10 +126,18 @@ def drake(slope: float, repeats: int) -> dict:
         t0 = time.perf_counter()
         result = IpoptSolver().Solve(prog, None, opts)
         walls.append(time.perf_counter() - t0)
+    # Drake's result does not carry IPOPT's iteration count: one more, untimed solve writes
+    # IPOPT's log, which does
+    with tempfile.TemporaryDirectory() as tmp:
+        log = Path(tmp) / "ipopt.log"
+        opts.SetOption(IpoptSolver().solver_id(), "output_file", str(log))
+        opts.SetOption(IpoptSolver().solver_id(), "file_print_level", 3)
+        IpoptSolver().Solve(prog, None, opts)
+        iterations = int(re.search(r"Number of Iterations\.*:\s*(\d+)", log.read_text())[1])
     xs = result.GetSolution(x0)
     T = float(result.GetSolution(dc.time_step(0))[0] * N)
     return {"success": bool(result.is_success()),
-            "status": str(result.get_solution_result()),
+            "status": str(result.get_solution_result()), "iterations": iterations,
             "median_solve_s": float(np.median(walls)), "fixed_point": xs.tolist(), "step_s": T}
 
 
@@ -142,7 +153,7 @@ def _piecewise_linear(t, X):
     return PiecewisePolynomial.FirstOrderHold(t, X.T)
 
 
-def twinplan(slope: float, repeats: int, compiled: bool) -> dict:
+def twinplan(slope: float, repeats: int, compiled: bool, degree: int) -> dict:
     model = Model(slope)
     x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
     stance = Phase("stance", model.ode, N, (0.3, 1.2), T0,
@@ -150,7 +161,7 @@ def twinplan(slope: float, repeats: int, compiled: bool) -> dict:
                    guard=model.guard, jump=model.impact)
     problem = HybridProblem("compass_gait/passive", STATE_NAMES, ("hip_torque",), (stance,),
                             np.full(4, -np.inf), np.full(4, np.inf))
-    tr = collocation(problem, 3, "legendre")
+    tr = collocation(problem, degree, "legendre")
     s = np.linspace(0.0, 1.0, N + 1)[:, None]
     tr.set_guess("stance", (1 - s) * X0 + s * XT, np.zeros((N, 1)), T0)
     options = SolverOptions(tol=TOL, compiled=compiled)
@@ -176,16 +187,19 @@ def main() -> None:
     d = drake(slope, args.repeats)
     with tempfile.TemporaryDirectory() as cache:
         os.environ["TWINPLAN_CACHE"] = cache  # a cold cache: the build is measured
-        t = {"interpreted": twinplan(slope, args.repeats, False),
-             "compiled": twinplan(slope, args.repeats, True)}
-    best = min(t.values(), key=lambda r: r["median_solve_s"])
+        t = {f"legendre{k}_{how}": twinplan(slope, args.repeats, how == "compiled", k)
+             for k in (2, 3) for how in ("interpreted", "compiled")}
+    ours = t["legendre2_compiled"]
     out = {"benchmark": "compass_gait_vs_drake", "intervals": N, "tol": TOL,
            "drake": d, "twinplan": t,
-           "time_ratio_twinplan_to_drake": best["median_solve_s"] / d["median_solve_s"],
-           "goal_ratio_le_0.5": best["median_solve_s"] <= 0.5 * d["median_solve_s"],
+           "time_ratio_twinplan_to_drake": ours["median_solve_s"] / d["median_solve_s"],
+           "goal_ratio_le_0.5": ours["median_solve_s"] <= 0.5 * d["median_solve_s"],
            "fixed_point_difference": float(np.max(np.abs(np.subtract(d["fixed_point"],
-                                                                     best["fixed_point"])))),
-           "step_time_difference_s": abs(d["step_s"] - best["step_s"])}
+                                                                     ours["fixed_point"])))),
+           "step_time_difference_s": abs(d["step_s"] - ours["step_s"]),
+           "fixed_point_difference_by_configuration": {
+               k: float(np.max(np.abs(np.subtract(d["fixed_point"], r["fixed_point"]))))
+               for k, r in t.items()}}
     print(json.dumps(out, indent=2))
 
 
