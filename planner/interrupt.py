@@ -9,6 +9,8 @@ next iteration, and code after such library calls runs ``check()``, which raises
 
 from __future__ import annotations
 
+import contextlib
+import signal
 import threading
 
 STOP = threading.Event()
@@ -30,3 +32,20 @@ def check() -> None:
         from planner.errors import Interrupted
 
         raise Interrupted("interrupted by a signal", _CODE[0])
+
+
+@contextlib.contextmanager
+def deferred():
+    """SIGINT and SIGTERM held back while the block runs (where a library builds an object
+    that an exception raised half-way would leave broken, e.g. a Rerun ``RecordingStream``
+    whose destructor then prints a traceback); a signal that came meanwhile is delivered, and
+    its handler runs, as the block ends."""
+    held = {signal.SIGINT, signal.SIGTERM}
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    try:
+        yield
+    finally:
+        signal.pthread_sigmask(signal.SIG_SETMASK, previous)

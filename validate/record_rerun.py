@@ -117,9 +117,11 @@ def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, 
 def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,
              run_name) -> None:
     bp = blueprint(plan.state_names, plan.control_names)
-    rec = rr.RecordingStream("twinplan", recording_id=run_name)
+    with interrupt.deferred():  # a stream half built by a signal breaks in its destructor
+        rec = rr.RecordingStream("twinplan", recording_id=run_name)
     try:
-        rec.save(str(partial), default_blueprint=bp)
+        with interrupt.deferred():
+            rec.save(str(partial), default_blueprint=bp)
         rec.log("world", rr.ViewCoordinates.RIGHT_HAND_Z_UP, static=True)
         _geometry(rec, m, 0, "world/terrain", [200, 200, 190, 255])
         for who, color in (("plan", PLAN_COLOR), ("sim", SIM_COLOR)):

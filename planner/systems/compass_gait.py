@@ -85,11 +85,9 @@ class Model:
                           ca.vertcat(-l * ca.cos(phi_sw), l * ca.sin(phi_sw)))
 
     # -- dynamics ----------------------------------------------------------------------------
-    @cached_property
-    def ode(self) -> ca.Function:
-        """ẋ = f(x, u) in stance, u the hip torque (on the swing leg, reacting on the stance
-        leg; positive swings the leg forward, towards +θ)."""
-        x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
+    def _stance(self, x, u, w):
+        """ẋ and the stance foot's contact force (world x, z) with hip torque u and generalized
+        forces w on the two hinges (stance, swing)."""
         dyn = self.tree.dynamics
         phi_st = -x[0]
         q, v = self.floating(x)
@@ -98,12 +96,56 @@ class Model:
         l = self.leg_length
         Gdot_nu = ca.vertcat(-l * ca.sin(phi_st) * nu[0] ** 2, -l * ca.cos(phi_st) * nu[0] ** 2,
                              0, 0)
-        tau = ca.vertcat(0, 0, u, -u)  # hip torque: +u on the stance hinge, −u on the swing one
-        M = dyn.mass_matrix(q)
-        rhs = G.T @ (tau - dyn.bias_forces(q, v) - M @ Gdot_nu)
-        nu_dot = ca.solve(G.T @ M @ G, rhs)
+        # hip torque: +u on the stance hinge, −u on the swing one
+        tau = ca.vertcat(0, 0, u[0] + w[0], -u[0] + w[1])
+        M, b = dyn.mass_matrix(q), dyn.bias_forces(q, v)
+        nu_dot = ca.solve(G.T @ M @ G, G.T @ (tau - b - M @ Gdot_nu))
         xdot = ca.vertcat(x[2], x[3], -nu_dot)
+        # M v̇ + b = τ + J_stᵀ λ; the stance foot moves with the hip slides one to one, so the
+        # slide rows of J_stᵀ λ are λ itself (τ has no slide part)
+        force = (M @ (G @ nu_dot + Gdot_nu) + b)[0:2]
+        return xdot, force
+
+    @cached_property
+    def ode(self) -> ca.Function:
+        """ẋ = f(x, u) in stance, u the hip torque (on the swing leg, reacting on the stance
+        leg; positive swings the leg forward, towards +θ)."""
+        x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
+        xdot, _ = self._stance(x, u, ca.SX.zeros(2))
         return ca.Function("compass_gait_ode", [x, u], [ca.cse(xdot)], ["x", "u"], ["xdot"])
+
+    @cached_property
+    def ode_noise(self) -> ca.Function:
+        """ẋ = f(x, u, w) with w generalized forces on the (stance, swing) hinges: how the
+        twin's generalized-force noise on the leg joints enters."""
+        x, u, w = ca.SX.sym("x", 4), ca.SX.sym("u", 1), ca.SX.sym("w", 2)
+        xdot, _ = self._stance(x, u, w)
+        return ca.Function("compass_gait_ode_noise", [x, u, w], [ca.cse(xdot)],
+                           ["x", "u", "w"], ["xdot"])
+
+    @cached_property
+    def contact_force(self) -> ca.Function:
+        """(x, u) → (normal, tangential) force of the slope on the stance foot, the tangent
+        pointing downhill (+x along the slope)."""
+        x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
+        _, f = self._stance(x, u, ca.SX.zeros(2))
+        g = self.slope
+        n = ca.vertcat(ca.sin(g), ca.cos(g))
+        t = ca.vertcat(ca.cos(g), -ca.sin(g))
+        return ca.Function("stance_force", [x, u], [ca.cse(ca.vertcat(f.T @ n, f.T @ t))],
+                           ["x", "u"], ["normal_tangent"])
+
+    @cached_property
+    def swing_foot(self) -> ca.Function:
+        """x → (along, height) of the swing foot relative to the stance foot, along the slope
+        (downhill) and above it."""
+        x = ca.SX.sym("x", 4)
+        l, g = self.leg_length, self.slope
+        d = l * ca.vertcat(ca.sin(x[1]) - ca.sin(x[0]), ca.cos(x[0]) - ca.cos(x[1]))
+        along = d[0] * ca.cos(g) - d[1] * ca.sin(g)
+        height = d[0] * ca.sin(g) + d[1] * ca.cos(g)
+        return ca.Function("swing_foot", [x], [ca.vertcat(along, height)], ["x"],
+                           ["along_height"])
 
     @cached_property
     def guard(self) -> ca.Function:

@@ -124,3 +124,47 @@ def test_the_twin_walks_the_passive_gait_open_loop_on_stepping_stones(model, sta
     errors = np.abs(w.pre_impact_states - x_minus)
     assert errors[:, :2].max() < 5e-3 and errors[:, 2:].max() < 0.15
     assert abs(np.mean(np.diff(w.strike_times)) - T) < 1e-3
+
+
+def test_the_stance_force_is_newtons_law_on_the_centre_of_mass(model, stable):
+    """λ = m (a_com − g), a_com by central differences of MuJoCo's subtree centre of mass
+    along the stance flow; at rest upright on level ground λ_n = m g."""
+    level = Model(0.0)
+    np.testing.assert_allclose(np.array(level.contact_force(np.zeros(4), 0)).ravel(),
+                               [20.0 * 9.8, 0.0], atol=1e-9)
+    m = mujoco.MjModel.from_xml_path(str(MJCF))
+    d = mujoco.MjData(m)
+    x0, T = stable
+    flow = model.flow(400)
+    h = 1e-4
+
+    def com(t):
+        x = np.array(flow(t, x0, 0)).ravel()
+        q, _ = (np.array(ca.DM(a)).ravel() for a in model.floating(ca.DM(x)))
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_comPos(m, d)
+        return d.subtree_com[0][[0, 2]].copy(), x
+
+    for t in (0.1 * T, 0.5 * T, 0.9 * T):
+        (c_minus, _), (c0, x), (c_plus, _) = com(t - h), com(t), com(t + h)
+        a = (c_plus - 2 * c0 + c_minus) / h ** 2
+        lam = 20.0 * (a - [0.0, -9.8])
+        g = model.slope
+        expected = [lam @ [np.sin(g), np.cos(g)], lam @ [np.cos(g), -np.sin(g)]]
+        np.testing.assert_allclose(np.array(model.contact_force(x, 0)).ravel(), expected,
+                                   rtol=1e-4, atol=1e-3)
+
+
+def test_the_swing_foot_reaches_the_slope_at_the_heel_strike(model, stable):
+    x0, T = stable
+    x_minus = np.array(model.flow(400)(T, x0, 0)).ravel()
+    along, height = np.array(model.swing_foot(x_minus)).ravel()
+    assert abs(height) < 1e-9 and along == pytest.approx(2 * np.sin((x0[0] - x0[1]) / 2))
+    # the straight leg scuffs: its foot dips below the slope as it passes the stance foot
+    # (mjcf/compass_gait/README.md: up to 3.5 mm, from 0.26 m behind to 0.02 m ahead)
+    path = np.array([np.array(model.swing_foot(model.flow(100)(t, x0, 0))).ravel()
+                     for t in np.linspace(0.0, T, 201)])
+    low = path[path[:, 1] < 0]
+    assert -0.0036 < path[:, 1].min() < -0.0034
+    assert low[:, 0].min() > -0.27 and low[:, 0].max() < 0.03
