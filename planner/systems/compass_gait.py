@@ -258,9 +258,20 @@ class Task:
     time (the published stable gait by default). Every gait steps forward by at least
     ``min_step`` (m, the post-impact distance between the feet): this rules out the degenerate
     orbit of a walker standing with its legs together, which meets the guard at rest on level
-    ground, and gaits walking backwards up the slope."""
+    ground, and gaits walking backwards up the slope.
 
-    kind: Literal["passive", "actuated"] = "passive"
+    ``robust``: the actuated gait made robust to generalized-force white noise of intensity
+    ``noise_intensity`` ((N m)² s, on the stance and the swing hinge, as the twin's
+    ``force_noise`` injects it): its periodic covariance is part of the NLP, which requires the
+    orbit to be stable open loop, and each chance constraint holds with probability
+    ``confidence`` — the stance foot's normal force non-negative and inside the friction cone
+    (coefficient ``friction``) at every node, and the swing foot above the slope at every node
+    where, on the nominal gait, it is more than ``clearance_ahead`` in front of the stance foot
+    (behind that the twin's stepping stones leave a pit for it). ``covariance_weight``
+    penalises trace(P⁻). The nominal optimum (the ``actuated`` task with the same numbers) is
+    solved first, as the warm start and for comparison."""
+
+    kind: Literal["passive", "actuated", "robust"] = "passive"
     slope_deg: float = 3.0
     speed: float = 0.0
     torque_max: float = 10.0
@@ -268,6 +279,11 @@ class Task:
     guess: tuple[float, float, float, float] = (0.2187, -0.3234, -1.0918, -0.3772)
     guess_step_time: float = 0.735
     min_step: float = 0.1  # m, chosen: a fifth of the published gait's 0.535 m
+    noise_intensity: tuple[float, float] = (0.0, 0.0)
+    confidence: float = 0.9772  # γ = 2
+    friction: float = 1.0  # the twin's foot friction (mjcf/compass_gait/README.md)
+    clearance_ahead: float = 0.2  # m: the stepping stones' pit ahead of a foothold (PIT_AHEAD)
+    covariance_weight: float = 0.0
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -280,9 +296,18 @@ class Task:
         require(self.torque_max > 0, f"{w}torque_max", "must be positive")
         require(0 < self.min_step < 1, f"{w}min_step", f"need 0 < min_step < 1 m (the leg "
                 f"length), got {self.min_step}")
-        if self.kind == "actuated":
-            require(self.speed > 0, f"{w}speed", f"an actuated gait needs a speed > 0, got "
+        if self.kind in ("actuated", "robust"):
+            require(self.speed > 0, f"{w}speed", f"an {self.kind} gait needs a speed > 0, got "
                     f"{self.speed}")
+        if self.kind == "robust":
+            require(len(self.noise_intensity) == 2 and min(self.noise_intensity) > 0,
+                    f"{w}noise_intensity", "a robust gait needs two positive intensities, "
+                    f"got {list(self.noise_intensity)}")
+            require(0.5 < self.confidence < 1, f"{w}confidence",
+                    f"need 0.5 < confidence < 1, got {self.confidence}")
+            require(self.friction > 0, f"{w}friction", "must be positive")
+            require(self.covariance_weight >= 0, f"{w}covariance_weight",
+                    "must be non-negative")
 
 
 @dataclass(frozen=True)
@@ -316,6 +341,12 @@ class Config:
     transcription: Transcription = field(default_factory=Transcription)
     solver: Solver = field(default_factory=Solver)
 
+    def check(self, where: str) -> None:
+        w = f"{where}." if where else ""
+        require(self.task.kind != "robust" or self.transcription.method == "multiple_shooting",
+                f"{w}transcription.method", "the robust gait needs multiple_shooting (its "
+                "covariance follows the shooting intervals' sensitivities)")
+
 
 def build_problem(config: Config):
     """The periodic hybrid OCP of a configuration and its guess (x0, xT, T)."""
@@ -334,7 +365,7 @@ def build_problem(config: Config):
     initial = (Constraint("step_length", ca.Function("step", [x, T], [chord], ["x", "T"],
                                                      ["step"]),
                           np.full(1, task.min_step), np.full(1, 2 * model.leg_length)),)
-    if task.kind == "actuated":
+    if task.kind != "passive":
         initial += (Constraint("speed", ca.Function("speed", [x, T], [chord / T], ["x", "T"],
                                                     ["speed"]),
                                np.full(1, task.speed), np.full(1, task.speed)),)
@@ -347,48 +378,156 @@ def build_problem(config: Config):
 
 
 def plan(system, config: Config, log_path=None, warm_start=None, progress: bool = False):
-    """Solve the periodic gait; the plan carries its ``periodic`` report (DESIGN.md)."""
-    from planner.config import to_dict
-    from planner.ocp import solve
-    from planner.ocp.hybrid import collocation, monodromy, multiple_shooting
-    from planner.ocp.plan import Phase as PlanPhase
-    from planner.ocp.plan import Plan
-    from planner.planning import Outcome, versions
+    """Solve the periodic gait; the plan carries its ``periodic`` report (DESIGN.md) and, for a
+    robust gait, the ``robust`` comparison with the nominal optimum."""
+    from planner.planning import Outcome
 
-    problem, _, (x0, xT, T0) = build_problem(config)
-    ts = config.transcription
-    tr = collocation(problem, ts.degree, ts.scheme) if ts.method == "collocation" else \
-        multiple_shooting(problem, ts.integrator, ts.substeps)
+    if config.task.kind == "robust":
+        return _plan_robust(system, config, log_path, warm_start, progress)
+    tr, result = _solve(config, _guess(config, warm_start), log_path, progress)
+    extra = {"periodic": _periodic(tr, result.x, config)} if result.status.converged else {}
+    return Outcome(_plan_of(system, config, tr, result, extra), result)
+
+
+def _guess(config: Config, warm_start) -> tuple:
     N = config.transcription.intervals
     if warm_start is not None:
-        X, U, T0 = warm_start.states, warm_start.controls, warm_start.horizon
-        if len(X) != N + 1:
-            raise ConfigError(f"warm start has {len(X) - 1} intervals, the task {N}")
-    else:
-        s = np.linspace(0.0, 1.0, N + 1)[:, None]
-        X, U = (1 - s) * x0 + s * xT, np.zeros((N, 1))
-    tr.set_guess("stance", X, U, T0)
-    result = solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
-    seg = tr.unpack(result.x)[0]
-    extra = {}
-    if result.status.converged:
-        # the orbit's multipliers, from RK4 sensitivities at the solution's nodes and controls
-        M = monodromy(tr, result.x, "rk4", ts.substeps)
-        multipliers = floquet(M)
-        extra["periodic"] = {
-            "period_s": seg["duration"], "fixed_point": seg["states"][0].tolist(),
+        if len(warm_start.states) != N + 1:
+            raise ConfigError(f"warm start has {len(warm_start.states) - 1} intervals, the "
+                              f"task {N}")
+        return warm_start.states, warm_start.controls, warm_start.horizon
+    _, _, (x0, xT, T0) = build_problem(config)
+    s = np.linspace(0.0, 1.0, N + 1)[:, None]
+    return (1 - s) * x0 + s * xT, np.zeros((N, 1)), T0
+
+
+def _transcribe(config: Config):
+    from planner.ocp.hybrid import collocation, multiple_shooting
+
+    problem, _, _ = build_problem(config)
+    ts = config.transcription
+    return collocation(problem, ts.degree, ts.scheme) if ts.method == "collocation" else \
+        multiple_shooting(problem, ts.integrator, ts.substeps)
+
+
+def _solve(config: Config, guess, log_path, progress, tr=None):
+    from planner.ocp import solve
+
+    tr = tr or _transcribe(config)
+    tr.set_guess("stance", *guess)
+    return tr, solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
+
+
+def _periodic(tr, w, config: Config) -> dict:
+    """The orbit's report, its multipliers from RK4 sensitivities at the solution."""
+    from planner.ocp.hybrid import monodromy
+
+    seg = tr.unpack(w)[0]
+    multipliers = floquet(monodromy(tr, w, "rk4", config.transcription.substeps))
+    return {"period_s": seg["duration"], "fixed_point": seg["states"][0].tolist(),
             "floquet_multipliers": multipliers,
             "spectral_radius": max(np.hypot(*f["value"]) for f in multipliers
                                    if not f["trivial"]),
             "convention": "absolute leg angles from the vertical just after heel strike, "
                           "foot = hip + l (sin θ, −cos θ)"}
-    p = Plan(system=system.name, task=config.task.kind, config=to_dict(config), t=seg["t"],
-             states=seg["states"], controls=seg["controls"], state_names=problem.state_names,
-             control_names=problem.control_names,
-             phases=(PlanPhase("stance", 0, N, ("foot_st",)),), solver=result.summary,
-             versions=versions(result.ipopt_version), transcription=config.transcription.label,
-             extra=extra)
-    return Outcome(p, result)
+
+
+def _plan_of(system, config: Config, tr, result, extra: dict):
+    from planner.config import to_dict
+    from planner.ocp.plan import Phase as PlanPhase
+    from planner.ocp.plan import Plan
+    from planner.planning import versions
+
+    seg = tr.unpack(result.x)[0]
+    N = config.transcription.intervals
+    return Plan(system=system.name, task=config.task.kind, config=to_dict(config), t=seg["t"],
+                states=seg["states"], controls=seg["controls"],
+                state_names=tr.problem.state_names, control_names=tr.problem.control_names,
+                phases=(PlanPhase("stance", 0, N, ("foot_st",)),), solver=result.summary,
+                versions=versions(result.ipopt_version),
+                transcription=config.transcription.label, extra=extra)
+
+
+def robustness(config: Config, nominal_states: np.ndarray):
+    """The noise model and chance constraints of a robust task; the clearance nodes are those
+    where the nominal gait's swing foot is more than ``clearance_ahead`` in front."""
+    from planner.ocp.robust import ChanceConstraint, Robust
+
+    task = config.task
+    model = Model(np.deg2rad(task.slope_deg))
+    x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
+    nt = model.contact_force(x, u)
+    N = len(nominal_states) - 1
+    every = tuple(range(N + 1))
+    along = [float(model.swing_foot(xk)[0]) for xk in nominal_states]
+    ahead = tuple(k for k in range(N) if along[k] > task.clearance_ahead)
+    chance = (
+        ChanceConstraint("normal_force", "stance", ca.Function("n", [x, u], [nt[0]]), every),
+        ChanceConstraint("friction_downhill", "stance",
+                         ca.Function("fd", [x, u], [task.friction * nt[0] - nt[1]]), every),
+        ChanceConstraint("friction_uphill", "stance",
+                         ca.Function("fu", [x, u], [task.friction * nt[0] + nt[1]]), every),
+        ChanceConstraint("swing_clearance", "stance",
+                         ca.Function("c", [x, u], [model.swing_foot(x)[1]]), ahead))
+    return Robust({"stance": model.ode_noise}, np.asarray(task.noise_intensity, dtype=float),
+                  task.confidence, chance, task.covariance_weight)
+
+
+def _plan_robust(system, config: Config, log_path, warm_start, progress):
+    """The nominal optimum first (the actuated task with the same numbers), then the robust
+    problem from it."""
+    from dataclasses import replace
+
+    from planner.ocp.robust import add_covariance, covariance_of
+    from planner.planning import Outcome
+
+    nominal_config = replace(config, task=replace(config.task, kind="actuated"))
+    nominal_log = None if log_path is None else Path(log_path).with_name("ipopt-nominal.log")
+    tr_n, res_n = _solve(nominal_config, _guess(config, warm_start), nominal_log, progress)
+    n_sub = config.transcription.substeps
+    if not res_n.status.converged:
+        return Outcome(_plan_of(system, config, tr_n, res_n, {"robust": {
+            "failed": "the nominal optimum", "nominal": res_n.summary}}), res_n)
+    seg_n = tr_n.unpack(res_n.x)[0]
+    robust = robustness(config, seg_n["states"])
+    nominal_cov = covariance_of(tr_n, res_n.x, robust, n_sub)
+    tr = _transcribe(config)
+    add_covariance(tr, robust, n_sub)
+    P = nominal_cov["P_minus"]
+    if P is not None:  # start from the nominal orbit's own covariance
+        L = np.linalg.cholesky(P / robust.scale + 1e-12 * np.eye(len(P)))
+        tr.nlp.set_guess("cov.L", L[np.tril_indices(len(P))])
+    tr, res = _solve(config, (seg_n["states"], seg_n["controls"], seg_n["duration"]), log_path,
+                     progress, tr)
+    extra = {"robust": {"noise_intensity": list(config.task.noise_intensity),
+                        "confidence": robust.confidence, "gamma": robust.gamma,
+                        "chance_constraints": {c.name: list(c.nodes) for c in robust.chance},
+                        "nominal": _robust_summary(tr_n, res_n, nominal_cov, config),
+                        "nominal_states": seg_n["states"].tolist(),
+                        "nominal_controls": seg_n["controls"].tolist()}}
+    if res.status.converged:
+        extra["periodic"] = _periodic(tr, res.x, config)
+        extra["robust"]["robust"] = _robust_summary(
+            tr, res, covariance_of(tr, res.x, robust, n_sub), config)
+        extra["robust"]["robust"]["cholesky"] = tr.nlp.value("cov.L", res.x).ravel().tolist()
+    return Outcome(_plan_of(system, config, tr, res, extra), res)
+
+
+def _robust_summary(tr, result, cov: dict, config: Config) -> dict:
+    periodic = _periodic(tr, result.x, config)
+    out = {"cost": result.cost, "iterations": result.iterations, "status": result.status.value,
+           "spectral_radius": periodic["spectral_radius"], "period_s": periodic["period_s"],
+           "fixed_point": periodic["fixed_point"],
+           "stable": bool(periodic["spectral_radius"] < 1),
+           "P_pre_impact": None if cov["P_minus"] is None else cov["P_minus"].tolist(),
+           "P_post_impact": None if cov["P_plus"] is None else cov["P_plus"].tolist(),
+           "chance": {}}
+    for name, c in cov["chance"].items():
+        slack = np.subtract(c["value"], c["margin"])
+        out["chance"][name] = {"max_margin": max(c["margin"], default=0.0),
+                               "min_value": min(c["value"], default=None),
+                               "min_slack": float(slack.min()) if len(slack) else None}
+    return out
 
 
 # -- the twin ----------------------------------------------------------------------------------
