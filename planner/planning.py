@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import platform
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 
 import casadi as ca
@@ -50,6 +50,9 @@ def resimulate(plan: Plan, ode: ca.Function, layout, substeps: int = 100) -> np.
 class Outcome:
     plan: Plan
     result: SolveResult
+    # plans solved on the way that stand on their own (a robust gait's nominal optimum),
+    # saved beside the plan as plan.<name>.json
+    companions: dict = field(default_factory=dict)
 
 
 def plan_task(system, config, log_path: Path | None = None, warm_start: Plan | None = None,

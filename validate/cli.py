@@ -65,7 +65,8 @@ def cmd_validate(args: argparse.Namespace) -> int:
     system = systems.get(plan.system)
     scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)
     run = RunDir(args.out, system.name, args.run_id)
-    code = validate_into(run, system, plan_path, scenario, args.seed, args.draws, args.jobs)
+    code = validate_into(run, system, plan_path, scenario, args.seed, args.draws, args.jobs,
+                         record=args.record)
     _spawn(args, run)
     _say_verdict(run, code)
     return code
@@ -119,7 +120,8 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"error: {pr.plan_path}: plan failed: IPOPT {r.return_status}; not validated",
               file=sys.stderr)
         return pr.exit_code
-    code = validate_into(run, system, pr.plan_path, scenario, args.seed, args.draws, args.jobs)
+    code = validate_into(run, system, pr.plan_path, scenario, args.seed, args.draws, args.jobs,
+                         record=args.record)
     _spawn(args, run)
     _say_verdict(run, code)
     return code
@@ -259,6 +261,8 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--out", default="logs", help="output root (default: logs)")
         p.add_argument("--run-id", help="name of the run directory (default: time + random)")
         if spawn:
+            p.add_argument("--record", choices=("all", "first", "none"), default="all",
+                           help="which draws of a campaign get an MCAP (default: all)")
             p.add_argument("--spawn", action="store_true",
                            help="open the Rerun viewer afterwards")
 

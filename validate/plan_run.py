@@ -45,6 +45,10 @@ def run_plan(system, config, out_root: str | Path, run_id: str | None = None,
     name = "plan.json" if code == 0 else "plan.failed.json"
     path = outcome.plan.save(run.file(name))  # written as name.partial, then renamed
     run.record(name)
+    for companion, p in outcome.companions.items():
+        p.save(run.file(f"plan.{companion}.json"))
+        run.record(f"plan.{companion}.json")
+    run.record("ipopt-nominal.log")
     if code:
         from validate import report
 

@@ -4,7 +4,10 @@ The plan's first state is written to ``qpos/qvel`` through the system's twin map
 applied exactly as the plan defines it (piecewise constant over its interval), with the MuJoCo
 timestep set to the plan interval divided by a whole number of steps (the largest step no longer
 than the twin's own). Optionally a periodic plan's controls repeat for ``cycles`` and the replay
-runs on for ``run_on`` seconds with the actuators off.
+runs on for ``run_on`` seconds with the actuators off. A walker's twin names the geoms whose
+touchdown starts the next cycle (``Twin.phase_reset``: its heel strikes): the plan's control
+is then a function of the time since the last heel strike, as the plan defines it, held at its
+last value if the step runs long; the only thing the replay senses is that contact event.
 
 Time alignment (notes/apis.md §1.3): the state (t_k, qpos_k, qvel_k) is recorded before
 ``mj_step``; the bodies' poses and the contacts computed inside that step belong to t_k too and
@@ -67,6 +70,7 @@ class Trace:
     timestep: float = 0.0
     steps_per_interval: int = 0
     plan_steps: int = 0  # steps covering the plan's horizon (times cycles)
+    cycle: np.ndarray | None = None  # (K+1,) the plan cycle each state belongs to
 
     @property
     def steps(self) -> int:
@@ -117,15 +121,6 @@ def _rotation(plan) -> str:
     return plan.config.get("transcription", {}).get("rotation", "quat")
 
 
-def _control_at(plan, k: int, steps_per_interval: int, plan_steps: int, cycles: int):
-    """The plan's control at step k (piecewise constant), or None after the plan."""
-    if k >= plan_steps:
-        return None
-    N = len(plan.controls)
-    i = (k // steps_per_interval) % N if cycles > 1 else min(k // steps_per_interval, N - 1)
-    return plan.controls[i]
-
-
 def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
            cycles: int = 1) -> tuple[Trace, CompiledTwin]:
     """Replay ``plan`` open-loop in the twin under ``disturbances``."""
@@ -159,13 +154,24 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     warnings0 = warnings.copy()
     status, divergence = "completed", None
     zero_ctrl = np.zeros(m.nu)
+    N = len(plan.controls)
+    resets = [m.geom(g).id for g in spec.phase_reset] if cycles > 1 else []
+    since = {g: 0.0 for g in resets}  # since when each reset geom has been in the air
+    cycle_of = np.zeros(K + 1, dtype=np.int64)
+    cycle, k_cycle = 0, 0
     k = 0
     for k in range(K):
         t[k], qpos[k], qvel[k] = d.time, d.qpos, d.qvel
-        u = _control_at(plan, k, spi, plan_steps, cycles)
+        cycle_of[k] = cycle
+        u = None
+        if resets:
+            if cycle < cycles:
+                u = plan.controls[min(k_cycle // spi, N - 1)]
+        elif k < plan_steps:
+            u = plan.controls[(k // spi) % N if cycles > 1 else min(k // spi, N - 1)]
+            cycle = k // (spi * N)
         if u is not None:
             u_plan[k] = u
-            cycle = k // (spi * len(plan.controls))
             ctrl_cmd[k] = tmap.ctrl(spec.actuators_of_control(u, cycle))
         ctrl[k] = disturbances.actuate(k, ctrl_cmd[k] if u is not None else zero_ctrl, m)
         d.ctrl[:] = ctrl[k]
@@ -175,6 +181,7 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
         mujoco.mj_step(m, d)
         xpos[k], xquat[k] = d.xpos[bodies], d.xquat[bodies]
         n = 0
+        touching = set()
         for i in range(d.ncon):
             c = d.contact[i]
             if c.efc_address < 0:
@@ -182,8 +189,17 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
             c_pos.append(np.array(c.pos))
             c_force.append(contact_force_world(m, d, i))
             c_geoms.append(np.array(c.geom))
+            touching.update(c.geom)
             n += 1
         counts[k] = n
+        k_cycle += 1
+        for g in resets:  # as gait metrics find heel strikes: touching after airborne_s in the air
+            if g not in touching:
+                since[g] = t[k] if since[g] is None else since[g]
+            else:
+                if since[g] is not None and t[k] - since[g] > spec.airborne_s:
+                    cycle, k_cycle = cycle + 1, 0  # a touchdown: the next cycle begins
+                since[g] = None
         divergence = _diverged(d, warnings, warnings0, k)
         if divergence:
             status = "diverged"
@@ -193,6 +209,7 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     if status == "completed":
         mujoco.mj_forward(m, d)
         t[K], qpos[K], qvel[K] = d.time, d.qpos, d.qvel
+        cycle_of[K] = cycle
         xpos[K], xquat[K] = d.xpos[bodies], d.xquat[bodies]
         n_states, n_steps = K + 1, K
     else:
@@ -210,6 +227,7 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
         xfrc={body_names[b]: disturbances.xfrc[b][:n_steps] for b in xfrc_bodies},
         qfrc=disturbances.qfrc[:n_steps], status=status, divergence=divergence,
         events=sorted(events), timestep=dt, steps_per_interval=spi, plan_steps=plan_steps,
+        cycle=cycle_of[:n_states],
         disturbance_report={"parameters": tw.spec_changes, "initial": initial,
                             "pushes": disturbances.pushes})
     return trace, tw
@@ -238,11 +256,8 @@ def _diverged(d, warnings, warnings0, k: int) -> dict | None:
 
 def plan_states_of(trace: Trace, system, plan, tmap: TwinMap) -> np.ndarray:
     """The simulated states in the plan's coordinates (K+1 × nx), relabelled per cycle of a
-    repeated plan at the plan's period, the state at a boundary belonging to the cycle it ends
-    (the twin's own steps drift from the plan's period by the period error, so for that long
-    around each boundary the relabelled state is the other leg's)."""
+    repeated plan (the state at a boundary belongs to the cycle it ends)."""
     spec = system.twin(_rotation(plan))
-    period = trace.steps_per_interval * len(plan.controls)
+    cyc = trace.cycle if trace.cycle is not None else np.zeros(len(trace.t), dtype=np.int64)
     return np.array([spec.state_of_joints(tmap.state_values(trace.qpos[k], trace.qvel[k]),
-                                          max(k - 1, 0) // period)
-                     for k in range(len(trace.t))])
+                                          int(cyc[k])) for k in range(len(trace.t))])

@@ -78,6 +78,22 @@ def from_dict(data: dict, name: str, source: str) -> Scenario:
                     {k: float(v) for k, v in criteria.items()}, source)
 
 
+def for_plan(scenario: Scenario, plan) -> Scenario:
+    """The scenario with every ``force_noise`` of intensity ``"plan"`` given the plan's own
+    ``task.noise_intensity``."""
+    from dataclasses import replace
+
+    items = list(scenario.disturbances)
+    for i, (kind, spec) in enumerate(items):
+        if kind == "force_noise" and spec.intensity == "plan":
+            w = plan.config.get("task", {}).get("noise_intensity")
+            if not w or not all(isinstance(v, int | float) and v > 0 for v in w):
+                raise ConfigError(f"{scenario.source}: disturbance[{i}].intensity: \"plan\", but "
+                                  f"the plan ({plan.task}) has no positive task.noise_intensity")
+            items[i] = (kind, replace(spec, intensity=tuple(float(v) for v in w)))
+    return replace(scenario, disturbances=tuple(items))
+
+
 def flag_table(text: str, flag: str) -> dict:
     """``"kind=push body=pendulum magnitude=2"`` → a table (values parsed as TOML)."""
     from planner.config import parse_override

@@ -47,7 +47,7 @@ def require_twin(system) -> None:
 
 
 def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | None, draws: int,
-                  jobs: int = 0, progress: bool | None = None) -> int:
+                  jobs: int = 0, progress: bool | None = None, record: str = "all") -> int:
     """Validate the plan at ``plan_path`` into ``run``; returns the exit code."""
     plan = Plan.load(plan_path)
     require_twin(system)
@@ -64,7 +64,7 @@ def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | No
                     "config": plan.config, "scenario_config": scenario.to_dict()}}
     progress = sys.stderr.isatty() if progress is None else progress
     results = campaign(system, plan_path, scenario, seeds, run.path, meta,
-                       jobs or os.cpu_count() or 1, progress and draws > 1)
+                       jobs or os.cpu_count() or 1, progress and draws > 1, record)
     for r in results:
         for name in r.files:
             run.manifest["files"][name] = _entry(run.file(name))
@@ -75,8 +75,11 @@ def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | No
     diverged = draws == 1 and results[0].status == "diverged"
     code = 6 if diverged else 0 if passed else 8
     figure = "report.png" if "report.png" in results[0].files else None
+    spread = _spread(run, plan, results, scenario)
     files = sorted(set(run.manifest["files"]) | {"report.json", "report.md"})
     rep = report_mod.report_json(system.name, plan, code, scenario, results, summary, files)
+    if spread:
+        rep["spread"] = spread
     run.write_text("report.json", report_mod.dumps(rep))
     run.write_text("report.md", report_mod.report_md(rep, results, summary, figure))
     run.write_manifest(
@@ -89,8 +92,25 @@ def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | No
     return code
 
 
+def _spread(run: RunDir, plan, results, scenario) -> dict | None:
+    """For a noise campaign of a plan with a predicted covariance: predicted against
+    simulated spread and the chance constraints' violation rates (``spread.png``)."""
+    from validate import spread
+
+    if len(results) < 2 or not spread.applies(plan, results):
+        return None
+    data = spread.compare(plan, results)
+    png = run.partial("spread.png")
+    spread.figure(png, data, plan)
+    run.publish("spread.png")
+    return data
+
+
 def _adopt(run: RunDir, plan_path: Path, scenario) -> Path:
     """Copy the plan into the run (so the run stands alone) and write the resolved scenario."""
+    from validate.scenario import for_plan
+
+    scenario = for_plan(scenario, Plan.load(plan_path))
     if plan_path.parent != run.path:
         shutil.copyfile(plan_path, run.partial("plan.json"))
         run.publish("plan.json")

@@ -70,6 +70,9 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
              mcap_name: str | None, rrd_name: str | None, metadata: dict) -> DrawResult:
     """Replay, measure, judge and record one draw into ``out_dir`` (without ``mcap_name``:
     measure and judge only, as a sweep of many draws does)."""
+    from validate.scenario import for_plan
+
+    scenario = for_plan(scenario, plan)
     dist = Disturbances(scenario.disturbances, seed)
     trace, tw = replay(system, plan, dist, scenario.settings.run_on, scenario.settings.cycles)
     twin = system.twin(plan.config.get("transcription", {}).get("rotation", "quat"))
@@ -115,12 +118,19 @@ def _draw_job(args) -> DrawResult:
 
 
 def campaign(system, plan_path: Path, scenario, seeds: list[int], out_dir: Path, metadata: dict,
-             jobs: int, progress: bool) -> list[DrawResult]:
-    """Every draw, on ``jobs`` processes; draw 0 also writes ``view.rrd``."""
+             jobs: int, progress: bool, record: str = "all") -> list[DrawResult]:
+    """Every draw, on ``jobs`` processes; draw 0 also writes ``view.rrd``. ``record``: "all"
+    draws get their MCAP, only the "first", or "none" (measured and judged only)."""
     width = len(str(len(seeds) - 1))
-    work = [(system.name, str(plan_path), scenario, s, i, str(out_dir),
-             "replay.mcap" if len(seeds) == 1 else f"draw-{i:0{width}d}.mcap",
-             "view.rrd" if i == 0 else None, metadata) for i, s in enumerate(seeds)]
+
+    def mcap(i: int) -> str | None:
+        if record == "none" or (record == "first" and i > 0):
+            return None
+        return "replay.mcap" if len(seeds) == 1 else f"draw-{i:0{width}d}.mcap"
+
+    work = [(system.name, str(plan_path), scenario, s, i, str(out_dir), mcap(i),
+             "view.rrd" if i == 0 and record != "none" else None, metadata)
+            for i, s in enumerate(seeds)]
     return _run(work, jobs, progress)
 
 

@@ -213,8 +213,9 @@ def _chance_terms(tr, robust: Robust, phases: list, keep: list[int], node_P: dic
 def covariance_of(tr, w, robust: Robust, n_sub: int) -> dict:
     """At a solution ``w`` (of any periodic multiple-shooting transcription, robust or not):
     the cycle's monodromy Ψ from just before the last jump, the noise V one cycle adds, the
-    periodic covariance P⁻ = Ψ P⁻ Ψᵀ + V (None if the orbit is unstable), the covariance just
-    after the jump, and each chance constraint's value, standard deviation and back-off
+    periodic covariance P⁻ = Ψ P⁻ Ψᵀ + V at the jump's nominal time (None if the orbit is
+    unstable), the covariance of the state at the event itself (on the guard) and just after
+    the jump, and each chance constraint's value, standard deviation and back-off
     margin γσ at its nodes."""
     _check(tr, robust)
     phases, keep = _phases(tr, robust, n_sub, values=np.asarray(w, dtype=float))
@@ -224,12 +225,22 @@ def covariance_of(tr, w, robust: Robust, n_sub: int) -> dict:
     Psi = _monodromy(phases)
     P = periodic_covariance(Psi, V)
     out = {"monodromy": Psi, "noise_per_cycle": V, "P_minus": P, "P_plus": None,
-           "keep": keep, "chance": {}}
+           "P_event": None, "keep": keep, "chance": {}}
     if P is None:
         return out
-    _, X_last, U_last, *_, S_last = phases[-1]
-    S0 = np.array(S_last(X_last[:, -1], U_last[:, -1]))
+    p_last, X_last, U_last, *_, S_last = phases[-1]
+    x_end, u_end = X_last[:, -1], U_last[:, -1]
+    S0 = np.array(S_last(x_end, u_end))
     out["P_plus"] = S0 @ P @ S0.T
+    # at the event itself: P⁻ carried along the flow onto the guard, Π = I − f⁻ ∇gᵀ / (∇gᵀ f⁻)
+    Pi = np.eye(tr.problem.nx)
+    if p_last.guard is not None:
+        x = ca.SX.sym("x", tr.problem.nx)
+        fm = np.array(p_last.ode(x_end, u_end)).ravel()
+        dg = np.array(ca.Function("dg", [x], [ca.jacobian(p_last.guard(x), x)])(x_end)).ravel()
+        Pi = Pi - np.outer(fm, dg) / (dg @ fm)
+    Pi = Pi[np.ix_(keep, keep)]
+    out["P_event"] = Pi @ P @ Pi.T
     node_P, _ = _cycle(phases, ca.DM(P))
     for c, value, sigma in _chance_terms(tr, robust, phases, keep, node_P):
         out["chance"][c.name] = {

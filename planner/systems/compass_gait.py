@@ -303,6 +303,10 @@ class Task:
             require(len(self.noise_intensity) == 2 and min(self.noise_intensity) > 0,
                     f"{w}noise_intensity", "a robust gait needs two positive intensities, "
                     f"got {list(self.noise_intensity)}")
+            # the twin injects it on leg a and leg b, which take turns as the stance leg
+            require(self.noise_intensity[0] == self.noise_intensity[1], f"{w}noise_intensity",
+                    "the stance and swing hinges' intensities must be equal (the legs swap "
+                    "roles every step)")
             require(0.5 < self.confidence < 1, f"{w}confidence",
                     f"need 0.5 < confidence < 1, got {self.confidence}")
             require(self.friction > 0, f"{w}friction", "must be positive")
@@ -451,24 +455,19 @@ def _plan_of(system, config: Config, tr, result, extra: dict):
 def robustness(config: Config, nominal_states: np.ndarray):
     """The noise model and chance constraints of a robust task; the clearance nodes are those
     where the nominal gait's swing foot is more than ``clearance_ahead`` in front."""
+    from planner.config import to_dict
     from planner.ocp.robust import ChanceConstraint, Robust
 
     task = config.task
     model = Model(np.deg2rad(task.slope_deg))
-    x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
-    nt = model.contact_force(x, u)
+    fns = chance_functions(to_dict(task))
     N = len(nominal_states) - 1
     every = tuple(range(N + 1))
     along = [float(model.swing_foot(xk)[0]) for xk in nominal_states]
     ahead = tuple(k for k in range(N) if along[k] > task.clearance_ahead)
-    chance = (
-        ChanceConstraint("normal_force", "stance", ca.Function("n", [x, u], [nt[0]]), every),
-        ChanceConstraint("friction_downhill", "stance",
-                         ca.Function("fd", [x, u], [task.friction * nt[0] - nt[1]]), every),
-        ChanceConstraint("friction_uphill", "stance",
-                         ca.Function("fu", [x, u], [task.friction * nt[0] + nt[1]]), every),
-        ChanceConstraint("swing_clearance", "stance",
-                         ca.Function("c", [x, u], [model.swing_foot(x)[1]]), ahead))
+    nodes = {"normal_force": every, "friction_downhill": every, "friction_uphill": every,
+             "swing_clearance": ahead}
+    chance = tuple(ChanceConstraint(name, "stance", fns[name], nodes[name]) for name in fns)
     return Robust({"stance": model.ode_noise}, np.asarray(task.noise_intensity, dtype=float),
                   task.confidence, chance, task.covariance_weight)
 
@@ -499,7 +498,9 @@ def _plan_robust(system, config: Config, log_path, warm_start, progress):
         tr.nlp.set_guess("cov.L", L[np.tril_indices(len(P))])
     tr, res = _solve(config, (seg_n["states"], seg_n["controls"], seg_n["duration"]), log_path,
                      progress, tr)
-    extra = {"robust": {"noise_intensity": list(config.task.noise_intensity),
+    chance_nodes = {c.name: list(c.nodes) for c in robust.chance}
+    extra = {"chance_constraints": chance_nodes,
+             "robust": {"noise_intensity": list(config.task.noise_intensity),
                         "confidence": robust.confidence, "gamma": robust.gamma,
                         "chance_constraints": {c.name: list(c.nodes) for c in robust.chance},
                         "nominal": _robust_summary(tr_n, res_n, nominal_cov, config),
@@ -510,7 +511,12 @@ def _plan_robust(system, config: Config, log_path, warm_start, progress):
         extra["robust"]["robust"] = _robust_summary(
             tr, res, covariance_of(tr, res.x, robust, n_sub), config)
         extra["robust"]["robust"]["cholesky"] = tr.nlp.value("cov.L", res.x).ravel().tolist()
-    return Outcome(_plan_of(system, config, tr, res, extra), res)
+        extra["covariance"] = extra["robust"]["robust"]
+    nominal = _plan_of(system, nominal_config, tr_n, res_n,
+                       {"periodic": _periodic(tr_n, res_n.x, config),
+                        "chance_constraints": chance_nodes,
+                        "covariance": extra["robust"]["nominal"]})
+    return Outcome(_plan_of(system, config, tr, res, extra), res, {"nominal": nominal})
 
 
 def _robust_summary(tr, result, cov: dict, config: Config) -> dict:
@@ -521,6 +527,7 @@ def _robust_summary(tr, result, cov: dict, config: Config) -> dict:
            "stable": bool(periodic["spectral_radius"] < 1),
            "P_pre_impact": None if cov["P_minus"] is None else cov["P_minus"].tolist(),
            "P_post_impact": None if cov["P_plus"] is None else cov["P_plus"].tolist(),
+           "P_heel_strike": None if cov["P_event"] is None else cov["P_event"].tolist(),
            "chance": {}}
     for name, c in cov["chance"].items():
         slack = np.subtract(c["value"], c["margin"])
@@ -590,13 +597,14 @@ def gait_metrics(plan, trace, m: mujoco.MjModel) -> dict:
     a = m.jnt_qposadr[m.joint("leg_a").id], m.jnt_qposadr[m.joint("leg_b").id]
     va = m.jnt_dofadr[m.joint("leg_a").id], m.jnt_dofadr[m.joint("leg_b").id]
     x_minus = plan.states[-1]
-    errors, times = [], []
+    errors, times, states = [], [], []
     for k, foot in strikes:
         stance = 1 - foot
         th = -trace.qpos[k, list(a)]
         w = -trace.qvel[k, list(va)]
         state = np.array([th[stance], th[foot], w[stance], w[foot]])
         errors.append(np.abs(state - x_minus))
+        states.append(state)
         times.append(trace.t[k])
     slope = np.deg2rad(plan.config["task"]["slope_deg"])
     hip = trace.xpos[:, 0, :]  # the twin's first drawn body is the hip
@@ -604,6 +612,7 @@ def gait_metrics(plan, trace, m: mujoco.MjModel) -> dict:
     fallen = np.flatnonzero(height < 0.7 * 1.0)
     errors = np.array(errors).reshape(-1, 4)
     return {
+        **_chance_in_twin(plan, trace, m, strikes),
         "steps_planned": cycles, "steps_walked": len(strikes),
         "missing_steps": max(cycles - len(strikes), 0),
         "fell_at_s": float(trace.t[fallen[0]]) if len(fallen) else None,
@@ -616,7 +625,52 @@ def gait_metrics(plan, trace, m: mujoco.MjModel) -> dict:
         "heel_strike_times_s": [float(t) for t in times],
         # per strike |state − planned pre-impact state|, in the plan's state order
         "heel_strike_errors": errors.tolist(),
+        "heel_strike_states": [x.tolist() for x in states],  # the pre-impact states themselves
     }
+
+
+def chance_functions(task: dict) -> dict:
+    """The robust task's constraint functions h(x, u) ≥ 0 for a task table (a plan's config)."""
+    model = Model(np.deg2rad(task["slope_deg"]))
+    x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
+    nt = model.contact_force(x, u)
+    mu = task.get("friction", 1.0)
+    return {"normal_force": ca.Function("n", [x, u], [nt[0]]),
+            "friction_downhill": ca.Function("fd", [x, u], [mu * nt[0] - nt[1]]),
+            "friction_uphill": ca.Function("fu", [x, u], [mu * nt[0] + nt[1]]),
+            "swing_clearance": ca.Function("c", [x, u], [model.swing_foot(x)[1]])}
+
+
+def _chance_in_twin(plan, trace, m: mujoco.MjModel, strikes) -> dict:
+    """The plan's chance constraints evaluated on the twin's states: in every step the twin
+    walked, at the constraint's nodes timed from that step's own heel strike, in that step's
+    labels, with the hip torque the twin applied. Counts per node (samples, violations)."""
+    nodes = plan.extra.get("chance_constraints")
+    if not nodes:
+        return {}
+    fns = chance_functions(plan.config["task"])
+    a = [m.jnt_qposadr[m.joint(j).id] for j in ("leg_a", "leg_b")]
+    va = [m.jnt_dofadr[m.joint(j).id] for j in ("leg_a", "leg_b")]
+    motors = [m.actuator(n).id for n in ("hip_a", "hip_b")]
+    h = plan.horizon / len(plan.controls)
+    starts = [(0, 0)] + [(k, foot) for k, foot in strikes]  # (step, stance leg) of each step
+    ends = [k for k, _ in strikes] + [len(trace.t) - 1]
+    out = {name: {"nodes": list(ns), "samples": [0] * len(ns), "violations": [0] * len(ns)}
+           for name, ns in nodes.items()}
+    dt = trace.timestep
+    for (k0, stance), k1 in zip(starts, ends, strict=True):
+        swing = 1 - stance
+        for name, ns in nodes.items():
+            for i, n in enumerate(ns):
+                k = k0 + round(n * h / dt)
+                if k >= k1 or k >= len(trace.ctrl):
+                    continue
+                th, w = -trace.qpos[k, a], -trace.qvel[k, va]
+                x = [th[stance], th[swing], w[stance], w[swing]]
+                u = trace.ctrl[k, motors[stance]]
+                out[name]["samples"][i] += 1
+                out[name]["violations"][i] += int(float(fns[name](x, u)) < 0)
+    return {"chance_in_twin": out}
 
 
 def twin(rotation: str = "quat") -> Twin:
@@ -657,7 +711,7 @@ def twin(rotation: str = "quat") -> Twin:
                 Criterion("step_period_error", 0.002, "s"))
     return Twin(joints_of_state, state_of_joints, actuators_of_control,
                 bodies=("hip", "leg_a", "leg_b"), errors=errors, criteria=criteria,
-                terrain=terrain, metrics=gait_metrics)
+                terrain=terrain, metrics=gait_metrics, phase_reset=("foot_a", "foot_b"))
 
 
 SYSTEM = register(System(

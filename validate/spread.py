@@ -1,0 +1,131 @@
+"""Predicted against simulated spread, for a noise campaign of a plan that carries the
+covariance its planner predicted (a robust gait, or the nominal optimum beside it).
+
+The heel-strike (pre-impact) states of every draw after the first ``skip`` steps — the twin
+starts on the orbit with no spread, which builds up at the square of the multipliers per step
+— give the empirical covariance; the plan gives the covariance of the state at the heel strike
+itself, its periodic covariance at the strike's nominal time carried along the flow onto the
+guard (``P_heel_strike``). Agreement is reported per component (standard deviations and
+their ratio) and as one number, ‖P_twin − P_plan‖_F / ‖P_plan‖_F. The plan's chance
+constraints, evaluated on the twin's states at their nodes in every step, give each
+constraint's empirical violation rate (the worst node's, with its Wilson 95% interval)
+against the design's 1 − p.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from validate.metrics import wilson
+
+SKIP_STEPS = 3  # chosen: the spread builds up as ρ² per step; after 3 steps of the nominal
+# gait (ρ = 0.61) 5% of the steady-state variance is still missing, of the robust one 0.04%
+
+
+def applies(plan, results) -> bool:
+    cov = plan.extra.get("covariance") or {}
+    return cov.get("P_heel_strike") is not None and \
+        all("heel_strike_states" in r.metrics for r in results)
+
+
+def heel_strike_samples(results, nx: int, skip: int = SKIP_STEPS) -> np.ndarray:
+    """The pre-impact states of every draw's strikes after the first ``skip``, up to a fall."""
+    rows = []
+    for r in results:
+        states = r.metrics["heel_strike_states"]
+        fell = r.metrics.get("fell_at_s")
+        times = r.metrics["heel_strike_times_s"]
+        rows += [x for x, t in zip(states, times, strict=True)
+                 if fell is None or t < fell][skip:]
+    return np.array(rows, dtype=float).reshape(-1, nx)
+
+
+def compare(plan, results, skip: int = SKIP_STEPS) -> dict:
+    cov = plan.extra["covariance"]
+    P = np.asarray(cov["P_heel_strike"], dtype=float)
+    X = heel_strike_samples(results, len(P), skip)
+    n = len(results)
+    falls = sum(r.metrics.get("fell_at_s") is not None or r.status == "diverged"
+                for r in results)
+    out = {"draws": n, "fell": falls, "fall_rate": falls / n, "fall_rate_ci95": wilson(falls, n),
+           "median_steps_walked": float(np.median([r.metrics["steps_walked"] for r in results])),
+           "skip_steps": skip, "samples": len(X), "state_names": list(plan.state_names),
+           "P_plan": P.tolist()}
+    if len(X) > len(P):
+        C = np.cov(X, rowvar=False)
+        out.update({
+            "P_twin": C.tolist(),
+            "mean_shift": (X.mean(axis=0) - plan.states[-1]).tolist(),
+            "std_plan": np.sqrt(np.diag(P)).tolist(), "std_twin": np.sqrt(np.diag(C)).tolist(),
+            "std_ratio": (np.sqrt(np.diag(C)) / np.sqrt(np.diag(P))).tolist(),
+            "relative_error": float(np.linalg.norm(C - P) / np.linalg.norm(P))})
+    confidence = (plan.extra.get("robust") or {}).get("confidence") or \
+        plan.config.get("task", {}).get("confidence")
+    out["design_violation_rate"] = None if confidence is None else 1 - confidence
+    chance = {}
+    for name, c in _summed_chance(results).items():
+        rates = [v / s if s else 0.0 for v, s in zip(c["violations"], c["samples"], strict=True)]
+        worst = int(np.argmax(rates)) if rates else 0
+        total_v, total_s = sum(c["violations"]), sum(c["samples"])
+        chance[name] = {
+            "worst_node": c["nodes"][worst] if rates else None,
+            "worst_node_rate": rates[worst] if rates else 0.0,
+            "worst_node_rate_ci95": wilson(c["violations"][worst], c["samples"][worst])
+            if rates else (0.0, 1.0),
+            "samples_per_node": min(c["samples"], default=0),
+            "overall_rate": total_v / total_s if total_s else 0.0}
+    out["chance"] = chance
+    return out
+
+
+def _summed_chance(results) -> dict:
+    out: dict = {}
+    for r in results:
+        for name, c in r.metrics.get("chance_in_twin", {}).items():
+            acc = out.setdefault(name, {"nodes": c["nodes"], "samples": [0] * len(c["nodes"]),
+                                        "violations": [0] * len(c["nodes"])})
+            acc["samples"] = [a + b for a, b in zip(acc["samples"], c["samples"], strict=True)]
+            acc["violations"] = [a + b for a, b in zip(acc["violations"], c["violations"],
+                                                       strict=True)]
+    return out
+
+
+def ellipse(P2: np.ndarray, centre, k: float = 2.0, n: int = 100) -> np.ndarray:
+    """Points of the k-σ ellipse of a 2 × 2 covariance around ``centre``."""
+    vals, vecs = np.linalg.eigh(P2)
+    t = np.linspace(0, 2 * np.pi, n)
+    circle = np.stack([np.cos(t), np.sin(t)])
+    return (vecs @ (k * np.sqrt(np.maximum(vals, 0))[:, None] * circle)).T + np.asarray(centre)
+
+
+def figure(path, data: dict, plan, pairs=((0, 1), (0, 2), (2, 3))) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    names = data["state_names"]
+    P = np.asarray(data["P_plan"])
+    centre = plan.states[-1]
+    fig, axes = plt.subplots(1, len(pairs), figsize=(4.6 * len(pairs), 4.2))
+    for ax, (i, j) in zip(np.atleast_1d(axes), pairs, strict=True):
+        idx = [i, j]
+        e = ellipse(P[np.ix_(idx, idx)], centre[idx])
+        ax.plot(e[:, 0], e[:, 1], "--", color="#3c78d8", label="plan: predicted 2σ")
+        if "P_twin" in data:
+            C = np.asarray(data["P_twin"])
+            mean = centre + np.asarray(data["mean_shift"])
+            et = ellipse(C[np.ix_(idx, idx)], mean[idx])
+            ax.plot(et[:, 0], et[:, 1], "-", color="#e07828", label="twin: empirical 2σ")
+        ax.plot(*centre[idx], "+", color="k", ms=10, label="planned heel strike")
+        ax.set_xlabel(names[i])
+        ax.set_ylabel(names[j])
+        ax.grid(alpha=0.3)
+    np.atleast_1d(axes)[0].legend(fontsize=7)
+    rel = data.get("relative_error")
+    fig.suptitle(f"{plan.system} / {plan.task}: heel-strike spread, {data['samples']} strikes "
+                 f"from {data['draws']} draws" + (f" (‖ΔP‖/‖P‖ = {rel:.2f})" if rel is not None
+                                                  else ""), fontsize=10)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100, format="png")
+    plt.close(fig)
