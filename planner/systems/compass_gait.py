@@ -644,7 +644,10 @@ def chance_functions(task: dict) -> dict:
 def _chance_in_twin(plan, trace, m: mujoco.MjModel, strikes) -> dict:
     """The plan's chance constraints evaluated on the twin's states: in every step the twin
     walked, at the constraint's nodes timed from that step's own heel strike, in that step's
-    labels, with the hip torque the twin applied. Counts per node (samples, violations)."""
+    labels, with the hip torque the twin applied. Counts per node (samples, violations). A
+    step that ends (the next heel strike) before a clearance node violates the clearance there:
+    the swing foot met the ground that early, which in the twin ends the step instead of
+    showing a foot below the slope."""
     nodes = plan.extra.get("chance_constraints")
     if not nodes:
         return {}
@@ -663,7 +666,12 @@ def _chance_in_twin(plan, trace, m: mujoco.MjModel, strikes) -> dict:
         for name, ns in nodes.items():
             for i, n in enumerate(ns):
                 k = k0 + round(n * h / dt)
-                if k >= k1 or k >= len(trace.ctrl):
+                if k >= len(trace.ctrl) or (k >= k1 and k1 == len(trace.t) - 1):
+                    continue  # past the end of the replay
+                if k >= k1:  # the step ended first: the swing foot reached the ground early
+                    if name == "swing_clearance":
+                        out[name]["samples"][i] += 1
+                        out[name]["violations"][i] += 1
                     continue
                 th, w = -trace.qpos[k, a], -trace.qvel[k, va]
                 x = [th[stance], th[swing], w[stance], w[swing]]

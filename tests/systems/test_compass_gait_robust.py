@@ -58,3 +58,62 @@ def test_the_robust_gait_needs_multiple_shooting(tmp_path):
                  "transcription.method=collocation", "--out", str(tmp_path))
     assert r.returncode == 2 and "multiple_shooting" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+def _noise_campaign(run, plan_name: str, draws: int, run_id: str) -> dict:
+    import json
+
+    r = twinplan("validate", str(run / plan_name), "--scenario", "noise", "--draws", str(draws),
+                 "--record", "none", "--jobs", "2", "--out", str(run.parent.parent),
+                 "--run-id", run_id)
+    assert r.returncode == 0, r.stderr
+    out = run.parent / run_id
+    import tomllib
+
+    scenario = tomllib.loads((out / "scenario.toml").read_text())
+    # the plan's own noise, resolved
+    assert scenario["disturbance"][0]["intensity"] == [0.003, 0.003]
+    assert (out / "spread.png").read_bytes()[:4] == b"\x89PNG"
+    return json.loads((out / "report.json").read_text())["spread"]
+
+
+@pytest.fixture(scope="module")
+def campaigns(robust_run):
+    """K = 100 draws of the plan's noise in the twin, 10 steps each, nominal and robust."""
+    return {name: _noise_campaign(robust_run, f, 100, f"noise-{name}")
+            for name, f in (("nominal", "plan.nominal.json"), ("robust", "plan.json"))}
+
+
+def test_the_twin_spreads_at_heel_strike_as_the_planner_predicts(campaigns):
+    """Measured (K = 100): standard deviations 0.95× the prediction for the nominal gait,
+    1.05–1.21× for the robust one; no draw falls."""
+    for name, s in campaigns.items():
+        assert s["samples"] > 500 and s["fell"] == 0, name
+        assert all(0.8 < q < 1.4 for q in s["std_ratio"]), (name, s["std_ratio"])
+        assert s["relative_error"] < 0.8, name
+
+
+def test_the_nominal_gait_violates_the_clearance_the_robust_one_is_designed_for(campaigns):
+    """The nominal optimum's swing foot meets the slope early in 9% of steps at the last node
+    (predicted: Φ(−1.28) = 10%), far above the robust design's 1 − p = 2.3%; the stance foot
+    never loses its grip in either gait."""
+    nominal, robust = campaigns["nominal"], campaigns["robust"]
+    design = robust["design_violation_rate"]
+    assert design == pytest.approx(1 - 0.9772)
+    lo, _ = nominal["chance"]["swing_clearance"]["worst_node_rate_ci95"]
+    assert lo > design
+    for s in (nominal, robust):
+        for name in ("normal_force", "friction_downhill", "friction_uphill"):
+            assert s["chance"][name]["overall_rate"] == 0.0
+
+
+@pytest.mark.slow
+def test_noise_campaigns_of_a_thousand_draws(robust_run):
+    """K = 1000 each (about 25 min on 2 cores): the same comparisons with tighter intervals."""
+    nominal = _noise_campaign(robust_run, "plan.nominal.json", 1000, "noise-1000-nominal")
+    robust = _noise_campaign(robust_run, "plan.json", 1000, "noise-1000-robust")
+    for s in (nominal, robust):
+        assert s["samples"] > 5000 and all(0.8 < q < 1.4 for q in s["std_ratio"])
+        assert s["fall_rate_ci95"][1] < 0.01
+    assert robust["chance"]["swing_clearance"]["worst_node_rate"] < \
+        nominal["chance"]["swing_clearance"]["worst_node_rate"]
