@@ -66,9 +66,18 @@ def cmd_validate(args: argparse.Namespace) -> int:
     scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)
     run = RunDir(args.out, system.name, args.run_id)
     code = validate_into(run, system, plan_path, scenario, args.seed, args.draws, args.jobs,
-                         record=args.record)
+                         record=args.record, scheduler=args.scheduler)
     _spawn(args, run)
     _say_verdict(run, code)
+    return code
+
+
+def cmd_resume(args: argparse.Namespace) -> int:
+    from validate.rundir import RunDir
+    from validate.validate_run import resume_into
+
+    code = resume_into(args.run, args.jobs, scheduler=args.scheduler)
+    _say_verdict(RunDir.reopen(args.run), code)
     return code
 
 
@@ -121,7 +130,7 @@ def cmd_run(args: argparse.Namespace) -> int:
               file=sys.stderr)
         return pr.exit_code
     code = validate_into(run, system, pr.plan_path, scenario, args.seed, args.draws, args.jobs,
-                         record=args.record)
+                         record=args.record, scheduler=args.scheduler)
     _spawn(args, run)
     _say_verdict(run, code)
     return code
@@ -263,6 +272,8 @@ def build_parser() -> argparse.ArgumentParser:
         if spawn:
             p.add_argument("--record", choices=("all", "first", "none"), default="all",
                            help="which draws of a campaign get an MCAP (default: all)")
+            p.add_argument("--scheduler", metavar="tcp://HOST:PORT",
+                           help="run the draws on this Dask cluster (default: local processes)")
             p.add_argument("--spawn", action="store_true",
                            help="open the Rerun viewer afterwards")
 
@@ -270,6 +281,13 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("plan", metavar="PLAN_OR_RUN_DIR")
     validation_options(p)
     p.set_defaults(func=cmd_validate)
+
+    p = sub.add_parser("resume", help="finish an interrupted campaign in its run directory, "
+                       "without redoing its finished draws")
+    p.add_argument("run", metavar="RUN_DIR")
+    p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
+    p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask cluster instead")
+    p.set_defaults(func=cmd_resume)
 
     p = sub.add_parser("recovery", help="fall rate against push impulse: a sweep of a "
                        "scenario's first push (default scenario: pushes)")

@@ -61,6 +61,21 @@ class RunDir:
             raise OutputError(f"{self.path}: cannot create the run directory ({e})") from None
         self.manifest: dict = {"run_id": self.run_id, "system": system, "files": {}}
 
+    @classmethod
+    def reopen(cls, path: str | Path) -> RunDir:
+        """An existing run directory, to finish what it started (its manifest rebuilt from
+        the files in it)."""
+        path = Path(path)
+        if not path.is_dir():
+            raise ConfigError(f"{path}: no such run directory")
+        run = cls.__new__(cls)
+        run.run_id, run.path = path.name, path
+        run.manifest = {"run_id": path.name, "system": path.parent.name, "files": {}}
+        for f in sorted(path.iterdir()):
+            if f.is_file() and not f.name.endswith(".partial"):
+                run.record(f.name)
+        return run
+
     def file(self, name: str) -> Path:
         return self.path / check_name(name, "file name")
 

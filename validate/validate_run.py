@@ -9,9 +9,11 @@ criteria hold, 8 a criterion failed, 6 a single replay diverged.
 
 from __future__ import annotations
 
+import json
 import os
 import shutil
 import sys
+import tomllib
 from pathlib import Path
 
 import tomli_w
@@ -21,7 +23,7 @@ from planner.ocp.plan import Plan
 from planner.planning import versions
 from validate import report as report_mod
 from validate.rundir import RunDir
-from validate.validation import aggregate, campaign, draw_seeds
+from validate.validation import aggregate, campaign, draw_seeds, result_to_json
 
 
 def find_plan(path: str | Path) -> Path:
@@ -46,8 +48,13 @@ def require_twin(system) -> None:
                           "use twinplan plan")
 
 
+DRAWS_LOG = "draws.jsonl"  # each finished draw, one JSON line, as it comes in
+CAMPAIGN = "campaign.json"  # what a resumed campaign needs: seed, draws, recording
+
+
 def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | None, draws: int,
-                  jobs: int = 0, progress: bool | None = None, record: str = "all") -> int:
+                  jobs: int = 0, progress: bool | None = None, record: str = "all",
+                  scheduler: str | None = None) -> int:
     """Validate the plan at ``plan_path`` into ``run``; returns the exit code."""
     plan = Plan.load(plan_path)
     require_twin(system)
@@ -57,14 +64,73 @@ def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | No
         raise ConfigError(f"--draws: need at least 1, got {draws}")
     plan_path = _adopt(run, plan_path, scenario)
     seed = scenario.settings.seed if seed is None else seed
+    run.write_text(CAMPAIGN, json.dumps({"plan": plan_path.name, "root_seed": seed,
+                                         "draws": draws, "record": record}, indent=2) + "\n")
+    return _campaign_into(run, system, plan_path, plan, scenario, seed, draws, jobs, progress,
+                          record, scheduler, {})
+
+
+def resume_into(path: Path, jobs: int = 0, progress: bool | None = None,
+                scheduler: str | None = None) -> int:
+    """Finish an interrupted campaign in its own run directory: the draws already in
+    ``draws.jsonl.partial`` stand, the others run with their recorded seeds."""
+    from planner import systems
+    from validate import scenario as scenario_mod
+    from validate.validation import result_from_json, result_to_json
+
+    path = Path(path)
+    if not (path / CAMPAIGN).is_file():
+        raise ConfigError(f"{path}: not a campaign's run directory (no {CAMPAIGN})")
+    if (path / "report.json").exists():
+        raise ConfigError(f"{path}: this campaign is complete (report.json exists)")
+    info = json.loads((path / CAMPAIGN).read_text())
+    plan_path = path / info["plan"]
+    plan = Plan.load(plan_path)
+    system = systems.get(plan.system)
+    data = tomllib.loads((path / "scenario.toml").read_text())
+    name = data.pop("name", "scenario")
+    scenario = scenario_mod.from_dict(data, name, str(path / "scenario.toml"))
+    done = {}
+    log = path / (DRAWS_LOG + ".partial")
+    if log.exists():
+        for line in log.read_text().splitlines():
+            try:
+                r = result_from_json(json.loads(line))
+            except (ValueError, TypeError):
+                continue  # a line torn by the interruption
+            if all((path / f).is_file() for f in r.files):
+                done[r.index] = r
+        log.write_text("".join(json.dumps(result_to_json(r)) + "\n"
+                               for r in done.values()))
+    run = RunDir.reopen(path)
+    return _campaign_into(run, system, plan_path, plan, scenario, info["root_seed"],
+                          info["draws"], jobs, progress, info["record"], scheduler, done)
+
+
+def _campaign_into(run: RunDir, system, plan_path: Path, plan, scenario, seed: int, draws: int,
+                   jobs: int, progress, record: str, scheduler, done: dict) -> int:
     seeds = draw_seeds(seed, draws)
+    log_path = run.path / (DRAWS_LOG + ".partial")
+    log = log_path.open("a")
+
+    def stream(r) -> None:
+        log.write(json.dumps(result_to_json(r)) + "\n")
+        log.flush()
+        os.fsync(log.fileno())
+
     meta = {"run": {"system": system.name, "task": plan.task, "plan_hash": plan.hash,
                     "scenario": scenario.name, "root_seed": seed, "draws": draws,
                     "versions": versions(plan.versions.get("ipopt", "")),
                     "config": plan.config, "scenario_config": scenario.to_dict()}}
     progress = sys.stderr.isatty() if progress is None else progress
-    results = campaign(system, plan_path, scenario, seeds, run.path, meta,
-                       jobs or os.cpu_count() or 1, progress and draws > 1, record)
+    try:
+        results = campaign(system, plan_path, scenario, seeds, run.path, meta,
+                           jobs or os.cpu_count() or 1, progress and draws > 1, record,
+                           scheduler, stream, done)
+    finally:
+        log.close()
+    os.replace(log_path, run.file(DRAWS_LOG))
+    run.record(DRAWS_LOG)
     for r in results:
         for name in r.files:
             run.manifest["files"][name] = _entry(run.file(name))

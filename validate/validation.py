@@ -17,6 +17,7 @@ import mujoco
 import numpy as np
 
 from planner import interrupt
+from planner.errors import ConfigError
 from planner.ocp.plan import Plan
 from validate import metrics as metrics_mod
 from validate import record_mcap, record_rerun
@@ -109,6 +110,18 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
                       recorder.hashes["/sim/state"].hexdigest(), trace.disturbance_report)
 
 
+def result_to_json(r: DrawResult) -> dict:
+    """A draw's result as plain JSON values (numpy scalars and arrays converted)."""
+    import json
+    from dataclasses import asdict
+
+    return json.loads(report_mod.dumps(asdict(r)))
+
+
+def result_from_json(d: dict) -> DrawResult:
+    return DrawResult(**d)
+
+
 def _draw_job(args) -> DrawResult:
     system_name, plan_path, scenario, seed, index, out_dir, mcap_name, rrd_name, meta = args
     from planner import systems
@@ -118,10 +131,14 @@ def _draw_job(args) -> DrawResult:
 
 
 def campaign(system, plan_path: Path, scenario, seeds: list[int], out_dir: Path, metadata: dict,
-             jobs: int, progress: bool, record: str = "all") -> list[DrawResult]:
-    """Every draw, on ``jobs`` processes; draw 0 also writes ``view.rrd``. ``record``: "all"
-    draws get their MCAP, only the "first", or "none" (measured and judged only)."""
+             jobs: int, progress: bool, record: str = "all", scheduler: str | None = None,
+             on_result=None, done: dict | None = None) -> list[DrawResult]:
+    """Every draw, on ``jobs`` local processes or on the Dask cluster at ``scheduler``; draw 0
+    also writes ``view.rrd``. ``record``: "all" draws get their MCAP, only the "first", or
+    "none" (measured and judged only). ``on_result`` is called with each draw as it finishes;
+    draws in ``done`` (index → result, from an interrupted run) are not run again."""
     width = len(str(len(seeds) - 1))
+    done = done or {}
 
     def mcap(i: int) -> str | None:
         if record == "none" or (record == "first" and i > 0):
@@ -130,8 +147,9 @@ def campaign(system, plan_path: Path, scenario, seeds: list[int], out_dir: Path,
 
     work = [(system.name, str(plan_path), scenario, s, i, str(out_dir), mcap(i),
              "view.rrd" if i == 0 and record != "none" else None, metadata)
-            for i, s in enumerate(seeds)]
-    return _run(work, jobs, progress)
+            for i, s in enumerate(seeds) if i not in done]
+    fresh = _run(work, jobs, progress, scheduler, on_result, len(done))
+    return sorted([*done.values(), *fresh], key=lambda r: r.index)
 
 
 def sweep(system, plan_path: Path, scenarios: list, seeds: list[int], jobs: int,
@@ -144,18 +162,56 @@ def sweep(system, plan_path: Path, scenarios: list, seeds: list[int], jobs: int,
     return [results[j * n:(j + 1) * n] for j in range(len(scenarios))]
 
 
-def _run(work: list, jobs: int, progress: bool) -> list[DrawResult]:
-    results = []
-    if len(work) == 1 or jobs <= 1:
-        for i, w in enumerate(work, 1):
-            results.append(_draw_job(w))
-            _progress(progress, i, len(work), results)
-        return results
-    with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
-        for i, r in enumerate(pool.map(_draw_job, work), 1):
-            results.append(r)
-            _progress(progress, i, len(work), results)
-    return results
+def _run(work: list, jobs: int, progress: bool, scheduler: str | None = None,
+         on_result=None, already: int = 0) -> list[DrawResult]:
+    """The draws of ``work`` in its order, computed serially, on a local process pool, or on
+    a Dask cluster; each result is handed to ``on_result`` as soon as it is in."""
+    out: list = [None] * len(work)
+    got: list[DrawResult] = []
+
+    def take(pos: int, r: DrawResult) -> None:
+        out[pos] = r
+        got.append(r)
+        if on_result is not None:
+            on_result(r)
+        _progress(progress, already + len(got), already + len(work), got)
+
+    if scheduler:
+        _run_dask(work, scheduler, take)
+    elif len(work) <= 1 or jobs <= 1:
+        for pos, w in enumerate(work):
+            take(pos, _draw_job(w))
+    else:
+        with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
+            futures = {pool.submit(_draw_job, w): pos for pos, w in enumerate(work)}
+            try:
+                for f in cf.as_completed(futures):
+                    take(futures[f], f.result())
+            except BaseException:
+                pool.shutdown(wait=False, cancel_futures=True)  # a stop: no new draws
+                raise
+    return out
+
+
+def _run_dask(work: list, scheduler: str, take) -> None:
+    """On an existing Dask cluster (``distributed``), its workers running ``_draw_job``."""
+    try:
+        from distributed import Client, as_completed
+    except ImportError:
+        raise ConfigError("--scheduler needs Dask's distributed package: pip install "
+                          "'twinplan[cluster]'") from None
+    try:
+        client = Client(scheduler, timeout="10s")
+    except (OSError, TimeoutError) as e:
+        raise ConfigError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
+                          f"({' '.join(str(e).split())})") from None
+    try:
+        futures = client.map(_draw_job, work, pure=False)
+        pos = {f.key: i for i, f in enumerate(futures)}
+        for f in as_completed(futures):
+            take(pos[f.key], f.result())
+    finally:
+        client.close()
 
 
 def _progress(on: bool, i: int, n: int, results) -> None:

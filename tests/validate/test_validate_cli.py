@@ -50,7 +50,7 @@ def test_validate_writes_a_complete_run_directory(noisy_run):
     run = root / "cart_pendulum" / "a"
     names = {p.name for p in run.iterdir()}
     assert names == {"plan.json", "scenario.toml", "replay.mcap", "view.rrd", "report.json",
-                     "report.md", "report.png", "manifest.json"}
+                     "report.md", "report.png", "manifest.json", "campaign.json", "draws.jsonl"}
     manifest = json.loads((run / "manifest.json").read_text())
     assert set(manifest["files"]) == names - {"manifest.json"}
     report = json.loads((run / "report.json").read_text())

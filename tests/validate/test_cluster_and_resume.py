@@ -1,0 +1,74 @@
+"""Campaigns on a Dask cluster, and a killed campaign resumed without redoing its draws."""
+
+import json
+import signal
+import subprocess
+import sys
+import time
+
+import pytest
+
+from tests.validate.test_validate_cli import twinplan
+
+
+def _draws(run) -> list[dict]:
+    return json.loads((run / "manifest.json").read_text())["draws"]
+
+
+def _criteria(run) -> list:
+    lines = (run / "draws.jsonl").read_text().splitlines()
+    rows = sorted((json.loads(line) for line in lines), key=lambda r: r["index"])
+    return [(r["index"], r["seed"], r["criteria"]) for r in rows]
+
+
+def test_a_campaign_on_a_local_dask_cluster_matches_the_process_pool(swing_up_plan, tmp_path):
+    distributed = pytest.importorskip("distributed")
+    args = ("validate", str(swing_up_plan), "--scenario", "pushes", "--draws", "4",
+            "--out", str(tmp_path))
+    pool = twinplan(*args, "--jobs", "2", "--run-id", "pool")
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True,
+                                  host="127.0.0.1", dashboard_address=None) as cluster:
+        dask = twinplan(*args, "--scheduler", cluster.scheduler_address, "--run-id", "dask")
+    assert pool.returncode == dask.returncode and pool.returncode in (0, 8), dask.stderr
+    a, b = tmp_path / "cart_pendulum" / "pool", tmp_path / "cart_pendulum" / "dask"
+    assert [d["sim_state_sha256"] for d in _draws(a)] == [d["sim_state_sha256"]
+                                                          for d in _draws(b)]
+    assert _criteria(a) == _criteria(b)
+
+
+def test_an_unreachable_scheduler_is_one_line_and_exit_2(swing_up_plan, tmp_path):
+    pytest.importorskip("distributed")
+    r = twinplan("validate", str(swing_up_plan), "--draws", "2", "--scheduler",
+                 "tcp://127.0.0.1:9", "--out", str(tmp_path))
+    assert r.returncode == 2 and "Dask scheduler" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1
+
+
+def test_a_killed_campaign_resumes_without_redoing_finished_draws(swing_up_plan, tmp_path):
+    p = subprocess.Popen([sys.executable, "-m", "validate.cli", "validate", str(swing_up_plan),
+                          "--scenario", "pushes", "--draws", "6", "--jobs", "1", "--out",
+                          str(tmp_path), "--run-id", "k"], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    run = tmp_path / "cart_pendulum" / "k"
+    deadline = time.time() + 120
+    while not (run / "draw-2.mcap").exists() and time.time() < deadline:
+        time.sleep(0.05)
+    p.send_signal(signal.SIGTERM)
+    p.communicate(timeout=120)
+    assert p.returncode == 143
+    finished = {f.name: f.stat().st_mtime_ns for f in run.glob("draw-*.mcap")}
+    assert 2 <= len(finished) < 6 and not (run / "report.json").exists()
+    r = twinplan("resume", str(run))
+    assert r.returncode in (0, 8), r.stderr
+    assert all((run / n).stat().st_mtime_ns == t for n, t in finished.items())  # not redone
+    assert len(list(run.glob("draw-*.mcap"))) == 6 and not list(run.glob("*.partial"))
+    report = json.loads((run / "report.json").read_text())
+    assert report["validation"]["draws"] == 6
+    # the same draws as an uninterrupted campaign with the same seeds
+    whole = twinplan("validate", str(swing_up_plan), "--scenario", "pushes", "--draws", "6",
+                     "--out", str(tmp_path), "--run-id", "w")
+    assert whole.returncode == r.returncode
+    assert [d["sim_state_sha256"] for d in _draws(run)] == [
+        d["sim_state_sha256"] for d in _draws(tmp_path / "cart_pendulum" / "w")]
+    again = twinplan("resume", str(run))
+    assert again.returncode == 2 and "complete" in again.stderr
