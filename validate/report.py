@@ -131,6 +131,30 @@ def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
             a, b = c["pass_rate_ci95"]
             lines.append(f"| {name} | {c['passed']} | [{a:.1%}, {b:.1%}] | {_fmt(c['median'])} "
                          f"| {_fmt(c['p95'])} | {_fmt(c['max'])} |")
+    if "spread" in report:
+        sp = report["spread"]
+        lo, hi = sp["fall_rate_ci95"]
+        lines += ["", f"Spread at heel strike ({sp['samples']} strikes after the first "
+                  f"{sp['skip_steps']} steps of each draw): fell {sp['fell']}/{sp['draws']} "
+                  f"(95% CI [{lo:.1%}, {hi:.1%}])."]
+        if "std_ratio" in sp:
+            lines.append("Standard deviation, twin / predicted: " + ", ".join(
+                f"{n} {q:.3f}" for n, q in zip(sp["state_names"], sp["std_ratio"], strict=True))
+                + f"; ‖P_twin − P‖/‖P‖ = {sp['relative_error']:.3f}.")
+        if "model" in sp:
+            mo = sp["model"]
+            lines.append("Analytic model's Monte Carlo / predicted: " + ", ".join(
+                f"{q:.3f}" for q in mo["std_ratio"]) + f"; ‖P_model − P‖/‖P‖ = "
+                f"{mo['relative_error']:.3f}.")
+        lines += ["", "| chance constraint | worst node | violated there | 95% CI | overall |",
+                  "|---|---|---|---|---|"]
+        for name, c in sp["chance"].items():
+            a, b = c["worst_node_rate_ci95"]
+            lines.append(f"| {name} | {c['worst_node']} | {c['worst_node_rate']:.2%} | "
+                         f"[{a:.1%}, {b:.1%}] | {c['overall_rate']:.2%} |")
+        if sp.get("design_violation_rate") is not None:
+            lines.append(f"\nDesigned for at most {sp['design_violation_rate']:.2%} per node.")
+        lines += ["", "![heel-strike spread](spread.png)"]
     if figure:
         lines += ["", f"![plan vs sim]({figure})"]
     lines += ["", "Files: " + ", ".join(f"`{f}`" for f in report["files"]), ""]

@@ -40,7 +40,9 @@ def heel_strike_samples(results, nx: int, skip: int = SKIP_STEPS) -> np.ndarray:
     return np.array(rows, dtype=float).reshape(-1, nx)
 
 
-def compare(plan, results, skip: int = SKIP_STEPS) -> dict:
+def compare(plan, results, skip: int = SKIP_STEPS, model: np.ndarray | None = None) -> dict:
+    """The twin's spread (and, given ``model`` — the analytic model's own Monte Carlo
+    strikes, draws × steps × nx — the model's) against the plan's prediction."""
     cov = plan.extra["covariance"]
     P = np.asarray(cov["P_heel_strike"], dtype=float)
     X = heel_strike_samples(results, len(P), skip)
@@ -59,6 +61,16 @@ def compare(plan, results, skip: int = SKIP_STEPS) -> dict:
             "std_plan": np.sqrt(np.diag(P)).tolist(), "std_twin": np.sqrt(np.diag(C)).tolist(),
             "std_ratio": (np.sqrt(np.diag(C)) / np.sqrt(np.diag(P))).tolist(),
             "relative_error": float(np.linalg.norm(C - P) / np.linalg.norm(P))})
+    if model is not None:
+        Y = np.asarray(model, dtype=float)[:, skip:, :].reshape(-1, len(P))
+        Y = Y[np.isfinite(Y).all(axis=1)]
+        if len(Y) > len(P):
+            M = np.cov(Y, rowvar=False)
+            out["model"] = {
+                "samples": len(Y), "P_model": M.tolist(),
+                "mean_shift": (Y.mean(axis=0) - plan.states[-1]).tolist(),
+                "std_ratio": (np.sqrt(np.diag(M)) / np.sqrt(np.diag(P))).tolist(),
+                "relative_error": float(np.linalg.norm(M - P) / np.linalg.norm(P))}
     confidence = (plan.extra.get("robust") or {}).get("confidence") or \
         plan.config.get("task", {}).get("confidence")
     out["design_violation_rate"] = None if confidence is None else 1 - confidence
@@ -117,6 +129,12 @@ def figure(path, data: dict, plan, pairs=((0, 1), (0, 2), (2, 3))) -> None:
             mean = centre + np.asarray(data["mean_shift"])
             et = ellipse(C[np.ix_(idx, idx)], mean[idx])
             ax.plot(et[:, 0], et[:, 1], "-", color="#e07828", label="twin: empirical 2σ")
+        if "model" in data:
+            M = np.asarray(data["model"]["P_model"])
+            mean = centre + np.asarray(data["model"]["mean_shift"])
+            em = ellipse(M[np.ix_(idx, idx)], mean[idx])
+            ax.plot(em[:, 0], em[:, 1], ":", color="#2a9d3a", lw=1.6,
+                    label="analytic model, Monte Carlo 2σ")
         ax.plot(*centre[idx], "+", color="k", ms=10, label="planned heel strike")
         ax.set_xlabel(names[i])
         ax.set_ylabel(names[j])

@@ -23,7 +23,13 @@ from planner.ocp.plan import Plan
 from planner.planning import versions
 from validate import report as report_mod
 from validate.rundir import RunDir
-from validate.validation import aggregate, campaign, draw_seeds, result_to_json
+from validate.validation import (
+    aggregate,
+    campaign,
+    draw_seeds,
+    result_from_json,
+    result_to_json,
+)
 
 
 def find_plan(path: str | Path) -> Path:
@@ -76,7 +82,6 @@ def resume_into(path: Path, jobs: int = 0, progress: bool | None = None,
     ``draws.jsonl.partial`` stand, the others run with their recorded seeds."""
     from planner import systems
     from validate import scenario as scenario_mod
-    from validate.validation import result_from_json, result_to_json
 
     path = Path(path)
     if not (path / CAMPAIGN).is_file():
@@ -165,11 +170,26 @@ def _spread(run: RunDir, plan, results, scenario) -> dict | None:
 
     if len(results) < 2 or not spread.applies(plan, results):
         return None
-    data = spread.compare(plan, results)
+    model = _model_monte_carlo(plan, results, scenario)
+    data = spread.compare(plan, results, model=model)
     png = run.partial("spread.png")
     spread.figure(png, data, plan)
     run.publish("spread.png")
     return data
+
+
+def _model_monte_carlo(plan, results, scenario):
+    """The analytic model's heel-strike states under the scenario's noise (same intensity on
+    every DOF only), as many draws and steps as the campaign, if the system provides it."""
+    from planner import systems
+    from validate.scenario import for_plan
+
+    twin = systems.get(plan.system).twin("quat")
+    noise = [s for k, s in for_plan(scenario, plan).disturbances if k == "force_noise"]
+    if twin.model_monte_carlo is None or len(noise) != 1 or len(set(noise[0].intensity)) != 1:
+        return None
+    return twin.model_monte_carlo(plan, noise[0].intensity[0], len(results),
+                                  scenario.settings.cycles, scenario.settings.seed)
 
 
 def _adopt(run: RunDir, plan_path: Path, scenario) -> Path:

@@ -48,6 +48,9 @@ class Twin:
     # more than ``airborne_s`` in the air (a walker's heel strike), not on the plan's clock
     phase_reset: tuple[str, ...] = ()
     airborne_s: float = 0.2
+    # the analytic model's own Monte Carlo of a periodic plan under generalized-force noise:
+    # (plan, intensity, draws, steps, seed) -> pre-impact states (draws, steps, nx)
+    model_monte_carlo: Callable | None = None
 
 
 @dataclass(frozen=True)

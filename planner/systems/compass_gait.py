@@ -719,10 +719,66 @@ def twin(rotation: str = "quat") -> Twin:
                 Criterion("step_period_error", 0.002, "s"))
     return Twin(joints_of_state, state_of_joints, actuators_of_control,
                 bodies=("hip", "leg_a", "leg_b"), errors=errors, criteria=criteria,
-                terrain=terrain, metrics=gait_metrics, phase_reset=("foot_a", "foot_b"))
+                terrain=terrain, metrics=gait_metrics, phase_reset=("foot_a", "foot_b"),
+                model_monte_carlo=monte_carlo)
 
 
 SYSTEM = register(System(
     name=NAME, summary="planar compass-gait biped, passive and actuated gaits (thesis ch. 7)",
     config_class=Config, build=lambda config: build_problem(config)[0], mjcf=MJCF,
     phase_name="stance", contacts=("foot_st",), plan=plan, twin=twin))
+
+
+def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
+                dt: float = 2e-4, airborne_s: float = 0.2) -> np.ndarray:
+    """The analytic model's own Monte Carlo of a gait plan under white-noise torques of
+    ``intensity`` W on both hinges: every draw starts at the plan's first state, replays its
+    controls from each heel strike (as the twin's replay does), and integrates RK4 steps of
+    ``dt`` with an Euler–Maruyama impulse B ξ √(W dt) after each; a strike is the guard
+    crossed with the feet at least the task's ``min_step`` apart, more than ``airborne_s`` into
+    the step; a walker whose hip drops below 0.7 of the leg length has fallen. Returns the
+    pre-impact states of every strike, (draws, steps, 4), NaN where a draw fell short."""
+    model = Model(np.deg2rad(plan.config["task"]["slope_deg"]))
+    x, u, w = ca.SX.sym("x", 4), ca.SX.sym("u", 1), ca.SX.sym("w", 2)
+    f = model.ode
+    k1 = f(x, u)
+    k2 = f(x + dt / 2 * k1, u)
+    k3 = f(x + dt / 2 * k2, u)
+    k4 = f(x + dt * k3, u)
+    B = ca.jacobian(model.ode_noise(x, u, w), w)
+    step = ca.Function("step", [x, u, w], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+                                            + ca.substitute(B, w, ca.DM.zeros(2)) @ w])
+    step = step.map(draws)
+    impact = model.impact.map(draws)
+    guard = np.deg2rad(plan.config["task"]["slope_deg"]) * 2
+    min_step = plan.config["task"].get("min_step", 0.1)
+    h = plan.horizon / len(plan.controls)
+    rng = np.random.default_rng(seed)
+    X = np.tile(np.asarray(plan.states[0], dtype=float)[:, None], (1, draws))
+    since = np.zeros(draws)
+    count = np.zeros(draws, dtype=int)
+    out = np.full((draws, steps, 4), np.nan)
+    limit = int(np.ceil(steps * plan.horizon * 1.5 / dt))
+    for _ in range(limit):
+        if (count >= steps).all():
+            break
+        idx = np.minimum((since / h).astype(int), len(plan.controls) - 1)
+        U = np.asarray(plan.controls)[idx, 0][None, :]
+        xi = rng.normal(size=(2, draws)) * np.sqrt(intensity * dt)
+        X_new = np.array(step(X, U, xi))
+        since += dt
+        g = X_new[0] + X_new[1] + guard
+        # a strike: the guard met with the feet at least min_step apart (with the legs nearly
+        # together it is the rigid swing foot passing through the slope, not a strike)
+        chord = 2 * model.leg_length * np.sin((X_new[1] - X_new[0]) / 2)
+        struck = (g <= 0) & (chord >= min_step) & (since > airborne_s) & (count < steps)
+        down = np.cos(X_new[0] + guard / 2) < 0.7  # the hip below 0.7 l: fallen
+        count[down & (count < steps)] = steps  # no more strikes for a fallen walker
+        if struck.any():
+            live = np.flatnonzero(struck)
+            out[live, count[live]] = X_new[:, live].T
+            X_new[:, live] = np.array(impact(X_new))[:, live]
+            count[live] += 1
+            since[live] = 0.0
+        X = X_new
+    return out

@@ -74,7 +74,9 @@ def _noise_campaign(run, plan_name: str, draws: int, run_id: str) -> dict:
     # the plan's own noise, resolved
     assert scenario["disturbance"][0]["intensity"] == [0.003, 0.003]
     assert (out / "spread.png").read_bytes()[:4] == b"\x89PNG"
-    return json.loads((out / "report.json").read_text())["spread"]
+    spread = json.loads((out / "report.json").read_text())["spread"]
+    assert spread["model"]["samples"] > 500  # the analytic model's Monte Carlo beside the twin
+    return spread
 
 
 @pytest.fixture(scope="module")
@@ -117,3 +119,19 @@ def test_noise_campaigns_of_a_thousand_draws(robust_run):
         assert s["fall_rate_ci95"][1] < 0.01
     assert robust["chance"]["swing_clearance"]["worst_node_rate"] < \
         nominal["chance"]["swing_clearance"]["worst_node_rate"]
+
+
+def test_the_analytic_models_own_monte_carlo_spreads_as_predicted(robust_run):
+    """Small noise, the model the planner linearised: 100 draws of 10 steps give standard
+    deviations within 15% of the predicted ones (measured: 0.98–1.00 over 200 draws)."""
+    from planner.systems.compass_gait import monte_carlo
+
+    for name in ("plan.nominal.json", "plan.json"):
+        plan = Plan.load(robust_run / name)
+        S = monte_carlo(plan, 3e-3, 100, 10, seed=1)
+        assert not np.isnan(S).any()  # nobody falls at this noise
+        X = S[:, 3:, :].reshape(-1, 4)
+        C = np.cov(X, rowvar=False)
+        P = np.asarray(plan.extra["covariance"]["P_heel_strike"])
+        ratio = np.sqrt(np.diag(C) / np.diag(P))
+        assert np.all((ratio > 0.85) & (ratio < 1.15)), (name, ratio)
