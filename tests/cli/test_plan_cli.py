@@ -11,9 +11,9 @@ from planner.ocp.plan import Plan
 FAST = ["--set", "transcription.intervals=20", "--set", "transcription.substeps=1"]
 
 
-def twinplan(*args, cwd=None):
+def twinplan(*args, cwd=None, timeout: float = 600):
     return subprocess.run([sys.executable, "-m", "validate.cli", *args], capture_output=True,
-                          text=True, timeout=600, cwd=cwd)
+                          text=True, timeout=timeout, cwd=cwd)
 
 
 def final_files(root):

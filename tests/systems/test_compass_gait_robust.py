@@ -65,7 +65,7 @@ def _noise_campaign(run, plan_name: str, draws: int, run_id: str) -> dict:
 
     r = twinplan("validate", str(run / plan_name), "--scenario", "noise", "--draws", str(draws),
                  "--record", "none", "--jobs", "2", "--out", str(run.parent.parent),
-                 "--run-id", run_id)
+                 "--run-id", run_id, timeout=60 + 2.0 * draws)
     assert r.returncode == 0, r.stderr
     out = run.parent / run_id
     import tomllib
@@ -110,8 +110,10 @@ def test_the_nominal_gait_violates_the_clearance_the_robust_one_is_designed_for(
 
 
 @pytest.mark.slow
+@pytest.mark.timeout(5400)
 def test_noise_campaigns_of_a_thousand_draws(robust_run):
-    """K = 1000 each (about 25 min on 2 cores): the same comparisons with tighter intervals."""
+    """K = 1000 each (measured: 14 and 18 min on 2 cores): the same comparisons with tighter
+    intervals."""
     nominal = _noise_campaign(robust_run, "plan.nominal.json", 1000, "noise-1000-nominal")
     robust = _noise_campaign(robust_run, "plan.json", 1000, "noise-1000-robust")
     for s in (nominal, robust):
