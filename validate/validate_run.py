@@ -58,16 +58,23 @@ DRAWS_LOG = "draws.jsonl"  # each finished draw, one JSON line, as it comes in
 CAMPAIGN = "campaign.json"  # what a resumed campaign needs: seed, draws, recording
 
 
-def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | None, draws: int,
-                  jobs: int = 0, progress: bool | None = None, record: str = "all",
-                  scheduler: str | None = None) -> int:
-    """Validate the plan at ``plan_path`` into ``run``; returns the exit code."""
+def _checked_plan(system, plan_path: Path, draws: int) -> Plan:
+    """The plan at ``plan_path``, refused unless it is this system's and has a twin to replay
+    it ``draws`` (≥ 1) times in."""
     plan = Plan.load(plan_path)
     require_twin(system)
     if plan.system != system.name:
         raise ConfigError(f"{plan_path}: a plan of {plan.system!r}, not {system.name!r}")
     if draws < 1:
         raise ConfigError(f"--draws: need at least 1, got {draws}")
+    return plan
+
+
+def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | None, draws: int,
+                  jobs: int = 0, progress: bool | None = None, record: str = "all",
+                  scheduler: str | None = None) -> int:
+    """Validate the plan at ``plan_path`` into ``run``; returns the exit code."""
+    plan = _checked_plan(system, plan_path, draws)
     plan_path = _adopt(run, plan_path, scenario)
     seed = scenario.settings.seed if seed is None else seed
     run.write_text(CAMPAIGN, json.dumps({"plan": plan_path.name, "root_seed": seed,
@@ -213,12 +220,7 @@ def recovery_into(run: RunDir, system, plan_path: Path, scenario, impulses: list
     from validate import recovery
     from validate.validation import sweep
 
-    plan = Plan.load(plan_path)
-    require_twin(system)
-    if plan.system != system.name:
-        raise ConfigError(f"{plan_path}: a plan of {plan.system!r}, not {system.name!r}")
-    if draws < 1:
-        raise ConfigError(f"--draws: need at least 1, got {draws}")
+    plan = _checked_plan(system, plan_path, draws)
     scenarios = recovery.swept(scenario, impulses)
     plan_path = _adopt(run, plan_path, scenario)
     seed = scenario.settings.seed if seed is None else seed
