@@ -7,10 +7,10 @@ steps under generalized-force white noise on both leg hinges; each draw's per-st
 from its own seed as in the campaign. ``mujoco.rollout`` gets the same initial state and the
 same per-step ``qfrc_applied`` (``control_spec = CTRL | QFRC_APPLIED``); the final states of
 the two are compared. Twinplan's draws also find contacts, heel strikes, metrics and the
-verdict; rollout only steps. Medians of ``--repeats``; the goal is ≥ 0.8 of rollout's
-throughput per worker.
+verdict; rollout only steps. The two are timed in turn, ``--repeats`` times, and the ratio is
+the median of the paired ratios; the goal is ≥ 0.8 of rollout's throughput per worker.
 
-    python benchmarks/campaign.py [--draws 16] [--steps 4] [--repeats 3]
+    python benchmarks/campaign.py [--draws 32] [--steps 4] [--repeats 5]
 """
 
 from __future__ import annotations
@@ -40,9 +40,9 @@ W = 3e-3  # (N m)² s, the robust task's noise
 
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
-    parser.add_argument("--draws", type=int, default=16)
+    parser.add_argument("--draws", type=int, default=32)
     parser.add_argument("--steps", type=int, default=4)
-    parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--repeats", type=int, default=5)
     args = parser.parse_args()
     system = systems.get("compass_gait")
     with tempfile.TemporaryDirectory() as tmp:
@@ -54,65 +54,70 @@ def main() -> None:
              "disturbance": [{"kind": "force_noise", "joints": ["leg_a", "leg_b"],
                               "intensity": [W, W]}]}, "noise", "benchmark")
         seeds = draw_seeds(7, args.draws)
-        ours = {}
-        for jobs in (1, 2):
-            walls = []
-            for _ in range(args.repeats):
+        raw = _Rollout(system, plan, scenario, seeds)
+        ours: dict = {1: [], 2: []}
+        theirs: dict = {1: [], 2: []}
+        for _ in range(args.repeats):  # interleaved, so drifts of a noisy machine hit both
+            for jobs in (1, 2):
                 t0 = time.perf_counter()
                 sweep(system, plan_path, [scenario], seeds, jobs, False)
-                walls.append(time.perf_counter() - t0)
-            ours[jobs] = args.draws / float(np.median(walls))
-        raw, agree = _rollout(system, plan, scenario, seeds, args.repeats)
+                ours[jobs].append(args.draws / (time.perf_counter() - t0))
+                theirs[jobs].append(raw.rate(jobs))
+        rollout.shutdown_persistent_pool()
+        agree = raw.agreement(system, plan, scenario, seeds[0])
+    med = {k: float(np.median(v)) for k, v in ours.items()}
+    raw_med = {k: float(np.median(v)) for k, v in theirs.items()}
+    ratio = {k: float(np.median(np.array(ours[k]) / np.array(theirs[k]))) for k in ours}
     out = {"benchmark": "campaign", "draws": args.draws, "steps_per_draw": args.steps,
-           "twinplan_draws_per_s": {str(k): v for k, v in ours.items()},
-           "rollout_draws_per_s": {str(k): v for k, v in raw.items()},
-           "ratio_per_worker": {str(k): ours[k] / raw[k] for k in ours},
-           "scaling_1_to_2_workers": {"twinplan": ours[2] / ours[1], "rollout": raw[2] / raw[1]},
+           "repeats": args.repeats,
+           "twinplan_draws_per_s": {str(k): v for k, v in med.items()},
+           "rollout_draws_per_s": {str(k): v for k, v in raw_med.items()},
+           "ratio_per_worker": {str(k): v for k, v in ratio.items()},
+           "scaling_1_to_2_workers": {"twinplan": med[2] / med[1],
+                                      "rollout": raw_med[2] / raw_med[1]},
            "final_states_max_difference": agree,
-           "goal_ratio_ge_0.8": all(ours[k] / raw[k] >= 0.8 for k in ours)}
+           "goal_ratio_ge_0.8": all(v >= 0.8 for v in ratio.values())}
     print(json.dumps(out, indent=2))
 
 
-def _rollout(system, plan, scenario, seeds, repeats) -> tuple[dict, float]:
+class _Rollout:
     """The same draws as fixed input sequences through ``mujoco.rollout``."""
-    dist0 = Disturbances(scenario.disturbances, seeds[0])
-    tw = build_twin(system, plan, dist0, scenario.settings.cycles)
-    m = tw.m
-    spi = round((plan.t[1] - plan.t[0]) / m.opt.timestep)
-    K = spi * len(plan.controls) * scenario.settings.cycles
-    d = mujoco.MjData(m)
-    spec = system.twin("quat")
-    tw.map.set_state(d, spec.joints_of_state(plan.states[0]))
-    mujoco.mj_forward(m, d)
-    full = mujoco.mjtState.mjSTATE_FULLPHYSICS
-    x0 = np.zeros(mujoco.mj_stateSize(m, full))
-    mujoco.mj_getState(m, d, x0, full)
-    inputs = []
-    for s in seeds:
-        dist = Disturbances(scenario.disturbances, s)
-        dist.prepare(m, tw.map, K)
-        inputs.append(np.hstack([np.zeros((K, m.nu)), dist.qfrc]))
-    U = np.stack(inputs)
-    X0 = np.tile(x0, (len(seeds), 1))
-    control_spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
-    rates = {}
-    for threads in (1, 2):
-        datas = [mujoco.MjData(m) for _ in range(threads)]
-        walls = []
-        for _ in range(repeats):
-            t0 = time.perf_counter()
-            state, _ = rollout.rollout(m, datas, X0, U, control_spec=control_spec,
-                                       persistent_pool=threads > 1)
-            walls.append(time.perf_counter() - t0)
-        rates[threads] = len(seeds) / float(np.median(walls))
-    rollout.shutdown_persistent_pool()
-    # the campaign's own replay of the first draw ends where rollout's does
-    trace, _ = replay(system, plan, Disturbances(scenario.disturbances, seeds[0]), 0.0,
-                      scenario.settings.cycles)
-    nq = m.nq
-    final = state[0, -1, 1:1 + nq + m.nv]
-    agree = float(np.max(np.abs(final - np.concatenate([trace.qpos[-1], trace.qvel[-1]]))))
-    return rates, agree
+
+    def __init__(self, system, plan, scenario, seeds):
+        dist0 = Disturbances(scenario.disturbances, seeds[0])
+        tw = build_twin(system, plan, dist0, scenario.settings.cycles)
+        m = self.m = tw.m
+        spi = round((plan.t[1] - plan.t[0]) / m.opt.timestep)
+        K = spi * len(plan.controls) * scenario.settings.cycles
+        d = mujoco.MjData(m)
+        tw.map.set_state(d, system.twin("quat").joints_of_state(plan.states[0]))
+        mujoco.mj_forward(m, d)
+        full = mujoco.mjtState.mjSTATE_FULLPHYSICS
+        x0 = np.zeros(mujoco.mj_stateSize(m, full))
+        mujoco.mj_getState(m, d, x0, full)
+        inputs = []
+        for s in seeds:
+            dist = Disturbances(scenario.disturbances, s)
+            dist.prepare(m, tw.map, K)
+            inputs.append(np.hstack([np.zeros((K, m.nu)), dist.qfrc]))
+        self.U = np.stack(inputs)
+        self.X0 = np.tile(x0, (len(seeds), 1))
+        self.spec = mujoco.mjtState.mjSTATE_CTRL | mujoco.mjtState.mjSTATE_QFRC_APPLIED
+        self.datas = {n: [mujoco.MjData(m) for _ in range(n)] for n in (1, 2)}
+
+    def rate(self, threads: int) -> float:
+        t0 = time.perf_counter()
+        self.state, _ = rollout.rollout(self.m, self.datas[threads], self.X0, self.U,
+                                        control_spec=self.spec, persistent_pool=threads > 1)
+        return len(self.X0) / (time.perf_counter() - t0)
+
+    def agreement(self, system, plan, scenario, seed) -> float:
+        """The campaign's own replay of the first draw ends where rollout's does."""
+        trace, _ = replay(system, plan, Disturbances(scenario.disturbances, seed), 0.0,
+                          scenario.settings.cycles, contacts=False)
+        m = self.m
+        final = self.state[0, -1, 1:1 + m.nq + m.nv]
+        return float(np.max(np.abs(final - np.concatenate([trace.qpos[-1], trace.qvel[-1]]))))
 
 
 if __name__ == "__main__":

@@ -311,13 +311,14 @@ class Disturbances:
                 self.ctrl_bias += _per_actuator(s.bias, nu, a.index, "bias")
             self.delay = max(self.delay, s.delay)
             self.saturation = min(self.saturation, s.saturation)
-        self._history = []
 
-    def actuate(self, k: int, ctrl: np.ndarray, m: mujoco.MjModel) -> np.ndarray:
-        """The ctrl the actuators apply at step k given the commanded ``ctrl``."""
-        self._history.append(ctrl)
-        u = self._history[k - self.delay] if k >= self.delay else np.zeros_like(ctrl)
-        u = u + self.ctrl_bias + self.ctrl_noise[k]
+    def actuate_rows(self, cmd: np.ndarray, k0: int, k1: int, m: mujoco.MjModel) -> np.ndarray:
+        """The ctrl the actuators apply at steps k0…k1−1 given every step's commanded ``cmd``
+        (K × nu): the command ``delay`` steps earlier (zero before that), plus bias and noise,
+        within the saturated range."""
+        src = np.arange(k0, k1) - self.delay
+        u = np.where((src >= 0)[:, None], cmd[np.maximum(src, 0)], 0.0)
+        u = u + self.ctrl_bias + self.ctrl_noise[k0:k1]
         if self.saturation < 1.0:
             lo, hi = m.actuator_ctrlrange[:, 0], m.actuator_ctrlrange[:, 1]
             mid, half = (lo + hi) / 2, (hi - lo) / 2 * self.saturation

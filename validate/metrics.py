@@ -23,17 +23,17 @@ class Verdict:
     passed: bool
 
 
-def on_plan_grid(trace, X_sim: np.ndarray, n_nodes: int) -> tuple[np.ndarray, np.ndarray]:
-    """Indices of the plan nodes the replay reached, and the simulated states there."""
+def on_plan_grid(trace, n_nodes: int) -> np.ndarray:
+    """The replay's state indices at the plan nodes it reached."""
     idx = np.arange(n_nodes) * trace.steps_per_interval
-    idx = idx[idx < len(X_sim)]
-    return idx, X_sim[idx]
+    return idx[idx < len(trace.t)]
 
 
-def compute(plan, trace, X_sim: np.ndarray, twin, m: mujoco.MjModel,
+def compute(plan, trace, X_nodes: np.ndarray, twin, m: mujoco.MjModel,
             plan_qpos=None, plan_qvel=None) -> dict:
-    """The metrics of one replay (plain JSON-ready values)."""
-    idx, Xs = on_plan_grid(trace, X_sim, len(plan.t))
+    """The metrics of one replay (plain JSON-ready values); ``X_nodes``: the simulated states
+    (plan coordinates) at the plan nodes the replay reached (``on_plan_grid``)."""
+    idx, Xs = on_plan_grid(trace, len(plan.t)), X_nodes
     Xp = plan.states[:len(idx)]
     dev = Xs - Xp
     out: dict = {

@@ -35,9 +35,22 @@ def draw_seeds(seed: int, draws: int) -> list[int]:
     return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(draws)]
 
 
+_VIEWS: dict = {}  # (system, plan hash) -> plan_view, the last few plans of this process
+
+
 def plan_view(system, plan: Plan, tw) -> dict:
     """The plan as the twin would show it: qpos/qvel and body poses at the nodes, and the
-    actuator commands of each interval."""
+    actuator commands of each interval (the same for every draw: parameter errors change
+    masses, friction, damping and gravity, never the kinematics)."""
+    key = (system.name, plan.hash)
+    if key not in _VIEWS:
+        while len(_VIEWS) >= 4:
+            _VIEWS.pop(next(iter(_VIEWS)))
+        _VIEWS[key] = _plan_view(system, plan, tw)
+    return _VIEWS[key]
+
+
+def _plan_view(system, plan: Plan, tw) -> dict:
     spec = system.twin(plan.config.get("transcription", {}).get("rotation", "quat"))
     m, tmap = tw.m, tw.map
     d = mujoco.MjData(m)
@@ -75,15 +88,19 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
 
     scenario = for_plan(scenario, plan)
     dist = Disturbances(scenario.disturbances, seed)
-    trace, tw = replay(system, plan, dist, scenario.settings.run_on, scenario.settings.cycles)
+    recording = mcap_name is not None
+    trace, tw = replay(system, plan, dist, scenario.settings.run_on, scenario.settings.cycles,
+                       contacts=recording)
     twin = system.twin(plan.config.get("transcription", {}).get("rotation", "quat"))
-    X_sim = plan_states_of(trace, system, plan, tw.map)
+    nodes = metrics_mod.on_plan_grid(trace, len(plan.t))
     pv = plan_view(system, plan, tw)
-    metrics = metrics_mod.compute(plan, trace, X_sim, twin, tw.m, pv["qpos"], pv["qvel"])
+    metrics = metrics_mod.compute(plan, trace, plan_states_of(trace, system, plan, tw.map, nodes),
+                                  twin, tw.m, pv["qpos"], pv["qvel"])
     verdict = metrics_mod.judge(metrics, twin.criteria, scenario.criteria)
-    if mcap_name is None:
+    if not recording:
         return DrawResult(index, seed, trace.status, verdict.passed, verdict.criteria, metrics,
                           {}, None, trace.disturbance_report)
+    X_sim = plan_states_of(trace, system, plan, tw.map)
     body_names = list(tw.map.bodies)
     events = sorted(trace.events + contact_events(trace, tw.m))
     trace.events = events

@@ -22,7 +22,7 @@ DCM; the wheel angles are cyclic and left out.
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cache, cached_property
 from pathlib import Path
 from typing import Literal
 
@@ -262,6 +262,7 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
     return problem, X, U, model
 
 
+@cache  # immutable, and every draw of a campaign asks for it
 def twin(rotation: Literal["quat", "dcm"] = "quat") -> Twin:
     """How plans in ``rotation`` form drive the MJCF twin (DESIGN.md, "System")."""
     model = Model(rotation)

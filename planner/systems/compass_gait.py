@@ -22,7 +22,7 @@ about the new stance foot is conserved by this impulse (tested).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from functools import cached_property
+from functools import cache, cached_property
 from pathlib import Path
 from typing import Literal
 
@@ -569,31 +569,18 @@ def step_chord(x_minus, leg_length: float = 1.0) -> float:
     return float(2 * leg_length * np.sin((x_minus[1] - x_minus[0]) / 2))
 
 
-def heel_strikes(trace, m: mujoco.MjModel, airborne_s: float = 0.2) -> list[tuple[int, int]]:
-    """(step, foot 0 = leg a / 1 = leg b) of every heel strike in a replay's recorded contacts:
-    a foot touching after more than ``airborne_s`` in the air."""
-    feet = [m.geom("foot_a").id, m.geom("foot_b").id]
-    offsets = np.concatenate([[0], np.cumsum(trace.contact_counts)])
-    since = [None, 0.0]
-    out = []
-    for k in range(len(trace.contact_counts)):
-        g = trace.contact_geoms[offsets[k]:offsets[k + 1]]
-        for i, f in enumerate(feet):
-            touching = bool((g == f).any())
-            if not touching and since[i] is None:
-                since[i] = trace.t[k]
-            if touching:
-                if since[i] is not None and trace.t[k] - since[i] > airborne_s:
-                    out.append((k, i))
-                since[i] = None
-    return out
+def heel_strikes(trace) -> list[tuple[int, int]]:
+    """(step, foot 0 = leg a / 1 = leg b) of every heel strike of a replay: the touchdowns of
+    the twin's phase-reset geoms (``foot_a``, ``foot_b``), each after more than the twin's
+    ``airborne_s`` in the air, as the replay found them."""
+    return list(trace.touchdowns)
 
 
 def gait_metrics(plan, trace, m: mujoco.MjModel) -> dict:
     """Steps walked, fall, per-step heel-strike state error against the plan's pre-impact
     state, and the step-period error."""
     cycles = max(round(trace.plan_steps / (trace.steps_per_interval * len(plan.controls))), 1)
-    strikes = heel_strikes(trace, m)
+    strikes = heel_strikes(trace)
     a = m.jnt_qposadr[m.joint("leg_a").id], m.jnt_qposadr[m.joint("leg_b").id]
     va = m.jnt_dofadr[m.joint("leg_a").id], m.jnt_dofadr[m.joint("leg_b").id]
     x_minus = plan.states[-1]
@@ -681,6 +668,7 @@ def _chance_in_twin(plan, trace, m: mujoco.MjModel, strikes) -> dict:
     return {"chance_in_twin": out}
 
 
+@cache  # immutable, and every draw of a campaign asks for it
 def twin(rotation: str = "quat") -> Twin:
     """How a gait plan drives the twin: leg a is the stance leg of the plan's first step; the
     hip torque alternates between the hinges as the legs swap."""

@@ -17,7 +17,8 @@ def nominal(swing_up_plan):
     trace, tw = replay(SYSTEM, plan, Disturbances((), 0))
     X_sim = plan_states_of(trace, SYSTEM, plan, tw.map)
     twin = SYSTEM.twin("quat")
-    return plan, trace, tw, X_sim, metrics.compute(plan, trace, X_sim, twin, tw.m)
+    nodes = X_sim[metrics.on_plan_grid(trace, len(plan.t))]
+    return plan, trace, tw, X_sim, metrics.compute(plan, trace, nodes, twin, tw.m)
 
 
 def test_timestep_divides_the_plan_interval():
@@ -129,7 +130,8 @@ def test_energy_of_plan_and_twin_agree_at_the_start_and_differ_at_the_end(nomina
 
     plan, trace, tw, X_sim, _ = nominal
     pv = plan_view(SYSTEM, plan, tw)
-    e = metrics.compute(plan, trace, X_sim, SYSTEM.twin("quat"), tw.m, pv["qpos"],
+    nodes = X_sim[metrics.on_plan_grid(trace, len(plan.t))]
+    e = metrics.compute(plan, trace, nodes, SYSTEM.twin("quat"), tw.m, pv["qpos"],
                         pv["qvel"])["energy"]
     assert e["plan_start_J"] == pytest.approx(e["sim_start_J"], abs=1e-9)
     lift = e["plan_end_J"] - e["plan_start_J"]
