@@ -25,7 +25,16 @@ def _head(system: str, plan, exit_code: int) -> dict:
             "plan": plan_section(plan)}
     if "periodic" in plan.extra:
         head["periodic"] = plan.extra["periodic"]
+    if "robust" in plan.extra:  # the robust gait beside its nominal optimum
+        rob = plan.extra["robust"]
+        head["robust"] = {k: rob[k] for k in ROBUST_KEYS if k in rob}
+        for k in ("nominal", "robust"):
+            if k in head["robust"]:
+                head["robust"][k] = {a: b for a, b in rob[k].items() if a != "cholesky"}
     return head
+
+
+ROBUST_KEYS = ("noise_intensity", "confidence", "gamma", "continued_from", "nominal", "robust")
 
 
 def failed_plan_json(system: str, plan, exit_code: int, files: list) -> dict:
@@ -89,6 +98,8 @@ def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
                   f"{[round(x, 5) for x in o['fixed_point']]} ({o['convention']}); Floquet "
                   f"multipliers {mults}; spectral radius {o['spectral_radius']:.4g} "
                   f"({'stable' if o['spectral_radius'] < 1 else 'unstable'} open loop).", ""]
+    if "robust" in report:
+        lines += robust_md(report["robust"])
     if len(results) == 1 and "steps_walked" in results[0].metrics:
         g = results[0].metrics
         fell = "did not fall" if g["fell_at_s"] is None else f"fell at {g['fell_at_s']:.3f} s"
@@ -134,18 +145,26 @@ def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
     if "spread" in report:
         sp = report["spread"]
         lo, hi = sp["fall_rate_ci95"]
-        lines += ["", f"Spread at heel strike ({sp['samples']} strikes after the first "
-                  f"{sp['skip_steps']} steps of each draw): fell {sp['fell']}/{sp['draws']} "
-                  f"(95% CI [{lo:.1%}, {hi:.1%}])."]
+        mean, a, b = sp["steps_walked_ci95"]
+        lines += ["", f"Fell {sp['fell']}/{sp['draws']} (95% CI [{lo:.1%}, {hi:.1%}]); steps "
+                  f"walked {mean:.2f} per draw (95% CI [{a:.2f}, {b:.2f}]). Spread at heel "
+                  f"strike: {sp['samples']} strikes after the first {sp['skip_steps']} steps "
+                  "of each draw."]
+        if sp["P_plan"] is None:
+            lines.append("The plan predicts no spread: its orbit is unstable open loop.")
         if "std_ratio" in sp:
             lines.append("Standard deviation, twin / predicted: " + ", ".join(
                 f"{n} {q:.3f}" for n, q in zip(sp["state_names"], sp["std_ratio"], strict=True))
                 + f"; ‖P_twin − P‖/‖P‖ = {sp['relative_error']:.3f}.")
         if "model" in sp:
             mo = sp["model"]
-            lines.append("Analytic model's Monte Carlo / predicted: " + ", ".join(
-                f"{q:.3f}" for q in mo["std_ratio"]) + f"; ‖P_model − P‖/‖P‖ = "
-                f"{mo['relative_error']:.3f}.")
+            a, b = mo["fall_rate_ci95"]
+            lines.append(f"Analytic model's Monte Carlo: {mo['fell']}/{mo['draws']} draws "
+                         f"short of every step (95% CI [{a:.1%}, {b:.1%}])" + (
+                             "; std / predicted: " + ", ".join(f"{q:.3f}" for q in
+                                                              mo["std_ratio"])
+                             + f"; ‖P_model − P‖/‖P‖ = {mo['relative_error']:.3f}."
+                             if "std_ratio" in mo else "."))
         lines += ["", "| chance constraint | worst node | violated there | 95% CI | overall |",
                   "|---|---|---|---|---|"]
         for name, c in sp["chance"].items():
@@ -159,6 +178,41 @@ def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
         lines += ["", f"![plan vs sim]({figure})"]
     lines += ["", "Files: " + ", ".join(f"`{f}`" for f in report["files"]), ""]
     return "\n".join(lines)
+
+
+def robust_md(rob: dict) -> list[str]:
+    """The robust gait beside its nominal optimum: cost, spectral radius, step time, each
+    chance constraint's smallest value against its largest back-off γσ, and the post-impact
+    standard deviations (the step-to-step covariance)."""
+    w = rob.get("noise_intensity")
+    lines = [f"Robust gait under white-noise torques W = {w} (N m)² s, each chance constraint "
+             f"with p = {rob['confidence']:.4g} (γ = {rob['gamma']:.3g}):", ""]
+    names = sorted({n for k in ("nominal", "robust") for n in (rob.get(k) or {}).get("chance",
+                                                                                     {})})
+    lines += ["| gait | cost | spectral radius | step time | " + " | ".join(
+        f"{n}: min / back-off" for n in names) + " | post-impact std |",
+        "|---|---|---|---|" + "---|" * len(names) + "---|"]
+    for k in ("nominal", "robust"):
+        g = rob.get(k)
+        if not g:
+            continue
+        cells = []
+        for n in names:
+            c = g["chance"].get(n)
+            cells.append("–" if c is None else f"{_fmt(c['min_value'])} / "
+                         f"{_fmt(c['max_margin'])}" + (" (violated)" if c["min_slack"] < -1e-6
+                                                       else ""))
+        P = g.get("P_post_impact")
+        std = "none: unstable open loop" if P is None else ", ".join(
+            f"{v:.3g}" for v in np.sqrt(np.clip(np.diag(np.asarray(P)), 0, None)))
+        lines.append(f"| {k} | {_fmt(g['cost'])} | {_fmt(g['spectral_radius'])} "
+                     f"({'stable' if g['spectral_radius'] < 1 else 'unstable'}) | "
+                     f"{_fmt(g['period_s'])} s | " + " | ".join(cells) + f" | {std} |")
+    c = rob.get("continued_from")
+    if c:
+        lines += ["", f"Started from the gait of the `{c['task']}` task ({c['slope_deg']}°, "
+                  f"{c['speed']} m/s; spectral radius {_fmt(c['spectral_radius'])})."]
+    return [*lines, ""]
 
 
 def figure(path, plan, trace_t, X_sim, twin, metrics: dict | None = None, cycles: int = 1,

@@ -23,8 +23,9 @@ SKIP_STEPS = 3  # chosen: the spread builds up as ρ² per step; after 3 steps o
 
 
 def applies(plan, results) -> bool:
-    cov = plan.extra.get("covariance") or {}
-    return cov.get("P_heel_strike") is not None and \
+    """A gait campaign of a plan planned with a noise model (a robust gait, or its nominal
+    optimum, which has no periodic covariance when it is unstable open loop)."""
+    return "covariance" in plan.extra and \
         all("heel_strike_states" in r.metrics for r in results)
 
 
@@ -44,35 +45,42 @@ def compare(plan, results, skip: int = SKIP_STEPS, model: np.ndarray | None = No
     """The twin's spread (and, given ``model`` — the analytic model's own Monte Carlo
     strikes, draws × steps × nx — the model's) against the plan's prediction."""
     cov = plan.extra["covariance"]
-    P = np.asarray(cov["P_heel_strike"], dtype=float)
-    X = heel_strike_samples(results, len(P), skip)
+    nx = len(plan.state_names)
+    P = None if cov.get("P_heel_strike") is None else np.asarray(cov["P_heel_strike"], float)
+    X = heel_strike_samples(results, nx, skip)
     n = len(results)
     falls = sum(r.metrics.get("fell_at_s") is not None or r.status == "diverged"
                 for r in results)
     out = {"draws": n, "fell": falls, "fall_rate": falls / n, "fall_rate_ci95": wilson(falls, n),
            "median_steps_walked": float(np.median([r.metrics["steps_walked"] for r in results])),
+           "steps_walked_ci95": _mean_ci([r.metrics["steps_walked"] for r in results]),
            "skip_steps": skip, "samples": len(X), "state_names": list(plan.state_names),
-           "P_plan": P.tolist()}
-    if len(X) > len(P):
+           "P_plan": None if P is None else P.tolist()}
+    if len(X) > nx:
         C = np.cov(X, rowvar=False)
-        out.update({
-            "P_twin": C.tolist(),
-            "mean_shift": (X.mean(axis=0) - plan.states[-1]).tolist(),
-            "std_plan": np.sqrt(np.diag(P)).tolist(), "std_twin": np.sqrt(np.diag(C)).tolist(),
-            "std_ratio": (np.sqrt(np.diag(C)) / np.sqrt(np.diag(P))).tolist(),
-            "relative_error": float(np.linalg.norm(C - P) / np.linalg.norm(P))})
+        out.update({"P_twin": C.tolist(), "std_twin": np.sqrt(np.diag(C)).tolist(),
+                    "mean_shift": (X.mean(axis=0) - plan.states[-1]).tolist()})
+        if P is not None:
+            out.update({
+                "std_plan": np.sqrt(np.diag(P)).tolist(),
+                "std_ratio": (np.sqrt(np.diag(C)) / np.sqrt(np.diag(P))).tolist(),
+                "relative_error": float(np.linalg.norm(C - P) / np.linalg.norm(P))})
     if model is not None:
-        Y = np.asarray(model, dtype=float)[:, skip:, :].reshape(-1, len(P))
+        Y = np.asarray(model, dtype=float)
+        fell_model = int(np.isnan(Y[:, -1, 0]).sum())
+        Y = Y[:, skip:, :].reshape(-1, nx)
         Y = Y[np.isfinite(Y).all(axis=1)]
-        if len(Y) > len(P):
+        out["model"] = {"draws": len(model), "fell": fell_model,
+                        "fall_rate_ci95": wilson(fell_model, len(model)), "samples": len(Y)}
+        if len(Y) > nx:
             M = np.cov(Y, rowvar=False)
-            out["model"] = {
-                "samples": len(Y), "P_model": M.tolist(),
-                "mean_shift": (Y.mean(axis=0) - plan.states[-1]).tolist(),
-                "std_ratio": (np.sqrt(np.diag(M)) / np.sqrt(np.diag(P))).tolist(),
-                "relative_error": float(np.linalg.norm(M - P) / np.linalg.norm(P))}
-    confidence = (plan.extra.get("robust") or {}).get("confidence") or \
-        plan.config.get("task", {}).get("confidence")
+            out["model"].update({"P_model": M.tolist(),
+                                 "mean_shift": (Y.mean(axis=0) - plan.states[-1]).tolist()})
+            if P is not None:
+                out["model"].update({
+                    "std_ratio": (np.sqrt(np.diag(M)) / np.sqrt(np.diag(P))).tolist(),
+                    "relative_error": float(np.linalg.norm(M - P) / np.linalg.norm(P))})
+    confidence = (plan.extra.get("robust") or {}).get("confidence")  # a nominal: no design
     out["design_violation_rate"] = None if confidence is None else 1 - confidence
     chance = {}
     for name, c in _summed_chance(results).items():
@@ -88,6 +96,13 @@ def compare(plan, results, skip: int = SKIP_STEPS, model: np.ndarray | None = No
             "overall_rate": total_v / total_s if total_s else 0.0}
     out["chance"] = chance
     return out
+
+
+def _mean_ci(values) -> tuple[float, float, float]:
+    """Mean and its normal-approximation 95% interval."""
+    v = np.asarray(values, dtype=float)
+    half = 1.959963984540054 * v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0.0
+    return (float(v.mean()), float(v.mean() - half), float(v.mean() + half))
 
 
 def _summed_chance(results) -> dict:
@@ -117,19 +132,20 @@ def figure(path, data: dict, plan, pairs=((0, 1), (0, 2), (2, 3))) -> None:
     import matplotlib.pyplot as plt
 
     names = data["state_names"]
-    P = np.asarray(data["P_plan"])
+    P = None if data["P_plan"] is None else np.asarray(data["P_plan"])
     centre = plan.states[-1]
     fig, axes = plt.subplots(1, len(pairs), figsize=(4.6 * len(pairs), 4.2))
     for ax, (i, j) in zip(np.atleast_1d(axes), pairs, strict=True):
         idx = [i, j]
-        e = ellipse(P[np.ix_(idx, idx)], centre[idx])
-        ax.plot(e[:, 0], e[:, 1], "--", color="#3c78d8", label="plan: predicted 2σ")
+        if P is not None:
+            e = ellipse(P[np.ix_(idx, idx)], centre[idx])
+            ax.plot(e[:, 0], e[:, 1], "--", color="#3c78d8", label="plan: predicted 2σ")
         if "P_twin" in data:
             C = np.asarray(data["P_twin"])
             mean = centre + np.asarray(data["mean_shift"])
             et = ellipse(C[np.ix_(idx, idx)], mean[idx])
             ax.plot(et[:, 0], et[:, 1], "-", color="#e07828", label="twin: empirical 2σ")
-        if "model" in data:
+        if "P_model" in data.get("model", {}):
             M = np.asarray(data["model"]["P_model"])
             mean = centre + np.asarray(data["model"]["mean_shift"])
             em = ellipse(M[np.ix_(idx, idx)], mean[idx])

@@ -269,7 +269,10 @@ class Task:
     where, on the nominal gait, it is more than ``clearance_ahead`` in front of the stance foot
     (behind that the twin's stepping stones leave a pit for it). ``covariance_weight``
     penalises trace(P⁻). The nominal optimum (the ``actuated`` task with the same numbers) is
-    solved first, as the warm start and for comparison."""
+    solved first, as the warm start and for comparison. Where that optimum is unstable open
+    loop its periodic covariance does not exist to start from: ``continue_from`` names a
+    robust task preset of this system whose gait (planned first, unless a warm start is
+    given) starts the robust problem instead, orbit and covariance."""
 
     kind: Literal["passive", "actuated", "robust"] = "passive"
     slope_deg: float = 3.0
@@ -284,6 +287,7 @@ class Task:
     friction: float = 1.0  # the twin's foot friction (mjcf/compass_gait/README.md)
     clearance_ahead: float = 0.2  # m: the stepping stones' pit ahead of a foothold (PIT_AHEAD)
     covariance_weight: float = 0.0
+    continue_from: str = ""
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -312,6 +316,8 @@ class Task:
             require(self.friction > 0, f"{w}friction", "must be positive")
             require(self.covariance_weight >= 0, f"{w}covariance_weight",
                     "must be non-negative")
+        require(not self.continue_from or self.kind == "robust", f"{w}continue_from",
+                "only a robust gait continues from another")
 
 
 @dataclass(frozen=True)
@@ -480,8 +486,15 @@ def _plan_robust(system, config: Config, log_path, warm_start, progress):
     from planner.ocp.robust import add_covariance, covariance_of
     from planner.planning import Outcome
 
-    nominal_config = replace(config, task=replace(config.task, kind="actuated"))
-    nominal_log = None if log_path is None else Path(log_path).with_name("ipopt-nominal.log")
+    continued = None
+    if config.task.continue_from and warm_start is None:
+        warm_start, continued = _continue_from(system, config, log_path, progress)
+        if warm_start is None:
+            return continued
+    nominal_config = replace(config, task=replace(config.task, kind="actuated",
+                                                  continue_from=""))
+    nominal_log = None if log_path is None else \
+        Path(log_path).with_name(f"{Path(log_path).stem}-nominal.log")
     tr_n, res_n = _solve(nominal_config, _guess(config, warm_start), nominal_log, progress)
     n_sub = config.transcription.substeps
     if not res_n.status.converged:
@@ -492,12 +505,16 @@ def _plan_robust(system, config: Config, log_path, warm_start, progress):
     nominal_cov = covariance_of(tr_n, res_n.x, robust, n_sub)
     tr = _transcribe(config)
     add_covariance(tr, robust, n_sub)
+    guess = (seg_n["states"], seg_n["controls"], seg_n["duration"])
     P = nominal_cov["P_minus"]
-    if P is not None:  # start from the nominal orbit's own covariance
+    L_warm = _robust_warm_start(warm_start, robust)
+    if L_warm is not None:  # a robust gait of nearby numbers: its orbit and covariance
+        guess = _guess(config, warm_start)
+        tr.nlp.set_guess("cov.L", L_warm)
+    elif P is not None:  # start from the nominal orbit's own covariance
         L = np.linalg.cholesky(P / robust.scale + 1e-12 * np.eye(len(P)))
         tr.nlp.set_guess("cov.L", L[np.tril_indices(len(P))])
-    tr, res = _solve(config, (seg_n["states"], seg_n["controls"], seg_n["duration"]), log_path,
-                     progress, tr)
+    tr, res = _solve(config, guess, log_path, progress, tr)
     chance_nodes = {c.name: list(c.nodes) for c in robust.chance}
     extra = {"chance_constraints": chance_nodes,
              "robust": {"noise_intensity": list(config.task.noise_intensity),
@@ -506,6 +523,8 @@ def _plan_robust(system, config: Config, log_path, warm_start, progress):
                         "nominal": _robust_summary(tr_n, res_n, nominal_cov, config),
                         "nominal_states": seg_n["states"].tolist(),
                         "nominal_controls": seg_n["controls"].tolist()}}
+    if continued is not None:
+        extra["robust"]["continued_from"] = continued
     if res.status.converged:
         extra["periodic"] = _periodic(tr, res.x, config)
         extra["robust"]["robust"] = _robust_summary(
@@ -517,6 +536,43 @@ def _plan_robust(system, config: Config, log_path, warm_start, progress):
                         "chance_constraints": chance_nodes,
                         "covariance": extra["robust"]["nominal"]})
     return Outcome(_plan_of(system, config, tr, res, extra), res, {"nominal": nominal})
+
+
+def _continue_from(system, config: Config, log_path, progress) -> tuple:
+    """Plan the robust task preset ``continue_from`` names: (its plan, a summary of it), or
+    (None, its failed Outcome)."""
+    name = config.task.continue_from
+    start = system.load_config(name)
+    if start.task.kind != "robust" or start.task.continue_from:
+        raise ConfigError(f"task.continue_from: {name!r} must be a robust task that does not "
+                          "continue from another")
+    if start.transcription.intervals != config.transcription.intervals:
+        raise ConfigError(f"task.continue_from: {name!r} has {start.transcription.intervals} "
+                          f"intervals, this task {config.transcription.intervals}")
+    log = None if log_path is None else Path(log_path).with_name(f"ipopt-{name}.log")
+    outcome = _plan_robust(system, start, log, None, progress)
+    if not outcome.result.status.converged:
+        return None, outcome
+    rob = outcome.plan.extra["robust"]["robust"]
+    return outcome.plan, {"task": name, "slope_deg": start.task.slope_deg,
+                          "speed": start.task.speed, "cost": rob["cost"],
+                          "spectral_radius": rob["spectral_radius"],
+                          "iterations": rob["iterations"]}
+
+
+def _robust_warm_start(warm_start, robust) -> np.ndarray | None:
+    """The Cholesky factor of a robust warm start's pre-impact covariance, rescaled to this
+    problem's unit (None for a warm start that is not a robust gait). Continuation: a robust
+    gait where the nominal optimum is unstable is reached from one where it is not, because
+    at an unstable orbit the periodic covariance the NLP starts from does not exist."""
+    if warm_start is None:
+        return None
+    cov = warm_start.extra.get("robust", {}).get("robust") or {}
+    if not cov.get("P_pre_impact"):
+        return None
+    P = np.asarray(cov["P_pre_impact"], dtype=float)
+    L = np.linalg.cholesky(P / robust.scale + 1e-12 * np.eye(len(P)))
+    return L[np.tril_indices(len(P))]
 
 
 def _robust_summary(tr, result, cov: dict, config: Config) -> dict:

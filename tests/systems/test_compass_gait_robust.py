@@ -137,3 +137,43 @@ def test_the_analytic_models_own_monte_carlo_spreads_as_predicted(robust_run):
         P = np.asarray(plan.extra["covariance"]["P_heel_strike"])
         ratio = np.sqrt(np.diag(C) / np.diag(P))
         assert np.all((ratio > 0.85) & (ratio < 1.15)), (name, ratio)
+
+
+@pytest.fixture(scope="module")
+def steep_run(tmp_path_factory):
+    root = tmp_path_factory.mktemp("steep")
+    r = twinplan("plan", "compass_gait", "--task", "robust_steep", "--out", str(root),
+                 "--run-id", "s", timeout=600)
+    assert r.returncode == 0, r.stderr
+    return root / "compass_gait" / "s"
+
+
+def test_where_the_nominal_gait_is_unstable_the_robust_one_is_stable(steep_run):
+    """3° at 0.8 m/s: the nominal optimum's spectral radius is 1.39, so it has no periodic
+    covariance; the robust problem, started from the 1.5° robust gait, finds ρ = 0.27."""
+    rob = Plan.load(steep_run / "plan.json").extra["robust"]
+    assert rob["nominal"]["spectral_radius"] > 1.2 and rob["nominal"]["P_pre_impact"] is None
+    assert rob["robust"]["spectral_radius"] < 0.5 and rob["robust"]["stable"]
+    assert rob["continued_from"]["task"] == "robust"
+    assert rob["continued_from"]["spectral_radius"] < 1
+    for name, c in rob["robust"]["chance"].items():
+        assert c["min_slack"] > -1e-6, name
+    assert (steep_run / "ipopt-robust.log").exists()  # the start's own solver log
+
+
+def test_under_noise_the_unstable_nominal_gait_falls_and_the_robust_one_walks(steep_run):
+    """K = 100 in the twin (measured: the nominal fell in 22, 8.5 steps walked of 10 on
+    average; the robust gait in none)."""
+    import json
+
+    nominal = _noise_campaign(steep_run, "plan.nominal.json", 100, "noise-nominal")
+    robust = _noise_campaign(steep_run, "plan.json", 100, "noise-robust")
+    assert nominal["P_plan"] is None and "std_ratio" not in nominal
+    assert nominal["fall_rate_ci95"][0] > 0.1 and robust["fell"] == 0
+    assert robust["steps_walked_ci95"][1] < 10.01
+    assert nominal["steps_walked_ci95"][2] < robust["steps_walked_ci95"][1]
+    report = json.loads((steep_run.parent / "noise-robust" / "report.json").read_text())
+    assert report["robust"]["nominal"]["stable"] is False
+    md = (steep_run.parent / "noise-robust" / "report.md").read_text()
+    nominal_row = next(line for line in md.splitlines() if line.startswith("| nominal |"))
+    assert "(unstable)" in nominal_row and "none: unstable open loop" in nominal_row
