@@ -165,12 +165,16 @@ def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
                                                               mo["std_ratio"])
                              + f"; ‖P_model − P‖/‖P‖ = {mo['relative_error']:.3f}."
                              if "std_ratio" in mo else "."))
-        lines += ["", "| chance constraint | worst node | violated there | 95% CI | overall |",
-                  "|---|---|---|---|---|"]
+        in_model = sp.get("model", {}).get("chance", {})
+        lines += ["", "| chance constraint | worst node | violated there | 95% CI | overall | "
+                  "analytic model: worst node, rate |", "|---|---|---|---|---|---|"]
         for name, c in sp["chance"].items():
             a, b = c["worst_node_rate_ci95"]
+            mc = in_model.get(name)
             lines.append(f"| {name} | {c['worst_node']} | {c['worst_node_rate']:.2%} | "
-                         f"[{a:.1%}, {b:.1%}] | {c['overall_rate']:.2%} |")
+                         f"[{a:.1%}, {b:.1%}] | {c['overall_rate']:.2%} | " + (
+                             "–" if mc is None else
+                             f"{mc['worst_node']}, {mc['worst_node_rate']:.2%}") + " |")
         if sp.get("design_violation_rate") is not None:
             lines.append(f"\nDesigned for at most {sp['design_violation_rate']:.2%} per node.")
         lines += ["", "![heel-strike spread](spread.png)"]

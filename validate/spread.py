@@ -66,12 +66,15 @@ def compare(plan, results, skip: int = SKIP_STEPS, model: np.ndarray | None = No
                 "std_ratio": (np.sqrt(np.diag(C)) / np.sqrt(np.diag(P))).tolist(),
                 "relative_error": float(np.linalg.norm(C - P) / np.linalg.norm(P))})
     if model is not None:
-        Y = np.asarray(model, dtype=float)
+        Y = np.asarray(model["states"], dtype=float)
         fell_model = int(np.isnan(Y[:, -1, 0]).sum())
         Y = Y[:, skip:, :].reshape(-1, nx)
         Y = Y[np.isfinite(Y).all(axis=1)]
-        out["model"] = {"draws": len(model), "fell": fell_model,
-                        "fall_rate_ci95": wilson(fell_model, len(model)), "samples": len(Y)}
+        n_model = len(model["states"])
+        out["model"] = {"draws": n_model, "fell": fell_model,
+                        "fall_rate_ci95": wilson(fell_model, n_model), "samples": len(Y),
+                        "chance": {name: _rates(c) for name, c in
+                                   model.get("chance", {}).items()}}
         if len(Y) > nx:
             M = np.cov(Y, rowvar=False)
             out["model"].update({"P_model": M.tolist(),
@@ -82,20 +85,22 @@ def compare(plan, results, skip: int = SKIP_STEPS, model: np.ndarray | None = No
                     "relative_error": float(np.linalg.norm(M - P) / np.linalg.norm(P))})
     confidence = (plan.extra.get("robust") or {}).get("confidence")  # a nominal: no design
     out["design_violation_rate"] = None if confidence is None else 1 - confidence
-    chance = {}
-    for name, c in _summed_chance(results).items():
-        rates = [v / s if s else 0.0 for v, s in zip(c["violations"], c["samples"], strict=True)]
-        worst = int(np.argmax(rates)) if rates else 0
-        total_v, total_s = sum(c["violations"]), sum(c["samples"])
-        chance[name] = {
-            "worst_node": c["nodes"][worst] if rates else None,
+    out["chance"] = {name: _rates(c) for name, c in _summed_chance(results).items()}
+    return out
+
+
+def _rates(c: dict) -> dict:
+    """A constraint's violation rate at its worst node (with its Wilson 95% interval) and
+    over all its nodes, from per-node samples and violations."""
+    rates = [v / s if s else 0.0 for v, s in zip(c["violations"], c["samples"], strict=True)]
+    worst = int(np.argmax(rates)) if rates else 0
+    total_v, total_s = sum(c["violations"]), sum(c["samples"])
+    return {"worst_node": c["nodes"][worst] if rates else None,
             "worst_node_rate": rates[worst] if rates else 0.0,
             "worst_node_rate_ci95": wilson(c["violations"][worst], c["samples"][worst])
             if rates else (0.0, 1.0),
             "samples_per_node": min(c["samples"], default=0),
             "overall_rate": total_v / total_s if total_s else 0.0}
-    out["chance"] = chance
-    return out
 
 
 def _mean_ci(values) -> tuple[float, float, float]:

@@ -49,7 +49,8 @@ class Twin:
     phase_reset: tuple[str, ...] = ()
     airborne_s: float = 0.2
     # the analytic model's own Monte Carlo of a periodic plan under generalized-force noise:
-    # (plan, intensity, draws, steps, seed) -> pre-impact states (draws, steps, nx)
+    # (plan, intensity, draws, steps, seed) -> {"states": pre-impact states (draws, steps, nx),
+    # "chance": chance-constraint violations per node, as the twin's metrics count them}
     model_monte_carlo: Callable | None = None
 
 

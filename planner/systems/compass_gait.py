@@ -774,14 +774,19 @@ SYSTEM = register(System(
 
 
 def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
-                dt: float = 2e-4, airborne_s: float = 0.2) -> np.ndarray:
+                dt: float = 2e-4, airborne_s: float = 0.2) -> dict:
     """The analytic model's own Monte Carlo of a gait plan under white-noise torques of
     ``intensity`` W on both hinges: every draw starts at the plan's first state, replays its
     controls from each heel strike (as the twin's replay does), and integrates RK4 steps of
     ``dt`` with an Euler–Maruyama impulse B ξ √(W dt) after each; a strike is the guard
     crossed with the feet at least the task's ``min_step`` apart, more than ``airborne_s`` into
     the step; a walker whose hip drops below 0.7 of the leg length has fallen. Returns the
-    pre-impact states of every strike, (draws, steps, 4), NaN where a draw fell short."""
+    pre-impact states of every strike (``states``: draws × steps × 4, NaN where a draw fell
+    short), each step's duration (``durations``: draws × steps) and, for a plan with chance
+    constraints, the swing clearance's violations counted as the twin counts them
+    (``chance``, as ``chance_in_twin``): a step that ends before a clearance node violates it
+    there — the rigid model's swing foot reaches the slope only at the strike, so that is the
+    only way it can."""
     model = Model(np.deg2rad(plan.config["task"]["slope_deg"]))
     x, u, w = ca.SX.sym("x", 4), ca.SX.sym("u", 1), ca.SX.sym("w", 2)
     f = model.ode
@@ -802,6 +807,7 @@ def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
     since = np.zeros(draws)
     count = np.zeros(draws, dtype=int)
     out = np.full((draws, steps, 4), np.nan)
+    durations = np.full((draws, steps), np.nan)
     limit = int(np.ceil(steps * plan.horizon * 1.5 / dt))
     for _ in range(limit):
         if (count >= steps).all():
@@ -821,8 +827,17 @@ def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
         if struck.any():
             live = np.flatnonzero(struck)
             out[live, count[live]] = X_new[:, live].T
+            durations[live, count[live]] = since[live]
             X_new[:, live] = np.array(impact(X_new))[:, live]
             count[live] += 1
             since[live] = 0.0
         X = X_new
-    return out
+    chance = {}
+    nodes = (plan.extra.get("chance_constraints") or {}).get("swing_clearance")
+    if nodes:
+        done = durations[np.isfinite(durations)]
+        times = np.asarray(nodes) * h
+        chance["swing_clearance"] = {
+            "nodes": list(nodes), "samples": [int(done.size)] * len(nodes),
+            "violations": [int(np.sum(done < t - dt / 2)) for t in times]}
+    return {"states": out, "durations": durations, "chance": chance}

@@ -130,7 +130,7 @@ def test_the_analytic_models_own_monte_carlo_spreads_as_predicted(robust_run):
 
     for name in ("plan.nominal.json", "plan.json"):
         plan = Plan.load(robust_run / name)
-        S = monte_carlo(plan, 3e-3, 100, 10, seed=1)
+        S = monte_carlo(plan, 3e-3, 100, 10, seed=1)["states"]
         assert not np.isnan(S).any()  # nobody falls at this noise
         X = S[:, 3:, :].reshape(-1, 4)
         C = np.cov(X, rowvar=False)
@@ -177,3 +177,27 @@ def test_under_noise_the_unstable_nominal_gait_falls_and_the_robust_one_walks(st
     md = (steep_run.parent / "noise-robust" / "report.md").read_text()
     nominal_row = next(line for line in md.splitlines() if line.startswith("| nominal |"))
     assert "(unstable)" in nominal_row and "none: unstable open loop" in nominal_row
+
+
+@pytest.mark.slow
+@pytest.mark.timeout(3600)
+def test_steep_noise_campaigns_of_a_thousand_draws(steep_run):
+    """K = 1000 each on 3° at 0.8 m/s: the unstable nominal gait falls in a fifth of the
+    draws, the robust one (almost) never."""
+    nominal = _noise_campaign(steep_run, "plan.nominal.json", 1000, "noise-1000-nominal")
+    robust = _noise_campaign(steep_run, "plan.json", 1000, "noise-1000-robust")
+    assert nominal["fall_rate_ci95"][0] > 0.1 and robust["fall_rate_ci95"][1] < 0.01
+    assert all(0.8 < q < 1.4 for q in robust["std_ratio"])
+    assert robust["chance"]["swing_clearance"]["worst_node_rate"] < \
+        nominal["chance"]["swing_clearance"]["worst_node_rate"]
+
+
+def test_the_analytic_model_keeps_the_clearance_the_robust_design_promises(campaigns):
+    """Counted in the analytic model's own Monte Carlo as in the twin (a step ending before a
+    clearance node violates it there): the robust gait within its design's 2.3% (measured
+    1.8% over 400 draws), the nominal one far outside (11.8%)."""
+    design = campaigns["robust"]["design_violation_rate"]
+    robust = campaigns["robust"]["model"]["chance"]["swing_clearance"]
+    nominal = campaigns["nominal"]["model"]["chance"]["swing_clearance"]
+    assert robust["samples_per_node"] >= 900 and robust["worst_node_rate_ci95"][0] < design
+    assert nominal["worst_node_rate_ci95"][0] > design
