@@ -112,8 +112,8 @@ def test_the_nominal_gait_violates_the_clearance_the_robust_one_is_designed_for(
 @pytest.mark.slow
 @pytest.mark.timeout(5400)
 def test_noise_campaigns_of_a_thousand_draws(robust_run):
-    """K = 1000 each (measured: 14 and 18 min on 2 cores): the same comparisons with tighter
-    intervals."""
+    """K = 1000 each (measured: 3.4 min each on 2 cores, the analytic model's Monte Carlo
+    included): the same comparisons with tighter intervals."""
     nominal = _noise_campaign(robust_run, "plan.nominal.json", 1000, "noise-1000-nominal")
     robust = _noise_campaign(robust_run, "plan.json", 1000, "noise-1000-robust")
     for s in (nominal, robust):
@@ -182,8 +182,8 @@ def test_under_noise_the_unstable_nominal_gait_falls_and_the_robust_one_walks(st
 @pytest.mark.slow
 @pytest.mark.timeout(3600)
 def test_steep_noise_campaigns_of_a_thousand_draws(steep_run):
-    """K = 1000 each on 3° at 0.8 m/s: the unstable nominal gait falls in a fifth of the
-    draws, the robust one (almost) never."""
+    """K = 1000 each on 3° at 0.8 m/s (measured: the unstable nominal gait fell in 250, the
+    robust one in none)."""
     nominal = _noise_campaign(steep_run, "plan.nominal.json", 1000, "noise-1000-nominal")
     robust = _noise_campaign(steep_run, "plan.json", 1000, "noise-1000-robust")
     assert nominal["fall_rate_ci95"][0] > 0.1 and robust["fall_rate_ci95"][1] < 0.01
