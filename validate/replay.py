@@ -33,6 +33,7 @@ from __future__ import annotations
 
 import logging
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import mujoco
 import numpy as np
@@ -52,7 +53,7 @@ SENSOR_PREFIX = "twinplan/"
 # 0.5 % of the planned period (README, "compass gait"), so a strike usually lands in the second
 # chunk and at most one chunk (3 % of a cycle) is computed past it
 CHUNK_FRACTION = 0.03
-MAX_CHUNK_STEPS = 100_000  # chosen: bounds a chunk's buffers (~10 MB for these twins)
+MAX_CHUNK_STEPS = 100_000  # chosen: bounds the input matrix built per chunk (~10 MB here)
 
 
 def _route_mujoco_messages() -> None:
@@ -128,7 +129,7 @@ def timestep_for(interval: float, nominal: float) -> tuple[float, int]:
     return interval / n, n
 
 
-_COMPILED: dict = {}  # (system, plan hash, cycles) -> CompiledTwin without parameter errors
+_COMPILED: dict = {}  # (system, MJCF file and its mtime, plan hash, cycles) -> CompiledTwin
 COMPILED_KEPT = 4  # chosen: a campaign or sweep replays one or two plans per process
 
 
@@ -138,7 +139,11 @@ def build_twin(system, plan, disturbances: Disturbances, cycles: int = 1) -> Com
     the same plan (the model is only read while replaying)."""
     if disturbances.of("parameter"):
         return _compile(system, plan, disturbances, cycles)
-    key = (system.name, plan.hash, cycles)
+    try:
+        stamp = Path(system.mjcf).stat().st_mtime_ns
+    except OSError:
+        stamp = None  # _compile reports the missing file
+    key = (system.name, str(system.mjcf), stamp, plan.hash, cycles)
     if key not in _COMPILED:
         while len(_COMPILED) >= COMPILED_KEPT:
             _COMPILED.pop(next(iter(_COMPILED)))

@@ -102,3 +102,18 @@ def test_poses_from_the_sensors_are_the_bodies_at_each_state(actuated):
         mujoco.mj_kinematics(m, d)
         np.testing.assert_allclose(trace.xpos[k], d.xpos[bodies], atol=1e-12)
         np.testing.assert_allclose(trace.xquat[k], d.xquat[bodies], atol=1e-12)
+
+
+def test_a_twin_from_another_mjcf_file_is_compiled_anew(actuated, tmp_path):
+    """The process's compiled-twin cache is keyed by the MJCF file too: a twin with a stiffer
+    contact is not served the default twin's model."""
+    import dataclasses
+
+    src = SYSTEM.mjcf.read_text()
+    stiff = tmp_path / "compass_gait.xml"
+    stiff.write_text(src.replace('solref="0.001 1"', 'solref="0.0005 1"'))
+    default = build_twin(SYSTEM, actuated, Disturbances((), 0), 2)
+    other = build_twin(dataclasses.replace(SYSTEM, mjcf=stiff), actuated, Disturbances((), 0), 2)
+    foot = default.m.geom("foot_a").id
+    assert default.m.geom_solref[foot][0] == 0.001
+    assert other.m.geom_solref[foot][0] == 0.0005
