@@ -168,5 +168,5 @@ def to_toml(obj) -> str:
 
 def require(cond: bool, where: str, message: str) -> None:
     """Raise a ``ConfigError`` at ``where`` unless ``cond`` holds."""
-    if not cond:
-        raise ConfigError(f"{where}: {message}")
+    if not cond:  # a check of a top-level table is given where = "" and names ".key"
+        raise ConfigError(f"{where.lstrip('.')}: {message}")

@@ -46,6 +46,27 @@ def resimulate(plan: Plan, ode: ca.Function, layout, substeps: int = 100) -> np.
     return np.array(X)
 
 
+def check_plan_fits(plan: Plan, system, config, where: str) -> None:
+    """Refuse (``ConfigError``, naming ``where``) a plan that is not of ``system``, or whose
+    state or control names differ from those the system's model has for ``config``."""
+    from planner.errors import ConfigError
+
+    if plan.system != system.name:
+        raise ConfigError(f"{where}: a plan of {plan.system!r}, not of {system.name!r}")
+    built = system.build(config)
+    problem = built[0] if isinstance(built, tuple) else built
+    for what, have, want in (("state", plan.state_names, problem.state_names),
+                             ("control", plan.control_names, problem.control_names)):
+        if tuple(have) != tuple(want):
+            raise ConfigError(f"{where}: its {what}s {list(have)} are not the {len(want)} "
+                              f"{what}s of {system.name}/{config.task.kind}: {list(want)}")
+
+
+def config_of_plan(plan: Plan, system, where: str):
+    """The plan's own resolved configuration, checked against the system's schema."""
+    return system.config_from_dict(plan.config, f"{where}: config")
+
+
 @dataclass(frozen=True)
 class Outcome:
     plan: Plan

@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import os
 import signal
 import sys
 
@@ -31,11 +32,14 @@ def cmd_list(args: argparse.Namespace) -> int:
 
 def cmd_plan(args: argparse.Namespace) -> int:
     from planner.ocp.plan import Plan
+    from planner.planning import check_plan_fits
     from validate.plan_run import run_plan
 
     system = systems.get(args.system)
     config = system.load_config(args.task, args.set)
     warm = Plan.load(args.warm_start) if args.warm_start else None
+    if warm is not None:
+        check_plan_fits(warm, system, config, f"--warm-start {args.warm_start}")
     if args.strict:
         from dataclasses import replace
 
@@ -58,12 +62,14 @@ def cmd_validate(args: argparse.Namespace) -> int:
     from planner.ocp.plan import Plan
     from validate import scenario as scenario_mod
     from validate.rundir import RunDir
-    from validate.validate_run import find_plan, validate_into
+    from validate.validate_run import check_campaign, check_plan_for, find_plan, validate_into
 
     plan_path = find_plan(args.plan)
     plan = Plan.load(plan_path)
     system = systems.get(plan.system)
     scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)
+    check_campaign(system, scenario, args.seed, args.draws)
+    check_plan_for(system, plan, plan_path, scenario)
     run = RunDir(args.out, system.name, args.run_id)
     code = validate_into(run, system, plan_path, scenario, args.seed, args.draws, args.jobs,
                          record=args.record, scheduler=args.scheduler)
@@ -84,8 +90,9 @@ def cmd_resume(args: argparse.Namespace) -> int:
 def cmd_recovery(args: argparse.Namespace) -> int:
     from planner.ocp.plan import Plan
     from validate import scenario as scenario_mod
+    from validate.recovery import swept
     from validate.rundir import RunDir
-    from validate.validate_run import find_plan, recovery_into
+    from validate.validate_run import check_campaign, check_plan_for, find_plan, recovery_into
 
     plan_path = find_plan(args.plan)
     plan = Plan.load(plan_path)
@@ -93,6 +100,9 @@ def cmd_recovery(args: argparse.Namespace) -> int:
     scenario = scenario_mod.load(system, args.scenario or "pushes", args.disturbance,
                                  args.criterion)
     impulses = _numbers(args.impulses, "--impulses")
+    swept(scenario, impulses)
+    check_campaign(system, scenario, args.seed, args.draws)
+    check_plan_for(system, plan, plan_path, scenario)
     run = RunDir(args.out, system.name, args.run_id)
     data = recovery_into(run, system, plan_path, scenario, impulses, args.seed, args.draws,
                          args.jobs)
@@ -113,13 +123,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     from validate import scenario as scenario_mod
     from validate.plan_run import run_plan
     from validate.rundir import RunDir
-    from validate.validate_run import require_twin, validate_into
+    from validate.validate_run import check_campaign, validate_into
 
     system = systems.get(args.system)
-    require_twin(system)
     config = system.load_config(args.task, args.set)
-    # checked before a long solve
+    # checked before a long solve, and before the run directory exists
     scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)
+    check_campaign(system, scenario, args.seed, args.draws, config)
     run = RunDir(args.out, system.name, args.run_id)
     pr = run_plan(system, config, args.out, run=run)
     r = pr.outcome.result
@@ -329,6 +339,8 @@ def main(argv: list[str] | None = None) -> int:
     signal.signal(signal.SIGINT, _interrupted)
     parser = build_parser()
     args = parser.parse_args(argv)
+    if not args.debug:  # the Rerun SDK's own log lines: its failures are reported as ours
+        os.environ.setdefault("RUST_LOG", "off")
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
     try:
@@ -340,6 +352,12 @@ def main(argv: list[str] | None = None) -> int:
         return e.exit_code
     except KeyboardInterrupt:
         return 130
+    except OSError as e:  # outputs that could not be written: a full disk, permissions
+        if args.debug:
+            raise
+        where = f"{e.filename}: " if e.filename else ""
+        print(f"error: {where}cannot write ({e.strerror or e})", file=sys.stderr)
+        return 7
     except Exception as e:  # an internal error: one line unless --debug
         if args.debug:
             raise

@@ -48,6 +48,10 @@ def draw(value: Value, rng: np.random.Generator) -> float:
     return float(value)
 
 
+def _low(value: Value) -> float:
+    return value[0] if isinstance(value, tuple) else value
+
+
 def _check_range(value: Value, where: str) -> None:
     if isinstance(value, tuple):
         require(value[0] <= value[1], where, f"need lo <= hi, got {list(value)}")
@@ -68,6 +72,10 @@ class Push:
         require(self.duration > 0, f"{where}.duration", f"must be positive, got {self.duration}")
         _check_range(self.start, f"{where}.start")
         _check_range(self.magnitude, f"{where}.magnitude")
+        require(_low(self.start) >= 0, f"{where}.start", f"must be non-negative, got "
+                f"{self.start}")
+        require(_low(self.magnitude) >= 0, f"{where}.magnitude", "must be non-negative (the "
+                f"direction gives the sense), got {self.magnitude}")
         if isinstance(self.direction, tuple):
             require(np.linalg.norm(self.direction) > 0, f"{where}.direction", "must not be zero")
 
@@ -164,6 +172,41 @@ def parse(tables: list, source: str) -> tuple:
             raise ConfigError(str(e).replace(f"{source}: {where}: ", f"{source}: {where}.", 1)) \
                 from None
     return tuple(out)
+
+
+def check_names(specs: tuple, m: mujoco.MjModel, driven: set[str], source: str) -> None:
+    """Refuse, before anything runs, a disturbance that names a body, geom or joint the twin
+    ``m`` does not have (or, for an initial error, a joint the plan does not drive)."""
+    obj = mujoco.mjtObj
+
+    def names(kind) -> list[str]:
+        n = {obj.mjOBJ_BODY: m.nbody, obj.mjOBJ_GEOM: m.ngeom, obj.mjOBJ_JOINT: m.njnt}[kind]
+        return [x for x in (mujoco.mj_id2name(m, kind, i) for i in range(n)) if x]
+
+    def need(name: str, kind, where: str, what: str, among=None) -> None:
+        known = names(kind) if among is None else sorted(among)
+        if name not in known:
+            shown = ", ".join(known[:12]) + (" …" if len(known) > 12 else "")
+            raise ConfigError(f"{source}: {where}: the twin has no {what} {name!r} "
+                              f"(known: {shown or 'none'})")
+
+    for i, (kind, spec) in enumerate(specs):
+        where = f"disturbance[{i}]"
+        if kind == "push":
+            need(spec.body, obj.mjOBJ_BODY, f"{where}.body", "body")
+        elif kind == "parameter":
+            for key, k, what in (("body", obj.mjOBJ_BODY, "body"),
+                                 ("geom", obj.mjOBJ_GEOM, "geom"),
+                                 ("joint", obj.mjOBJ_JOINT, "joint")):
+                if getattr(spec, key):
+                    need(getattr(spec, key), k, f"{where}.{key}", what)
+        elif kind == "initial_error":
+            for name in spec.joints:
+                need(name, obj.mjOBJ_JOINT, f"{where}.joints", "joint driven by the plan",
+                     among=driven)
+        elif kind == "force_noise":
+            for name in spec.joints:
+                need(name, obj.mjOBJ_JOINT, f"{where}.joints", "joint")
 
 
 class Disturbances:

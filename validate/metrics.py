@@ -108,6 +108,16 @@ def _energy(m: mujoco.MjModel, trace, plan_qpos=None, plan_qvel=None) -> dict:
     return out
 
 
+def criterion_names(twin) -> list[str]:
+    """Every metric a criterion can name for this twin: its default criteria, the max, RMS and
+    final value of each of its error signals, its own scalar metrics, the plan's invariant
+    drift."""
+    names = {c.metric for c in twin.criteria} | set(twin.metric_names) | {
+        "plan_invariant_drift"}
+    names |= {f"{p}_{e}_error" for e in twin.errors for p in ("max", "rms", "final")}
+    return sorted(names)
+
+
 def judge(metrics: dict, defaults, overrides: dict) -> Verdict:
     """Each criterion (system default, limit overridden by the scenario) against its metric;
     a replay that diverged fails every criterion it could not reach."""

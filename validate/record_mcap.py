@@ -14,9 +14,11 @@ complete chunks of a truncated file, ``summarize`` describes a file.
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
 import json
 import os
+import tempfile
 from pathlib import Path
 
 import numpy as np
@@ -132,8 +134,11 @@ class Recorder:
         """Finish the file under its ``.partial`` name (readable, never published)."""
         try:
             self.w.finish()
+        except OSError:
+            pass  # the write that failed fails again; the file stays a .partial
         finally:
-            self.f.close()
+            with contextlib.suppress(OSError):
+                self.f.close()
 
 
 def _transforms(t: float, names, xpos, xquat) -> FrameTransforms:
@@ -185,6 +190,9 @@ def write(path: Path, metadata: dict, plan, plan_view: dict, trace, X_sim, body_
     try:
         _write_all(rec, plan, plan_view, trace, X_sim, body_names, metrics)
         rec.close()
+    except OSError as e:
+        rec.abandon()
+        raise OutputError(f"{rec.partial}: cannot write ({e.strerror or e})") from None
     except BaseException:
         rec.abandon()
         raise
@@ -326,22 +334,27 @@ def _records(f):
 
 def recover(src: str | Path, dst: str | Path) -> dict:
     """Copy every readable record of ``src`` (complete chunks of a truncated file) into a new,
-    indexed ``dst``; returns counts. ``dst`` is written as ``.partial`` and never equals
-    ``src``."""
+    indexed ``dst``; returns counts. ``dst`` is written under a fresh hidden name beside it
+    and renamed when complete; ``src`` is only ever read, whatever ``dst`` is."""
     from mcap.records import Attachment, Channel, Header, Message, Metadata, Schema
     from mcap.stream_reader import StreamReader
 
     src, dst = Path(src), Path(dst)
     if not src.is_file():
         raise ConfigError(f"{src}: no such file")
-    if dst.exists() and dst.resolve() == src.resolve():
+    if dst.exists() and os.path.samefile(dst, src):
         raise OutputError(f"{dst}: the output must not be the input")
     if dst.exists():
         raise OutputError(f"{dst}: exists; choose a new output name")
-    partial = dst.with_name(dst.name + ".partial")
+    try:  # a name of its own, created exclusively: never the input's, whatever dst is
+        fd, tmp = tempfile.mkstemp(prefix=f".{dst.name}.", suffix=".recovering",
+                                   dir=dst.parent)
+    except OSError as e:
+        raise OutputError(f"{dst}: cannot create ({e})") from None
+    partial = Path(tmp)
     n, started, complete = 0, False, True
     try:
-        with src.open("rb") as f, partial.open("xb") as out:
+        with src.open("rb") as f, os.fdopen(fd, "wb") as out:
             w = Writer(out, chunk_size=CHUNK_SIZE, compression=CompressionType.ZSTD)
             smap, cmap = {}, {}
             try:
@@ -375,10 +388,10 @@ def recover(src: str | Path, dst: str | Path) -> dict:
             out.flush()
             os.fsync(out.fileno())
         os.replace(partial, dst)
-    except (OutputError, ConfigError):
-        partial.unlink(missing_ok=True)
-        raise
     except OSError as e:
         partial.unlink(missing_ok=True)
         raise OutputError(f"{src}: cannot recover ({e})") from None
+    except BaseException:
+        partial.unlink(missing_ok=True)
+        raise
     return {"messages": n, "complete": complete, "output": str(dst)}

@@ -102,7 +102,11 @@ def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, 
     # signal's) as a RerunWarning instead of raising: catch them and decide afterwards.
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", rr.error_utils.RerunWarning)
-        _log_all(partial, m, body_ids, plan, plan_view, trace, X_sim, events, run_name)
+        try:
+            _log_all(partial, m, body_ids, plan, plan_view, trace, X_sim, events, run_name)
+        except RuntimeError as e:  # the SDK's file writer failed (a full disk, a lost file)
+            raise OutputError(f"{partial}: cannot write the Rerun recording "
+                              f"({' '.join(str(e).split())}{_disk_hint(partial)})") from None
     interrupt.check()
     if caught:
         raise OutputError(f"{path}: the Rerun recording is incomplete "
@@ -112,6 +116,15 @@ def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, 
     except OSError as e:
         raise OutputError(f"{path}: cannot publish ({e})") from None
     return path
+
+
+def _disk_hint(path: Path) -> str:
+    """"; no space left on device" when the file's filesystem is full."""
+    try:
+        st = os.statvfs(path.parent)
+    except OSError:
+        return ""
+    return "; no space left on device" if st.f_bavail * st.f_frsize < (1 << 20) else ""
 
 
 def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,

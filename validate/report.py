@@ -42,21 +42,23 @@ def failed_plan_json(system: str, plan, exit_code: int, files: list) -> dict:
     return {**_head(system, plan, exit_code), "validation": None, "files": files}
 
 
-def report_json(system: str, plan, exit_code: int, scenario, results, summary: dict,
-                files: list) -> dict:
-    first = results[0]
+def report_json(system: str, plan, exit_code: int, scenario, first, draws: int,
+                root_seed: int, seeds: list, summary: dict, files: list) -> dict:
+    """``first``: the result of draw 0 (a single draw's criteria and metrics are reported in
+    full); ``seeds``: those of the first draws (draw i's seed is
+    ``SeedSequence(root_seed).spawn(draws)[i].generate_state(1)[0]``)."""
     return {
         **_head(system, plan, exit_code),
         "validation": {
-            "scenario": scenario.name, "draws": len(results),
-            "seeds": [r.seed for r in results],
-            "criteria": first.criteria if len(results) == 1 else {
+            "scenario": scenario.name, "draws": draws, "root_seed": root_seed,
+            "seeds": seeds,
+            "criteria": first.criteria if draws == 1 else {
                 name: {"limit": first.criteria[name]["limit"],
                        "value": summary["criteria"][name]["pass_rate_ci95"],
-                       "passed": summary["criteria"][name]["passed"] == len(results)}
+                       "passed": summary["criteria"][name]["passed"] == draws}
                 for name in first.criteria},
             "passed": summary["campaign_passed"],
-            "metrics": first.metrics if len(results) == 1 else summary,
+            "metrics": first.metrics if draws == 1 else summary,
         },
         "files": files,
     }
@@ -81,7 +83,7 @@ def failed_plan_md(report: dict) -> str:
         "Files: " + ", ".join(f"`{f}`" for f in report["files"]), ""])
 
 
-def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
+def report_md(report: dict, first, summary: dict, figure: str | None) -> str:
     v = report["validation"]
     lines = [f"# Validation of {report['system']} / {report['task']}", "",
              f"Scenario `{v['scenario']}`, {v['draws']} draw(s), seeds {v['seeds'][:5]}"
@@ -100,15 +102,16 @@ def report_md(report: dict, results, summary: dict, figure: str | None) -> str:
                   f"({'stable' if o['spectral_radius'] < 1 else 'unstable'} open loop).", ""]
     if "robust" in report:
         lines += robust_md(report["robust"])
-    if len(results) == 1 and "steps_walked" in results[0].metrics:
-        g = results[0].metrics
+    single = report["validation"]["draws"] == 1
+    if single and "steps_walked" in first.metrics:
+        g = first.metrics
         fell = "did not fall" if g["fell_at_s"] is None else f"fell at {g['fell_at_s']:.3f} s"
         lines += [f"Gait: {g['steps_walked']} heel strikes for {g['steps_planned']} planned "
                   f"steps, {fell}; heel strikes within {_fmt(g['max_heel_strike_angle_error'])} "
                   f"rad and {_fmt(g['max_heel_strike_rate_error'])} rad/s of the plan's "
                   f"pre-impact state; step period {_fmt(g['step_period_error'])} s off.", ""]
-    if len(results) == 1:
-        r = results[0]
+    if single:
+        r = first
         lines += ["| criterion | value | limit | passed |", "|---|---|---|---|"]
         for name, c in r.criteria.items():
             lines.append(f"| {name} | {_fmt(c['value'])} {c['unit']} | {_fmt(c['limit'])} | "

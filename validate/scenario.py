@@ -37,6 +37,7 @@ class Settings:
     pass_rate: float = 1.0  # a campaign passes when at least this fraction of draws pass
 
     def check(self, where: str) -> None:
+        require(self.seed >= 0, f"{where}.seed", f"must be non-negative, got {self.seed}")
         require(0 <= self.pass_rate <= 1, f"{where}.pass_rate", "need 0 <= pass_rate <= 1")
         require(self.run_on >= 0, f"{where}.run_on", f"must be non-negative, got {self.run_on}")
         require(self.cycles >= 1, f"{where}.cycles", f"need at least 1, got {self.cycles}")

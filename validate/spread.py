@@ -22,70 +22,123 @@ SKIP_STEPS = 3  # chosen: the spread builds up as ρ² per step; after 3 steps o
 # gait (ρ = 0.61) 5% of the steady-state variance is still missing, of the robust one 0.04%
 
 
-def applies(plan, results) -> bool:
+def applies(plan, result) -> bool:
     """A gait campaign of a plan planned with a noise model (a robust gait, or its nominal
-    optimum, which has no periodic covariance when it is unstable open loop)."""
-    return "covariance" in plan.extra and \
-        all("heel_strike_states" in r.metrics for r in results)
+    optimum, which has no periodic covariance when it is unstable open loop); ``result``:
+    one draw of the campaign (every draw of a campaign has the same metrics)."""
+    return "covariance" in plan.extra and "heel_strike_states" in result.metrics
 
 
-def heel_strike_samples(results, nx: int, skip: int = SKIP_STEPS) -> np.ndarray:
-    """The pre-impact states of every draw's strikes after the first ``skip``, up to a fall."""
-    rows = []
+class SpreadStats:
+    """The twin's heel-strike spread, accumulated draw by draw in memory that does not grow
+    with the draws: each draw's pre-impact states after its first ``skip`` strikes and before
+    a fall, as sums about the planned heel strike (the covariance is that of ``np.cov``),
+    falls, steps walked (counted per value) and the chance constraints' per-node counts."""
+
+    def __init__(self, plan, skip: int = SKIP_STEPS):
+        self.plan, self.skip = plan, skip
+        self.centre = np.asarray(plan.states[-1], dtype=float)
+        nx = len(self.centre)
+        self.draws = self.falls = self.samples = 0
+        self.s1, self.s2 = np.zeros(nx), np.zeros((nx, nx))
+        self.walked: dict[int, int] = {}
+        self.chance: dict = {}
+
+    def add(self, r) -> None:
+        m = r.metrics
+        self.draws += 1
+        self.falls += m.get("fell_at_s") is not None or r.status == "diverged"
+        self.walked[m["steps_walked"]] = self.walked.get(m["steps_walked"], 0) + 1
+        fell = m.get("fell_at_s")
+        rows = [x for x, t in zip(m["heel_strike_states"], m["heel_strike_times_s"],
+                                  strict=True) if fell is None or t < fell][self.skip:]
+        if rows:
+            D = np.asarray(rows, dtype=float) - self.centre
+            self.samples += len(D)
+            self.s1 += D.sum(axis=0)
+            self.s2 += D.T @ D
+        for name, c in m.get("chance_in_twin", {}).items():
+            acc = self.chance.setdefault(name, {"nodes": c["nodes"],
+                                                "samples": [0] * len(c["nodes"]),
+                                                "violations": [0] * len(c["nodes"])})
+            acc["samples"] = [a + b for a, b in zip(acc["samples"], c["samples"], strict=True)]
+            acc["violations"] = [a + b for a, b in zip(acc["violations"], c["violations"],
+                                                       strict=True)]
+
+    def covariance(self) -> np.ndarray:
+        n = self.samples
+        return (self.s2 - np.outer(self.s1, self.s1) / n) / (n - 1)
+
+    def steps_walked(self) -> tuple[float, tuple[float, float, float]]:
+        """The median and the mean with its normal-approximation 95% interval."""
+        values = np.array(sorted(self.walked), dtype=float)
+        counts = np.array([self.walked[int(v)] for v in values], dtype=float)
+        n = counts.sum()
+        cum = np.cumsum(counts)
+        lo = values[np.searchsorted(cum, (n - 1) // 2 + 1)]
+        hi = values[np.searchsorted(cum, n // 2 + 1)]
+        mean = float((values * counts).sum() / n)
+        var = float((counts * (values - mean) ** 2).sum() / (n - 1)) if n > 1 else 0.0
+        half = 1.959963984540054 * np.sqrt(var / n) if n > 1 else 0.0
+        return float((lo + hi) / 2), (mean, mean - half, mean + half)
+
+    def result(self, model: dict | None = None) -> dict:
+        """The twin's spread (and, given ``model`` — the analytic model's own Monte Carlo
+        strikes, draws × steps × nx — the model's) against the plan's prediction."""
+        plan, skip, n = self.plan, self.skip, self.draws
+        cov = plan.extra["covariance"]
+        nx = len(plan.state_names)
+        P = None if cov.get("P_heel_strike") is None else np.asarray(cov["P_heel_strike"],
+                                                                       float)
+        median, mean_ci = self.steps_walked()
+        out = {"draws": n, "fell": self.falls, "fall_rate": self.falls / n,
+               "fall_rate_ci95": wilson(self.falls, n), "median_steps_walked": median,
+               "steps_walked_ci95": mean_ci, "skip_steps": skip, "samples": self.samples,
+               "state_names": list(plan.state_names), "P_plan": None if P is None else
+               P.tolist()}
+        if self.samples > nx:
+            C = self.covariance()
+            out.update({"P_twin": C.tolist(), "std_twin": np.sqrt(np.diag(C)).tolist(),
+                        "mean_shift": (self.s1 / self.samples).tolist()})
+            if P is not None:
+                out.update({
+                    "std_plan": np.sqrt(np.diag(P)).tolist(),
+                    "std_ratio": (np.sqrt(np.diag(C)) / np.sqrt(np.diag(P))).tolist(),
+                    "relative_error": float(np.linalg.norm(C - P) / np.linalg.norm(P))})
+        if model is not None:
+            out["model"] = _model_spread(model, plan, skip, P)
+        confidence = (plan.extra.get("robust") or {}).get("confidence")  # a nominal: no design
+        out["design_violation_rate"] = None if confidence is None else 1 - confidence
+        out["chance"] = {name: _rates(c) for name, c in self.chance.items()}
+        return out
+
+
+def compare(plan, results, skip: int = SKIP_STEPS, model: dict | None = None) -> dict:
+    """``SpreadStats`` of ``results`` (any iterable of draws)."""
+    stats = SpreadStats(plan, skip)
     for r in results:
-        states = r.metrics["heel_strike_states"]
-        fell = r.metrics.get("fell_at_s")
-        times = r.metrics["heel_strike_times_s"]
-        rows += [x for x, t in zip(states, times, strict=True)
-                 if fell is None or t < fell][skip:]
-    return np.array(rows, dtype=float).reshape(-1, nx)
+        stats.add(r)
+    return stats.result(model)
 
 
-def compare(plan, results, skip: int = SKIP_STEPS, model: np.ndarray | None = None) -> dict:
-    """The twin's spread (and, given ``model`` — the analytic model's own Monte Carlo
-    strikes, draws × steps × nx — the model's) against the plan's prediction."""
-    cov = plan.extra["covariance"]
+def _model_spread(model: dict, plan, skip: int, P) -> dict:
     nx = len(plan.state_names)
-    P = None if cov.get("P_heel_strike") is None else np.asarray(cov["P_heel_strike"], float)
-    X = heel_strike_samples(results, nx, skip)
-    n = len(results)
-    falls = sum(r.metrics.get("fell_at_s") is not None or r.status == "diverged"
-                for r in results)
-    out = {"draws": n, "fell": falls, "fall_rate": falls / n, "fall_rate_ci95": wilson(falls, n),
-           "median_steps_walked": float(np.median([r.metrics["steps_walked"] for r in results])),
-           "steps_walked_ci95": _mean_ci([r.metrics["steps_walked"] for r in results]),
-           "skip_steps": skip, "samples": len(X), "state_names": list(plan.state_names),
-           "P_plan": None if P is None else P.tolist()}
-    if len(X) > nx:
-        C = np.cov(X, rowvar=False)
-        out.update({"P_twin": C.tolist(), "std_twin": np.sqrt(np.diag(C)).tolist(),
-                    "mean_shift": (X.mean(axis=0) - plan.states[-1]).tolist()})
+    Y = np.asarray(model["states"], dtype=float)
+    fell_model = int(np.isnan(Y[:, -1, 0]).sum())
+    Y = Y[:, skip:, :].reshape(-1, nx)
+    Y = Y[np.isfinite(Y).all(axis=1)]
+    n_model = len(model["states"])
+    out = {"draws": n_model, "fell": fell_model, "fall_rate_ci95": wilson(fell_model, n_model),
+           "samples": len(Y), "chance": {name: _rates(c) for name, c in
+                                         model.get("chance", {}).items()}}
+    if len(Y) > nx:
+        M = np.cov(Y, rowvar=False)
+        out.update({"P_model": M.tolist(), "mean_shift": (Y.mean(axis=0) - plan.states[-1])
+                    .tolist()})
         if P is not None:
             out.update({
-                "std_plan": np.sqrt(np.diag(P)).tolist(),
-                "std_ratio": (np.sqrt(np.diag(C)) / np.sqrt(np.diag(P))).tolist(),
-                "relative_error": float(np.linalg.norm(C - P) / np.linalg.norm(P))})
-    if model is not None:
-        Y = np.asarray(model["states"], dtype=float)
-        fell_model = int(np.isnan(Y[:, -1, 0]).sum())
-        Y = Y[:, skip:, :].reshape(-1, nx)
-        Y = Y[np.isfinite(Y).all(axis=1)]
-        n_model = len(model["states"])
-        out["model"] = {"draws": n_model, "fell": fell_model,
-                        "fall_rate_ci95": wilson(fell_model, n_model), "samples": len(Y),
-                        "chance": {name: _rates(c) for name, c in
-                                   model.get("chance", {}).items()}}
-        if len(Y) > nx:
-            M = np.cov(Y, rowvar=False)
-            out["model"].update({"P_model": M.tolist(),
-                                 "mean_shift": (Y.mean(axis=0) - plan.states[-1]).tolist()})
-            if P is not None:
-                out["model"].update({
-                    "std_ratio": (np.sqrt(np.diag(M)) / np.sqrt(np.diag(P))).tolist(),
-                    "relative_error": float(np.linalg.norm(M - P) / np.linalg.norm(P))})
-    confidence = (plan.extra.get("robust") or {}).get("confidence")  # a nominal: no design
-    out["design_violation_rate"] = None if confidence is None else 1 - confidence
-    out["chance"] = {name: _rates(c) for name, c in _summed_chance(results).items()}
+                "std_ratio": (np.sqrt(np.diag(M)) / np.sqrt(np.diag(P))).tolist(),
+                "relative_error": float(np.linalg.norm(M - P) / np.linalg.norm(P))})
     return out
 
 
@@ -101,25 +154,6 @@ def _rates(c: dict) -> dict:
             if rates else (0.0, 1.0),
             "samples_per_node": min(c["samples"], default=0),
             "overall_rate": total_v / total_s if total_s else 0.0}
-
-
-def _mean_ci(values) -> tuple[float, float, float]:
-    """Mean and its normal-approximation 95% interval."""
-    v = np.asarray(values, dtype=float)
-    half = 1.959963984540054 * v.std(ddof=1) / np.sqrt(len(v)) if len(v) > 1 else 0.0
-    return (float(v.mean()), float(v.mean() - half), float(v.mean() + half))
-
-
-def _summed_chance(results) -> dict:
-    out: dict = {}
-    for r in results:
-        for name, c in r.metrics.get("chance_in_twin", {}).items():
-            acc = out.setdefault(name, {"nodes": c["nodes"], "samples": [0] * len(c["nodes"]),
-                                        "violations": [0] * len(c["nodes"])})
-            acc["samples"] = [a + b for a, b in zip(acc["samples"], c["samples"], strict=True)]
-            acc["violations"] = [a + b for a, b in zip(acc["violations"], c["violations"],
-                                                       strict=True)]
-    return out
 
 
 def ellipse(P2: np.ndarray, centre, k: float = 2.0, n: int = 100) -> np.ndarray:

@@ -14,18 +14,21 @@ import os
 import shutil
 import sys
 import tomllib
+from dataclasses import dataclass
 from pathlib import Path
 
+import numpy as np
 import tomli_w
 
-from planner.errors import ConfigError
+from planner.errors import ConfigError, OutputError
 from planner.ocp.plan import Plan
-from planner.planning import versions
+from planner.planning import check_plan_fits, config_of_plan, versions
 from validate import report as report_mod
 from validate.rundir import RunDir
+from validate.tally import Done, Tally
 from validate.validation import (
-    aggregate,
     campaign,
+    draw_seed,
     draw_seeds,
     result_from_json,
     result_to_json,
@@ -54,29 +57,81 @@ def require_twin(system) -> None:
                           "use twinplan plan")
 
 
+def check_campaign(system, scenario, seed: int | None, draws: int, config=None) -> int:
+    """Everything about a campaign that can be checked before a run directory exists: the
+    twin, the number of draws, the seed (returned, the scenario's when not given), the
+    criteria's names, and the names the scenario's disturbances give, against the twin's
+    MJCF (and, given the task's ``config``, the joints its plans drive)."""
+    from planner.config import to_dict
+    from validate import metrics as metrics_mod
+    from validate.disturbances import check_names
+    from validate.scenario import for_plan
+
+    require_twin(system)
+    if draws < 1:
+        raise ConfigError(f"--draws: need at least 1, got {draws}")
+    seed = scenario.settings.seed if seed is None else seed
+    if seed < 0:
+        raise ConfigError(f"--seed {seed}: expected a non-negative integer")
+    twin = system.twin("quat")
+    known = metrics_mod.criterion_names(twin)
+    for name in scenario.criteria:
+        if name not in known:
+            raise ConfigError(f"{scenario.source}: criteria.{name}: unknown criterion (known: "
+                              f"{', '.join(known)})")
+    if config is not None:
+        from planner.multibody.mjcf import compile_mjcf
+
+        built = system.build(config)
+        nx = len((built[0] if isinstance(built, tuple) else built).state_names)
+        rotation = getattr(getattr(config, "transcription", None), "rotation", "quat")
+        driven = set(system.twin(rotation).joints_of_state(np.ones(nx)))  # names only
+        specs = for_plan(scenario, _StandIn(to_dict(config), config.task.kind)).disturbances
+        check_names(specs, compile_mjcf(system.mjcf), driven, scenario.source)
+    return seed
+
+
+@dataclass(frozen=True)
+class _StandIn:
+    """What ``for_plan`` reads of a plan, before the plan exists: its config."""
+
+    config: dict
+    task: str
+
+
+def check_plan_for(system, plan: Plan, plan_path: Path, scenario) -> None:
+    """A saved plan checked before it is replayed: the system's, with the state and control
+    names its model has for the plan's own config, and every name the scenario gives found
+    in the twin the plan is replayed in."""
+    from validate.disturbances import Disturbances, check_names
+    from validate.replay import build_twin
+    from validate.scenario import for_plan
+
+    config = config_of_plan(plan, system, str(plan_path))
+    check_plan_fits(plan, system, config, str(plan_path))
+    specs = for_plan(scenario, plan).disturbances
+    tw = build_twin(system, plan, Disturbances((), 0), scenario.settings.cycles)
+    check_names(specs, tw.m, set(tw.map.joints), scenario.source)
+
+
 DRAWS_LOG = "draws.jsonl"  # each finished draw, one JSON line, as it comes in
 CAMPAIGN = "campaign.json"  # what a resumed campaign needs: seed, draws, recording
 
 
-def _checked_plan(system, plan_path: Path, draws: int) -> Plan:
-    """The plan at ``plan_path``, refused unless it is this system's and has a twin to replay
-    it ``draws`` (≥ 1) times in."""
+def _checked_plan(system, plan_path: Path, scenario, seed: int | None, draws: int) -> tuple:
+    """The plan at ``plan_path`` and the campaign's seed, after every check."""
     plan = Plan.load(plan_path)
-    require_twin(system)
-    if plan.system != system.name:
-        raise ConfigError(f"{plan_path}: a plan of {plan.system!r}, not {system.name!r}")
-    if draws < 1:
-        raise ConfigError(f"--draws: need at least 1, got {draws}")
-    return plan
+    seed = check_campaign(system, scenario, seed, draws)
+    check_plan_for(system, plan, plan_path, scenario)
+    return plan, seed
 
 
 def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | None, draws: int,
                   jobs: int = 0, progress: bool | None = None, record: str = "all",
                   scheduler: str | None = None) -> int:
     """Validate the plan at ``plan_path`` into ``run``; returns the exit code."""
-    plan = _checked_plan(system, plan_path, draws)
+    plan, seed = _checked_plan(system, plan_path, scenario, seed, draws)
     plan_path = _adopt(run, plan_path, scenario)
-    seed = scenario.settings.seed if seed is None else seed
     run.write_text(CAMPAIGN, json.dumps({"plan": plan_path.name, "root_seed": seed,
                                          "draws": draws, "record": record}, indent=2) + "\n")
     return _campaign_into(run, system, plan_path, plan, scenario, seed, draws, jobs, progress,
@@ -85,16 +140,18 @@ def validate_into(run: RunDir, system, plan_path: Path, scenario, seed: int | No
 
 def resume_into(path: Path, jobs: int = 0, progress: bool | None = None,
                 scheduler: str | None = None) -> int:
-    """Finish an interrupted campaign in its own run directory: the draws already in
-    ``draws.jsonl.partial`` stand, the others run with their recorded seeds."""
+    """Finish an interrupted campaign in its own run directory, however it was stopped: the
+    draws in its log whose files are all there stand; every other draw runs again with its
+    recorded seed (the ``.partial`` files of unfinished work are removed first, being
+    redone); the report is written from the whole log."""
     from planner import systems
     from validate import scenario as scenario_mod
 
     path = Path(path)
     if not (path / CAMPAIGN).is_file():
         raise ConfigError(f"{path}: not a campaign's run directory (no {CAMPAIGN})")
-    if (path / "report.json").exists():
-        raise ConfigError(f"{path}: this campaign is complete (report.json exists)")
+    if _validated(path):
+        raise ConfigError(f"{path}: this campaign is complete (its manifest is written)")
     info = json.loads((path / CAMPAIGN).read_text())
     plan_path = path / info["plan"]
     plan = Plan.load(plan_path)
@@ -102,33 +159,58 @@ def resume_into(path: Path, jobs: int = 0, progress: bool | None = None,
     data = tomllib.loads((path / "scenario.toml").read_text())
     name = data.pop("name", "scenario")
     scenario = scenario_mod.from_dict(data, name, str(path / "scenario.toml"))
-    done = {}
     log = path / (DRAWS_LOG + ".partial")
+    if not log.exists() and (path / DRAWS_LOG).exists():  # stopped after the log was closed
+        os.replace(path / DRAWS_LOG, log)
+    done = Done()
     if log.exists():
-        for line in log.read_text().splitlines():
-            try:
-                r = result_from_json(json.loads(line))
-            except (ValueError, TypeError):
-                continue  # a line torn by the interruption
-            if all((path / f).is_file() for f in r.files):
-                done[r.index] = r
-        log.write_text("".join(json.dumps(result_to_json(r)) + "\n"
-                               for r in done.values()))
+        kept = path / (DRAWS_LOG + ".resume.partial")
+        with log.open() as src, kept.open("w") as dst:
+            for line in src:
+                try:
+                    r = result_from_json(json.loads(line))
+                except (ValueError, TypeError):
+                    continue  # a line torn by the interruption
+                if r.index not in done and all((path / f).is_file() for f in r.files):
+                    done.add(r.index)
+                    dst.write(json.dumps(result_to_json(r)) + "\n")
+            dst.flush()
+            os.fsync(dst.fileno())
+        os.replace(kept, log)
+    for leftover in path.glob("*.partial"):
+        if leftover != log:
+            leftover.unlink()
     run = RunDir.reopen(path)
     return _campaign_into(run, system, plan_path, plan, scenario, info["root_seed"],
                           info["draws"], jobs, progress, info["record"], scheduler, done)
 
 
+def _validated(path: Path) -> bool:
+    """Whether the run directory's campaign finished (its manifest is the last file written)."""
+    try:
+        return json.loads((path / "manifest.json").read_text()).get("command") == "validate"
+    except (OSError, ValueError):
+        return False
+
+
+SEEDS_LISTED = 100  # report.json lists the seeds of the first draws; the rest follow the rule
+
+
 def _campaign_into(run: RunDir, system, plan_path: Path, plan, scenario, seed: int, draws: int,
-                   jobs: int, progress, record: str, scheduler, done: dict) -> int:
-    seeds = draw_seeds(seed, draws)
+                   jobs: int, progress, record: str, scheduler, done=()) -> int:
     log_path = run.path / (DRAWS_LOG + ".partial")
-    log = log_path.open("a")
+    try:
+        log = log_path.open("a")
+    except OSError as e:
+        raise OutputError(f"{log_path}: cannot create ({e.strerror})") from None
 
     def stream(r) -> None:
-        log.write(json.dumps(result_to_json(r)) + "\n")
-        log.flush()
-        os.fsync(log.fileno())
+        try:
+            log.write(json.dumps(result_to_json(r)) + "\n")
+            log.flush()
+            os.fsync(log.fileno())
+        except OSError as e:
+            raise OutputError(f"{log_path}: cannot write ({e.strerror})") from None
 
     meta = {"run": {"system": system.name, "task": plan.task, "plan_hash": plan.hash,
                     "scenario": scenario.name, "root_seed": seed, "draws": draws,
@@ -136,58 +218,87 @@ def _campaign_into(run: RunDir, system, plan_path: Path, plan, scenario, seed: i
                     "config": plan.config, "scenario_config": scenario.to_dict()}}
     progress = sys.stderr.isatty() if progress is None else progress
     try:
-        results = campaign(system, plan_path, scenario, seeds, run.path, meta,
-                           jobs or os.cpu_count() or 1, progress and draws > 1, record,
-                           scheduler, stream, done)
+        campaign(system, plan_path, scenario, seed, draws, run.path, meta,
+                 jobs or os.cpu_count() or 1, progress and draws > 1, record, scheduler, stream,
+                 done)
     finally:
         log.close()
+    tally, spread, recorded = _read_log(log_path, plan, draws)
     os.replace(log_path, run.file(DRAWS_LOG))
     run.record(DRAWS_LOG)
-    for r in results:
-        for name in r.files:
+    for r in recorded:
+        for name in r["files"]:
             run.manifest["files"][name] = _entry(run.file(name))
-    summary = aggregate(results)
+    summary = tally.summary(run.file(DRAWS_LOG))
     passed = summary["pass_rate"] >= scenario.settings.pass_rate
     summary["campaign_passed"] = passed
     summary["required_pass_rate"] = scenario.settings.pass_rate
-    diverged = draws == 1 and results[0].status == "diverged"
-    code = 6 if diverged else 0 if passed else 8
-    figure = "report.png" if "report.png" in results[0].files else None
-    spread = _spread(run, plan, results, scenario)
+    first = tally.first
+    code = 6 if draws == 1 and first.status == "diverged" else 0 if passed else 8
+    figure = "report.png" if "report.png" in first.files else None
+    spread = _spread(run, plan, spread, scenario, draws)
     files = sorted(set(run.manifest["files"]) | {"report.json", "report.md"})
-    rep = report_mod.report_json(system.name, plan, code, scenario, results, summary, files)
+    seeds = [draw_seed(seed, i, draws) for i in range(min(draws, SEEDS_LISTED))]
+    rep = report_mod.report_json(system.name, plan, code, scenario, first, draws, seed, seeds,
+                                 summary, files)
     if spread:
         rep["spread"] = spread
     run.write_text("report.json", report_mod.dumps(rep))
-    run.write_text("report.md", report_mod.report_md(rep, results, summary, figure))
+    run.write_text("report.md", report_mod.report_md(rep, first, summary, figure))
     run.write_manifest(
         command="validate", plan=plan_path.name, plan_hash=plan.hash, scenario=scenario.name,
-        root_seed=seed, exit_code=code, passed=passed,
-        draws=[{"index": r.index, "seed": r.seed, "status": r.status, "passed": r.passed,
-                "sim_state_sha256": r.sim_state_sha256, "files": sorted(r.files)}
-               for r in results],
+        root_seed=seed, exit_code=code, passed=passed, draws=recorded,
         versions=versions(plan.versions.get("ipopt", "")))
     return code
 
 
-def _spread(run: RunDir, plan, results, scenario) -> dict | None:
+def _read_log(log: Path, plan, draws: int) -> tuple:
+    """One pass over a finished campaign's log: its ``Tally``, its ``SpreadStats`` (None
+    unless the plan predicts a spread and the draws measure one), and the manifest entries of
+    the draws that recorded files, in index order."""
+    from validate.spread import SpreadStats, applies
+
+    tally, spread, recorded = Tally(), None, []
+    with log.open() as f:
+        for line in f:
+            r = result_from_json(json.loads(line))
+            tally.add(r)
+            if draws > 1 and spread is None and applies(plan, r):
+                spread = SpreadStats(plan)
+            if spread is not None:
+                spread.add(r)
+            if r.files:
+                recorded.append({"index": r.index, "seed": r.seed, "status": r.status,
+                                 "passed": r.passed, "sim_state_sha256": r.sim_state_sha256,
+                                 "files": sorted(r.files)})
+    if tally.draws != draws or tally.first is None:
+        raise OutputError(f"{log}: holds {tally.draws} of the campaign's {draws} draws")
+    recorded.sort(key=lambda e: e["index"])
+    return tally, spread, recorded
+
+
+MODEL_DRAWS_MAX = 10_000  # chosen: the analytic model's Monte Carlo holds all its strikes
+
+
+def _spread(run: RunDir, plan, stats, scenario, draws: int) -> dict | None:
     """For a noise campaign of a plan with a predicted covariance: predicted against
     simulated spread and the chance constraints' violation rates (``spread.png``)."""
     from validate import spread
 
-    if len(results) < 2 or not spread.applies(plan, results):
+    if stats is None:
         return None
-    model = _model_monte_carlo(plan, results, scenario)
-    data = spread.compare(plan, results, model=model)
+    model = _model_monte_carlo(plan, min(draws, MODEL_DRAWS_MAX), scenario)
+    data = stats.result(model)
     png = run.partial("spread.png")
     spread.figure(png, data, plan)
     run.publish("spread.png")
     return data
 
 
-def _model_monte_carlo(plan, results, scenario):
+def _model_monte_carlo(plan, draws: int, scenario):
     """The analytic model's heel-strike states under the scenario's noise (same intensity on
-    every DOF only), as many draws and steps as the campaign, if the system provides it."""
+    every DOF only), ``draws`` draws of as many steps as the campaign's, if the system
+    provides it."""
     from planner import systems
     from validate.scenario import for_plan
 
@@ -195,7 +306,7 @@ def _model_monte_carlo(plan, results, scenario):
     noise = [s for k, s in for_plan(scenario, plan).disturbances if k == "force_noise"]
     if twin.model_monte_carlo is None or len(noise) != 1 or len(set(noise[0].intensity)) != 1:
         return None
-    return twin.model_monte_carlo(plan, noise[0].intensity[0], len(results),
+    return twin.model_monte_carlo(plan, noise[0].intensity[0], draws,
                                   scenario.settings.cycles, scenario.settings.seed)
 
 
@@ -220,10 +331,9 @@ def recovery_into(run: RunDir, system, plan_path: Path, scenario, impulses: list
     from validate import recovery
     from validate.validation import sweep
 
-    plan = _checked_plan(system, plan_path, draws)
+    plan, seed = _checked_plan(system, plan_path, scenario, seed, draws)
     scenarios = recovery.swept(scenario, impulses)
     plan_path = _adopt(run, plan_path, scenario)
-    seed = scenario.settings.seed if seed is None else seed
     seeds = draw_seeds(seed, draws)
     progress = sys.stderr.isatty() if progress is None else progress
     results = sweep(system, plan_path, scenarios, seeds, jobs or os.cpu_count() or 1, progress)

@@ -9,6 +9,7 @@ process pool; draw i has its own seed (``draw_seeds``) and replays alone with ``
 from __future__ import annotations
 
 import concurrent.futures as cf
+import os
 import sys
 from dataclasses import dataclass
 from pathlib import Path
@@ -27,12 +28,18 @@ from validate.disturbances import Disturbances
 from validate.replay import plan_states_of, replay
 
 
-def draw_seeds(seed: int, draws: int) -> list[int]:
-    """The seed of every draw: the seed itself for one draw, else independent seeds spawned
-    from it (so any draw replays alone with ``--seed`` and its seed)."""
+def draw_seed(seed: int, index: int, draws: int) -> int:
+    """The seed of draw ``index`` of ``draws``: the seed itself for one draw, else the one
+    spawned for it from the seed (``SeedSequence(seed).spawn(draws)[index]``, computed alone),
+    so any draw replays alone with ``--seed`` and its seed."""
     if draws == 1:
-        return [seed]
-    return [int(s.generate_state(1)[0]) for s in np.random.SeedSequence(seed).spawn(draws)]
+        return seed
+    return int(np.random.SeedSequence(seed, spawn_key=(index,)).generate_state(1)[0])
+
+
+def draw_seeds(seed: int, draws: int) -> list[int]:
+    """The seeds of all ``draws`` (for sweeps, whose draws are few)."""
+    return [draw_seed(seed, i, draws) for i in range(draws)]
 
 
 _VIEWS: dict = {}  # (system, plan hash) -> plan_view, the last few plans of this process
@@ -147,26 +154,26 @@ def _draw_job(args) -> DrawResult:
                     Path(out_dir), mcap_name, rrd_name, meta)
 
 
-def campaign(system, plan_path: Path, scenario, seeds: list[int], out_dir: Path, metadata: dict,
-             jobs: int, progress: bool, record: str = "all", scheduler: str | None = None,
-             on_result=None, done: dict | None = None) -> list[DrawResult]:
-    """Every draw, on ``jobs`` local processes or on the Dask cluster at ``scheduler``; draw 0
-    also writes ``view.rrd``. ``record``: "all" draws get their MCAP, only the "first", or
-    "none" (measured and judged only). ``on_result`` is called with each draw as it finishes;
-    draws in ``done`` (index → result, from an interrupted run) are not run again."""
-    width = len(str(len(seeds) - 1))
-    done = done or {}
+def campaign(system, plan_path: Path, scenario, seed: int, draws: int, out_dir: Path,
+             metadata: dict, jobs: int, progress: bool, record: str = "all",
+             scheduler: str | None = None, on_result=None, done=()) -> None:
+    """Every draw of a campaign of ``draws`` from the root ``seed``, on ``jobs`` local processes
+    or on the Dask cluster at ``scheduler``, each result handed to ``on_result`` as it comes
+    in (results are not kept: memory does not grow with the draws); draw 0 also writes
+    ``view.rrd``. ``record``: "all" draws get their MCAP, only the "first", or "none"
+    (measured and judged only). Draws in ``done`` (from an interrupted run) are not run."""
+    width = len(str(draws - 1))
 
     def mcap(i: int) -> str | None:
         if record == "none" or (record == "first" and i > 0):
             return None
-        return "replay.mcap" if len(seeds) == 1 else f"draw-{i:0{width}d}.mcap"
+        return "replay.mcap" if draws == 1 else f"draw-{i:0{width}d}.mcap"
 
-    work = [(system.name, str(plan_path), scenario, s, i, str(out_dir), mcap(i),
-             "view.rrd" if i == 0 and record != "none" else None, metadata)
-            for i, s in enumerate(seeds) if i not in done]
-    fresh = _run(work, jobs, progress, scheduler, on_result, len(done))
-    return sorted([*done.values(), *fresh], key=lambda r: r.index)
+    work = ((system.name, str(plan_path), scenario, draw_seed(seed, i, draws), i, str(out_dir),
+             mcap(i), "view.rrd" if i == 0 and record != "none" else None, metadata)
+            for i in range(draws) if i not in done)
+    _run(work, draws - len(done), jobs, progress, scheduler,
+         None if on_result is None else lambda _, r: on_result(r), len(done))
 
 
 def sweep(system, plan_path: Path, scenarios: list, seeds: list[int], jobs: int,
@@ -174,44 +181,84 @@ def sweep(system, plan_path: Path, scenarios: list, seeds: list[int], jobs: int,
     """Every scenario on the same seeds, measured and judged without recording, on one pool."""
     work = [(system.name, str(plan_path), sc, s, i, "", None, None, {})
             for sc in scenarios for i, s in enumerate(seeds)]
-    results = _run(work, jobs, progress)
+    results: list = [None] * len(work)
+
+    def keep(pos: int, r: DrawResult) -> None:
+        results[pos] = r
+
+    _run(iter(work), len(work), jobs, progress, on_result=keep)
     n = len(seeds)
     return [results[j * n:(j + 1) * n] for j in range(len(scenarios))]
 
 
-def _run(work: list, jobs: int, progress: bool, scheduler: str | None = None,
-         on_result=None, already: int = 0) -> list[DrawResult]:
-    """The draws of ``work`` in its order, computed serially, on a local process pool, or on
-    a Dask cluster; each result is handed to ``on_result`` as soon as it is in."""
-    out: list = [None] * len(work)
-    got: list[DrawResult] = []
+IN_FLIGHT = 2  # draws queued per worker: chosen, to keep every worker busy and little queued
+
+
+def _run(work, total: int, jobs: int, progress: bool, scheduler: str | None = None,
+         on_result=None, already: int = 0) -> None:
+    """The draws of the iterator ``work`` (``total`` of them), computed serially, on a local
+    process pool, or on a Dask cluster, with at most ``IN_FLIGHT`` per worker submitted at a
+    time; each result is handed to ``on_result`` as soon as it is in."""
+    count = {"in": 0, "passed": 0}
 
     def take(pos: int, r: DrawResult) -> None:
-        out[pos] = r
-        got.append(r)
+        count["in"] += 1
+        count["passed"] += bool(r.passed)
         if on_result is not None:
-            on_result(r)
-        _progress(progress, already + len(got), already + len(work), got)
+            on_result(pos, r)
+        _progress(progress, already + count["in"], already + total, count["passed"])
 
     if scheduler:
         _run_dask(work, scheduler, take)
-    elif len(work) <= 1 or jobs <= 1:
+    elif total <= 1 or jobs <= 1:
         for pos, w in enumerate(work):
             take(pos, _draw_job(w))
     else:
-        with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
-            futures = {pool.submit(_draw_job, w): pos for pos, w in enumerate(work)}
+        with cf.ProcessPoolExecutor(max_workers=jobs, initializer=_die_with_parent,
+                                    initargs=(os.getpid(),)) as pool:
+            pending: dict = {}
             try:
-                for f in cf.as_completed(futures):
-                    take(futures[f], f.result())
+                for pos, w in enumerate(work):
+                    pending[pool.submit(_draw_job, w)] = pos
+                    if len(pending) >= IN_FLIGHT * jobs:
+                        finished, _ = cf.wait(pending, return_when=cf.FIRST_COMPLETED)
+                        for f in finished:
+                            take(pending.pop(f), f.result())
+                for f in cf.as_completed(list(pending)):
+                    take(pending.pop(f), f.result())
             except BaseException:
                 pool.shutdown(wait=False, cancel_futures=True)  # a stop: no new draws
                 raise
-    return out
 
 
-def _run_dask(work: list, scheduler: str, take) -> None:
-    """On an existing Dask cluster (``distributed``), its workers running ``_draw_job``."""
+def _die_with_parent(parent: int) -> None:
+    """A pool worker ends when the campaign's process dies, even by SIGKILL: Linux sends it
+    SIGKILL then (``PR_SET_PDEATHSIG``); elsewhere, and should the parent be gone already, a
+    thread watching the parent ends it within a second."""
+    import ctypes
+    import signal
+    import threading
+    import time
+
+    try:
+        libc = ctypes.CDLL(None, use_errno=True)
+        libc.prctl(1, signal.SIGKILL)  # PR_SET_PDEATHSIG = 1
+    except (OSError, AttributeError):
+        pass
+
+    def watch() -> None:
+        while os.getppid() == parent:
+            time.sleep(1.0)
+        os._exit(1)
+
+    if os.getppid() != parent:
+        os._exit(1)
+    threading.Thread(target=watch, name="parent-watch", daemon=True).start()
+
+
+def _run_dask(work, scheduler: str, take) -> None:
+    """On an existing Dask cluster (``distributed``), its workers running ``_draw_job``, with
+    at most ``IN_FLIGHT`` draws per worker thread submitted at a time."""
     try:
         from distributed import Client, as_completed
     except ImportError:
@@ -223,43 +270,27 @@ def _run_dask(work: list, scheduler: str, take) -> None:
         raise ConfigError(f"--scheduler {scheduler}: cannot reach the Dask scheduler "
                           f"({' '.join(str(e).split())})") from None
     try:
-        futures = client.map(_draw_job, work, pure=False)
-        pos = {f.key: i for i, f in enumerate(futures)}
-        for f in as_completed(futures):
-            take(pos[f.key], f.result())
+        width = max(sum(client.nthreads().values()), 1) * IN_FLIGHT
+        queue, pos = as_completed(), {}
+        for i, w in enumerate(work):
+            f = client.submit(_draw_job, w, pure=False)
+            pos[f.key] = i
+            queue.add(f)
+            if queue.count() >= width:
+                done = next(queue)
+                take(pos.pop(done.key), done.result())
+        for f in queue:
+            take(pos.pop(f.key), f.result())
     finally:
         client.close()
 
 
-def _progress(on: bool, i: int, n: int, results) -> None:
+def _progress(on: bool, i: int, n: int, passed: int) -> None:
     interrupt.check()
     if not on:
         return
-    passed = sum(r.passed for r in results)
     bar = "#" * (30 * i // n)
     sys.stderr.write(f"\r  draws [{bar:<30s}] {i}/{n}  passed {passed}")
     if i == n:
         sys.stderr.write("\n")
     sys.stderr.flush()
-
-
-def aggregate(results: list[DrawResult]) -> dict:
-    """Rates with Wilson 95% intervals, and the spread of each criterion's value."""
-    n = len(results)
-    passed = sum(r.passed for r in results)
-    diverged = sum(r.status == "diverged" for r in results)
-    out = {"draws": n, "passed": passed, "pass_rate": passed / n,
-           "pass_rate_ci95": metrics_mod.wilson(passed, n), "diverged": diverged,
-           "diverged_rate_ci95": metrics_mod.wilson(diverged, n), "criteria": {}}
-    for name in results[0].criteria:
-        values = np.array([r.criteria[name]["value"] if r.criteria[name]["value"] is not None
-                           else np.nan for r in results], dtype=float)
-        ok = sum(r.criteria[name]["passed"] for r in results)
-        finite = values[np.isfinite(values)]
-        out["criteria"][name] = {
-            "passed": ok, "pass_rate_ci95": metrics_mod.wilson(ok, n),
-            "median": float(np.median(finite)) if len(finite) else None,
-            "p95": float(np.percentile(finite, 95)) if len(finite) else None,
-            "max": float(finite.max()) if len(finite) else None}
-    return out
-

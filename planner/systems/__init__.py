@@ -44,6 +44,7 @@ class Twin:
     criteria: tuple[Criterion, ...]
     terrain: Callable | None = None  # (MjSpec, plan, cycles) -> what was added, for the report
     metrics: Callable | None = None  # (plan, trace, MjModel) -> more metrics (gaits)
+    metric_names: tuple[str, ...] = ()  # the scalar ones among them, which criteria can name
     # a repeated periodic plan starts its next cycle when one of these geoms touches down after
     # more than ``airborne_s`` in the air (a walker's heel strike), not on the plan's clock
     phase_reset: tuple[str, ...] = ()

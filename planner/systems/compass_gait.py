@@ -763,7 +763,10 @@ def twin(rotation: str = "quat") -> Twin:
                 Criterion("step_period_error", 0.002, "s"))
     return Twin(joints_of_state, state_of_joints, actuators_of_control,
                 bodies=("hip", "leg_a", "leg_b"), errors=errors, criteria=criteria,
-                terrain=terrain, metrics=gait_metrics, phase_reset=("foot_a", "foot_b"),
+                terrain=terrain, metrics=gait_metrics,
+                metric_names=("missing_steps", "max_heel_strike_angle_error",
+                              "max_heel_strike_rate_error", "step_period_error"),
+                phase_reset=("foot_a", "foot_b"),
                 model_monte_carlo=monte_carlo)
 
 
