@@ -261,16 +261,27 @@ class Dynamics:
 
     @cached_property
     def _passive(self) -> SX:
-        out = -self._joint_vector("damping") * self.v
+        out = SX.zeros(self.nv)
         for j in self.spec.joints:
-            if j.stiffness:
-                sq, sv = self.slices[j.name]
-                out[sv] = out[sv] - j.stiffness * (self.q[sq] - j.spring_ref)
+            sq, sv = self.slices[j.name]
+            v = self.v[sv]
+            f = -j.damping * v
+            for k, p in enumerate(j.damping_poly):
+                if p:
+                    f = f - p * v * ca.fabs(v) ** (k + 1)
+            if j.stiffness or any(j.stiffness_poly):
+                dq = self.q[sq] - j.spring_ref
+                f = f - j.stiffness * dq
+                for k, s in enumerate(j.stiffness_poly):
+                    if s:
+                        f = f - s * dq ** (k + 2)
+            out[sv] = f
         return out
 
     @cached_property
     def passive_forces(self) -> ca.Function:
-        """Joint damping −d v and hinge/slide springs −k (q − q_spring) (MuJoCo's qfrc_passive)."""
+        """Joint damping and hinge/slide springs, linear and polynomial (``Joint``; MuJoCo's
+        qfrc_passive without tendons, gravity compensation and fluid forces)."""
         return self._fn("passive_forces", ("q", "v"), {"passive": self._passive})
 
     @cached_property
@@ -295,15 +306,18 @@ class Dynamics:
 
     @cached_property
     def potential_energy(self) -> ca.Function:
-        """U = −Σ m gᵀ p_com, plus the joint springs ½ k (q − q_spring)²."""
+        """U = −Σ m gᵀ p_com, plus the joint springs ½ k Δ² + Σ_k s_k Δ^(k+3)/(k+3)."""
         U = 0
         for i, (R, p) in self._body_poses(self.q).items():
             b = self.spec.bodies[i]
             U = U - b.mass * ca.dot(ca.DM(self.spec.gravity), R @ ca.DM(b.com) + p)
         for j in self.spec.joints:
-            if j.stiffness:
+            if j.stiffness or any(j.stiffness_poly):
                 sq, _ = self.slices[j.name]
-                U = U + 0.5 * j.stiffness * ca.sumsqr(self.q[sq] - j.spring_ref)
+                dq = self.q[sq] - j.spring_ref
+                U = U + 0.5 * j.stiffness * ca.sumsqr(dq)
+                for k, s in enumerate(j.stiffness_poly):
+                    U = U + s * ca.sum1(dq ** (k + 3)) / (k + 3)
         return self._fn("potential_energy", ("q",), {"U": U})
 
     @cached_property

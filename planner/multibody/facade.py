@@ -76,8 +76,11 @@ class Tree:
         return self._call(self.dynamics.bias_forces, q, v)
 
     def forward_dynamics(self, q, v, tau):
-        """Accelerations under generalized forces ``tau``, joint damping and springs (``qacc``
-        without contacts and constraints)."""
+        """Accelerations under generalized forces ``tau`` and the passive forces (joint and
+        actuator damping, joint springs, linear and polynomial): MuJoCo's ``qacc`` without
+        contacts, joint limits, equality constraints and ``frictionloss``, which MuJoCo
+        applies through its constraint solver (a model with them loads; the tree does not
+        see them)."""
         return self._call(self.dynamics.forward_dynamics, q, v, tau)
 
     def inverse_dynamics(self, q, v, a):

@@ -3,6 +3,15 @@
 MuJoCo compiles the file (so defaults, ``fullinertia``, ``fromto`` and inertia from geoms are
 resolved exactly as the twin sees them); only the compiled *parameters* are read. MuJoCo's
 dynamics are never called here.
+
+The tree's dynamics are MuJoCo's *constraint-free* dynamics: M(q) (with joint and actuator
+armature), the bias forces and the passive forces of joints (linear and polynomial damping and
+stiffness, actuator damping), under the model's gravity and its gravity, spring and damper
+flags. What MuJoCo applies through its constraint solver — contacts, joint limits, equality
+constraints and ``frictionloss`` — is not part of them, so a model with frictionloss or a
+mocap body loads (the twin still applies them). Everything else that would change M, the bias
+or the passive forces is refused with the element named. ``FIELDS`` says, for every field of
+``MjModel``, which of these it is; a test checks the table against MuJoCo itself.
 """
 
 from __future__ import annotations
@@ -23,6 +32,97 @@ KINDS = {
     int(mujoco.mjtJoint.mjJNT_BALL): "ball",
     int(mujoco.mjtJoint.mjJNT_FREE): "free",
 }
+NDOF = {"free": 6, "ball": 3, "slide": 1, "hinge": 1}
+
+# Every field of MjModel, by exact name or by prefix (the longest match wins), and its role:
+#   read        the tree reads it (or its effect: flags, sizes, addresses)
+#   refused     a non-default value is refused, naming the element
+#   constraint  enters only the constraint solver, contacts or collision
+#   actuation   actuator forces (the tree's generalized forces are inputs) and their dynamics
+#   derived     computed by the compiler from fields that are read
+#   other       drawing, names, sensors, keyframes, sizes of things the tree does not have
+FIELDS: dict[str, str] = {
+    # bodies
+    "body_parentid": "read", "body_jntadr": "read", "body_jntnum": "read", "body_pos": "read",
+    "body_quat": "read", "body_mass": "read", "body_ipos": "read", "body_iquat": "read",
+    "body_inertia": "read", "body_dofadr": "read", "body_dofnum": "read", "body_mocapid": "read",
+    "body_gravcomp": "refused", "body_plugin": "refused", "body_rootid": "derived",
+    "body_weldid": "derived", "body_treeid": "derived", "body_subtreemass": "derived",
+    "body_invweight0": "derived", "body_sameframe": "derived", "body_simple": "derived",
+    "body_conaffinity": "constraint", "body_contype": "constraint",
+    "body_margin": "constraint", "body_geomadr": "other", "body_geomnum": "other",
+    "body_bvhadr": "other", "body_bvhnum": "other", "body_user": "other",
+    # joints and their degrees of freedom
+    "jnt_type": "read", "jnt_qposadr": "read", "jnt_dofadr": "read", "jnt_bodyid": "read",
+    "jnt_pos": "read", "jnt_axis": "read", "jnt_stiffness": "read",
+    "jnt_stiffnesspoly": "read", "jnt_range": "read", "jnt_limited": "read",
+    "jnt_springyield": "refused", "jnt_plasticadr": "derived",
+    "jnt_actgravcomp": "refused", "jnt_actfrclimited": "actuation", "jnt_actfrcrange": "actuation",
+    "jnt_actuatorid": "derived", "jnt_margin": "constraint", "jnt_solimp": "constraint",
+    "jnt_solref": "constraint", "jnt_group": "other", "jnt_user": "other",
+    "dof_damping": "read", "dof_dampingpoly": "read", "dof_armature": "read",
+    "dof_frictionloss": "constraint", "dof_solimp": "constraint", "dof_solref": "constraint",
+    "dof_bodyid": "derived", "dof_jntid": "derived", "dof_parentid": "derived",
+    "dof_treeid": "derived", "dof_Madr": "derived", "dof_simplenum": "derived",
+    "dof_M0": "derived", "dof_invweight0": "derived", "dof_length": "derived",
+    "qpos0": "read", "qpos_spring": "read",
+    # actuators: forces are the tree's inputs, but armature and damping are passive
+    "actuator_armature": "read", "actuator_damping": "read", "actuator_dampingpoly": "read",
+    "actuator_gear": "read", "actuator_trntype": "read", "actuator_trnid": "read",
+    "actuator_": "actuation",
+    # elements the tree does not have: refused when present (counts) or when they move
+    "ntendon": "read", "tendon_": "refused", "ten_": "refused", "wrap_": "read",
+    "neq": "refused", "eq_": "refused", "nflex": "refused", "flex": "refused",
+    "nplugin": "refused", "plugin": "refused", "npluginattr": "refused",
+    "npluginstate": "refused", "ngravcomp": "refused", "nplastic": "refused",
+    "flg_gravcomp": "refused",
+    # options
+    "opt": "read",
+    # sizes and addresses of what the tree reads
+    "nq": "read", "nv": "read", "nbody": "read", "njnt": "read", "nsite": "read",
+    "nu": "read", "nmocap": "read", "ntree": "derived", "tree_": "derived", "nM": "derived",
+    "nC": "derived", "nD": "derived", "nB": "derived", "mapM2D": "derived",
+    "mapD2M": "derived", "mapM2M": "derived", "D_": "derived", "B_": "derived",
+    "M_": "derived", "nJmom": "derived", "nJten": "derived", "nJfe": "derived",
+    # sites: read for kinematics
+    "site_bodyid": "read", "site_pos": "read", "site_quat": "read", "site_": "other",
+    # collision, contacts, solver sizes
+    "geom_": "constraint", "pair_": "constraint", "exclude_": "constraint",
+    "npair": "constraint", "nexclude": "constraint", "ngeom": "constraint",
+    "nconmax": "constraint", "njmax": "constraint", "nemax": "constraint",
+    "flg_adhesion": "constraint", "flg_surfacevel": "constraint", "bvh_": "constraint",
+    "nbvh": "constraint", "nbvhstatic": "constraint", "nbvhdynamic": "constraint",
+    "oct_": "constraint", "noct": "constraint", "hfield_": "constraint", "nhfield": "constraint",
+    "nhfielddata": "constraint", "mesh_": "constraint", "nmesh": "constraint",
+    "efm0_": "constraint", "efmC_": "constraint", "nefm0L": "constraint",
+    "nefm0dof": "constraint", "nefmCvert": "constraint", "npolygonmax": "constraint",
+    # actuator sizes and states
+    "na": "actuation", "nactuator": "actuation", "nhistory": "actuation", "nout": "actuation",
+    # everything else: drawing, names, sensors, keyframes, memory, user data
+    "cam_": "other", "ncam": "other", "light_": "other", "nlight": "other", "mat_": "other",
+    "nmat": "other", "tex_": "other", "ntex": "other", "ntexdata": "other", "skin_": "other",
+    "nskin": "other", "sensor_": "other", "nsensor": "other", "nsensordata": "other",
+    "key_": "other", "nkey": "other", "tuple_": "other", "ntuple": "other",
+    "ntupledata": "other", "numeric_": "other", "nnumeric": "other", "nnumericdata": "other",
+    "text_": "other", "ntext": "other", "ntextdata": "other", "name_": "other", "names": "other",
+    "names_map": "other", "nnames": "other", "nnames_map": "other", "paths": "other",
+    "npaths": "other", "nuser": "other", "nuserdata": "other", "nbuffer": "other",
+    "narena": "other", "nwrap": "read", "nmeshvert": "constraint", "stat": "other",
+    "vis": "other", "signature": "other", "bind": "other", "nmeshnormal": "constraint",
+    "nmeshtexcoord": "constraint", "nmeshface": "constraint", "nmeshgraph": "constraint",
+    "nmeshpoly": "constraint", "nmeshpolyvert": "constraint", "nmeshpolymap": "constraint",
+    "nmeshdegmax": "constraint", "nskinvert": "other", "nskintexvert": "other",
+    "nskinface": "other", "nskinbone": "other", "nskinbonevert": "other",
+}
+ROLES = ("read", "refused", "constraint", "actuation", "derived", "other")
+
+
+def role(field: str) -> str | None:
+    """The role of an ``MjModel`` field in ``FIELDS`` (exact name, else longest prefix)."""
+    if field in FIELDS:
+        return FIELDS[field]
+    prefixes = [p for p in FIELDS if field.startswith(p)]
+    return FIELDS[max(prefixes, key=len)] if prefixes else None
 
 
 def _name(m: mujoco.MjModel, obj: mujoco.mjtObj, i: int, fallback: str) -> str:
@@ -40,53 +140,124 @@ def compile_mjcf(path: str | Path) -> mujoco.MjModel:
         raise ModelError(f"{path}: {e}") from None
 
 
-def _reject_unsupported(m: mujoco.MjModel, source: str) -> None:
-    """Content the planner's tree does not model, named by element."""
-    unsupported = [
-        (m.ntendon, mujoco.mjtObj.mjOBJ_TENDON, "tendon"),
-        (m.neq, mujoco.mjtObj.mjOBJ_EQUALITY, "equality"),
-        (m.nflex, mujoco.mjtObj.mjOBJ_FLEX, "flex"),
-    ]
-    for count, obj, tag in unsupported:
-        if count:
-            raise ModelError(f"{source}: unsupported element <{tag}> "
-                             f"{_name(m, obj, 0, tag)!r} (the planner's tree has no {tag}s)")
+def _listed(names: list[str], shown: int = 5) -> str:
+    """``'a', 'b'`` or ``'a', 'b', 'c', 'd', 'e' and 39 more``."""
+    head = ", ".join(repr(n) for n in names[:shown])
+    return head + (f" and {len(names) - shown} more" if len(names) > shown else "")
+
+
+def _moving_bodies(m: mujoco.MjModel, welded: set[int]) -> np.ndarray:
+    """Whether each body moves: it or an ancestor has a joint that is not welded away."""
+    moves = np.zeros(m.nbody, dtype=bool)
     for b in range(1, m.nbody):
-        if m.body_mocapid[b] >= 0:
-            raise ModelError(f"{source}: unsupported mocap body "
-                             f"{_name(m, mujoco.mjtObj.mjOBJ_BODY, b, 'body')!r}")
-        if m.body_gravcomp[b]:
-            raise ModelError(f"{source}: unsupported gravcomp on body "
-                             f"{_name(m, mujoco.mjtObj.mjOBJ_BODY, b, 'body')!r}")
-    for j in range(m.njnt):
-        name = _name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")
-        if int(m.jnt_type[j]) not in KINDS:
-            raise ModelError(f"{source}: joint {name!r} has an unsupported type {m.jnt_type[j]}")
-        ndof = {"free": 6, "ball": 3, "slide": 1, "hinge": 1}[KINDS[int(m.jnt_type[j])]]
-        if any(m.dof_frictionloss[m.jnt_dofadr[j]:m.jnt_dofadr[j] + ndof]):
-            raise ModelError(f"{source}: joint {name!r}: unsupported frictionloss")
-        if m.jnt_stiffness[j] and KINDS[int(m.jnt_type[j])] in ("ball", "free"):
-            kind = KINDS[int(m.jnt_type[j])]
-            raise ModelError(f"{source}: joint {name!r}: stiffness on a {kind} joint is not "
-                             "supported")
+        own = m.body_jntnum[b] > 0 and b not in welded
+        moves[b] = own or moves[m.body_parentid[b]]
+    return moves
+
+
+def _tendon_moves(m: mujoco.MjModel, t: int, welded_joints: set[int], moves) -> bool:
+    """Whether a tendon's length can change: a joint it couples is not welded, or a site or
+    geom it passes through is on a moving body."""
+    for w in range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t]):
+        kind, obj = int(m.wrap_type[w]), int(m.wrap_objid[w])
+        if kind == mujoco.mjtWrap.mjWRAP_JOINT and obj not in welded_joints:
+            return True
+        if kind == mujoco.mjtWrap.mjWRAP_SITE and moves[m.site_bodyid[obj]]:
+            return True
+        if kind in (mujoco.mjtWrap.mjWRAP_SPHERE, mujoco.mjtWrap.mjWRAP_CYLINDER) and \
+                moves[m.geom_bodyid[obj]]:
+            return True
+    return False
+
+
+def _refusals(m: mujoco.MjModel, welded: set[int]) -> list[str]:
+    """Every reason the tree cannot represent the model, each naming its elements."""
+    obj = mujoco.mjtObj
+    out = []
+    welded_joints = {j for b in welded for j in range(m.body_jntadr[b],
+                                                      m.body_jntadr[b] + m.body_jntnum[b])}
+    moves = _moving_bodies(m, welded)
+    tendons = [_name(m, obj.mjOBJ_TENDON, t, "tendon") for t in range(m.ntendon)
+               if _tendon_moves(m, t, welded_joints, moves)]
+    if tendons:
+        out.append(f"tendons {_listed(tendons)} (the tree has no tendons)")
+    if m.neq:
+        names = [_name(m, obj.mjOBJ_EQUALITY, i, "equality") for i in range(m.neq)]
+        out.append(f"equality constraints {_listed(names)} (the tree has no equality "
+                   "constraints)")
+    if m.nflex:
+        flexes = [_name(m, obj.mjOBJ_FLEX, i, "flex") for i in range(m.nflex)]
+        out.append(f"flexes {_listed(flexes)}")
+    if m.nplugin:
+        out.append(f"{m.nplugin} plugin instance(s) (a plugin may add forces)")
+    gravcomp = [_name(m, obj.mjOBJ_BODY, b, "body") for b in range(1, m.nbody)
+                if m.body_gravcomp[b]]
+    if gravcomp:
+        out.append(f"gravcomp on bodies {_listed(gravcomp)}")
+    joints = [j for j in range(m.njnt) if j not in welded_joints]
+    jname = {j: _name(m, obj.mjOBJ_JOINT, j, "joint") for j in range(m.njnt)}
+    bad_type = [jname[j] for j in joints if int(m.jnt_type[j]) not in KINDS]
+    if bad_type:
+        out.append(f"joints {_listed(bad_type)} of an unsupported type")
+    rotational = [j for j in joints if KINDS.get(int(m.jnt_type[j])) in ("ball", "free")]
+    springy = [jname[j] for j in rotational
+               if m.jnt_stiffness[j] or np.any(m.jnt_stiffnesspoly[j])]
+    if springy:
+        out.append(f"stiffness on the ball or free joints {_listed(springy)}")
+    plastic = [jname[j] for j in joints if m.jnt_springyield[j]]
+    if plastic:
+        out.append(f"springyield (a plastic spring) on joints {_listed(plastic)}")
+    passive_act = [a for a in range(m.nu) if m.actuator_armature[a] or m.actuator_damping[a]
+                   or np.any(m.actuator_dampingpoly[a])]
+    off_joint = [_name(m, obj.mjOBJ_ACTUATOR, a, "actuator") for a in passive_act
+                 if m.actuator_trntype[a] != mujoco.mjtTrn.mjTRN_JOINT
+                 or KINDS.get(int(m.jnt_type[m.actuator_trnid[a, 0]])) not in ("hinge", "slide")]
+    if off_joint:
+        out.append(f"armature or damping on actuators {_listed(off_joint)} that do not drive "
+                   "a hinge or slide joint directly")
     if m.opt.density or m.opt.viscosity:
-        raise ModelError(f"{source}: unsupported <option density/viscosity> (fluid forces)")
+        out.append("<option density/viscosity> (fluid forces)")
+    if m.opt.integrator == mujoco.mjtIntegrator.mjINT_DISCRETE:
+        out.append("<option integrator='discrete'> (its qacc is a step's velocity change, "
+                   "not the acceleration of the continuous dynamics)")
+    return out
+
+
+def _flag(m: mujoco.MjModel, bit) -> bool:
+    """Whether a disable flag is set."""
+    return bool(m.opt.disableflags & bit)
 
 
 def tree_from_model(m: mujoco.MjModel, weld: Iterable[str] = (), source: str = "model") -> TreeSpec:
     """The ``TreeSpec`` of a compiled model; bodies named in ``weld`` lose their joints and stay
     fixed to their parents at the joints' reference values (``qpos0``: a welded free body stays
-    where the model places it)."""
-    _reject_unsupported(m, source)
+    where the model places it). A model with content the tree cannot represent is refused with
+    every reason, each naming its elements."""
     body_names = [_name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body") for b in range(m.nbody)]
     weld = set(weld)
     missing = weld - set(body_names[1:])
     if missing:
         raise ModelError(f"{source}: cannot weld unknown body {sorted(missing)[0]!r}")
+    welded = {b for b in range(1, m.nbody) if body_names[b] in weld}
+    refusals = _refusals(m, welded)
+    if refusals:
+        raise ModelError(f"{source}: unsupported: " + "; ".join(refusals))
+    dsbl = mujoco.mjtDisableBit
+    springs = not _flag(m, dsbl.mjDSBL_SPRING)
+    dampers = not _flag(m, dsbl.mjDSBL_DAMPER)
+    extra_armature, extra_damping = np.zeros(m.nv), np.zeros(m.nv)
+    extra_poly = np.zeros_like(m.dof_dampingpoly)
+    for a in range(m.nu):  # an actuator's reflected inertia and damping, through its gear
+        if m.actuator_trntype[a] == mujoco.mjtTrn.mjTRN_JOINT:
+            d = m.jnt_dofadr[m.actuator_trnid[a, 0]]
+            g2 = float(m.actuator_gear[a, 0]) ** 2
+            extra_armature[d] += g2 * m.actuator_armature[a]
+            extra_damping[d] += g2 * m.actuator_damping[a]
+            extra_poly[d] += g2 * m.actuator_dampingpoly[a]
     bodies = []
     for b in range(1, m.nbody):
         joints = []
-        if body_names[b] not in weld:
+        if b not in welded:
             for j in range(m.body_jntadr[b], m.body_jntadr[b] + m.body_jntnum[b]):
                 kind = KINDS[int(m.jnt_type[j])]
                 d = m.jnt_dofadr[j]
@@ -94,8 +265,13 @@ def tree_from_model(m: mujoco.MjModel, weld: Iterable[str] = (), source: str = "
                     name=_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint"), kind=kind,
                     pos=m.jnt_pos[j].copy(), axis=m.jnt_axis[j].copy(),
                     ref=float(m.qpos0[m.jnt_qposadr[j]]) if kind in ("hinge", "slide") else 0.0,
-                    damping=float(m.dof_damping[d]), armature=float(m.dof_armature[d]),
-                    stiffness=float(m.jnt_stiffness[j]),
+                    damping=float(m.dof_damping[d] + extra_damping[d]) if dampers else 0.0,
+                    damping_poly=tuple(float(c) for c in m.dof_dampingpoly[d] + extra_poly[d])
+                    if dampers else (),
+                    armature=float(m.dof_armature[d] + extra_armature[d]),
+                    stiffness=float(m.jnt_stiffness[j]) if springs else 0.0,
+                    stiffness_poly=tuple(float(c) for c in m.jnt_stiffnesspoly[j])
+                    if springs else (),
                     spring_ref=float(m.qpos_spring[m.jnt_qposadr[j]]),
                     range=tuple(m.jnt_range[j]) if m.jnt_limited[j] else None))
         R_i = quat.to_dcm(m.body_iquat[b])
@@ -107,5 +283,6 @@ def tree_from_model(m: mujoco.MjModel, weld: Iterable[str] = (), source: str = "
     sites = tuple(Site(_name(m, mujoco.mjtObj.mjOBJ_SITE, s, "site"), int(m.site_bodyid[s]) - 1,
                        m.site_pos[s].copy(), m.site_quat[s].copy())
                   for s in range(m.nsite) if m.site_bodyid[s] > 0)
-    return TreeSpec(bodies=tuple(bodies), sites=sites, gravity=m.opt.gravity.copy(),
-                    name=Path(source).stem)
+    gravity = np.zeros(3) if _flag(m, mujoco.mjtDisableBit.mjDSBL_GRAVITY) else \
+        m.opt.gravity.copy()
+    return TreeSpec(bodies=tuple(bodies), sites=sites, gravity=gravity, name=Path(source).stem)

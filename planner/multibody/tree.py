@@ -36,9 +36,11 @@ ROT_SIZE = {"quat": 4, "dcm": 9}
 @dataclass(frozen=True)
 class Joint:
     """One joint of a body. ``pos``/``axis`` are in the body frame; ``ref`` is the hinge or slide
-    value at which the body sits at its ``pos``/``quat``. ``damping`` and ``armature`` apply to
-    each of the joint's degrees of freedom; ``stiffness`` pulls a hinge or slide towards
-    ``spring_ref``."""
+    value at which the body sits at its ``pos``/``quat``. ``damping``, ``damping_poly`` and
+    ``armature`` apply to each of the joint's degrees of freedom, the damping force being
+    −(d v + Σ_k p_k v |v|^(k+1)); ``stiffness`` and ``stiffness_poly`` pull a hinge or slide
+    towards ``spring_ref`` with −(k Δ + Σ_k s_k Δ^(k+2)), Δ = q − spring_ref (MuJoCo's
+    polynomial damping and stiffness, as ``dof_dampingpoly`` and ``jnt_stiffnesspoly``)."""
 
     name: str
     kind: JointKind
@@ -49,6 +51,8 @@ class Joint:
     armature: float = 0.0
     stiffness: float = 0.0
     spring_ref: float = 0.0
+    damping_poly: tuple[float, ...] = ()
+    stiffness_poly: tuple[float, ...] = ()
     range: tuple[float, float] | None = None
 
     @property

@@ -58,9 +58,9 @@ BAD_MODELS = {
         <geom size="0.1"/></body></worldbody>
         <equality><joint name="couple" joint1="j1" joint2="j2"/></equality></mujoco>""",
                  "equality"),
-    "frictionloss": ("""<mujoco><worldbody><body name="a">
-        <joint name="sticky" type="hinge" frictionloss="0.1"/><geom size="0.1"/></body>
-        </worldbody></mujoco>""", "sticky"),
+    "springyield": ("""<mujoco><worldbody><body name="a">
+        <joint name="bendy" type="hinge" stiffness="1" springyield="5"/><geom size="0.1"/>
+        </body></worldbody></mujoco>""", "bendy"),
     "malformed": ("<mujoco><worldbody><body name='a'><joint bogus='1'/></body></worldbody>",
                   "Line number"),
 }
