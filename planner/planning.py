@@ -46,6 +46,13 @@ def resimulate(plan: Plan, ode: ca.Function, layout, substeps: int = 100) -> np.
     return np.array(X)
 
 
+def problem_of(system, config):
+    """The problem ``system.build`` makes of ``config`` (without its guess, where it gives
+    one)."""
+    built = system.build(config)
+    return built[0] if isinstance(built, tuple) else built
+
+
 def check_plan_fits(plan: Plan, system, config, where: str) -> None:
     """Refuse (``ConfigError``, naming ``where``) a plan that is not of ``system``, or whose
     state or control names differ from those the system's model has for ``config``."""
@@ -53,8 +60,7 @@ def check_plan_fits(plan: Plan, system, config, where: str) -> None:
 
     if plan.system != system.name:
         raise ConfigError(f"{where}: a plan of {plan.system!r}, not of {system.name!r}")
-    built = system.build(config)
-    problem = built[0] if isinstance(built, tuple) else built
+    problem = problem_of(system, config)
     for what, have, want in (("state", plan.state_names, problem.state_names),
                              ("control", plan.control_names, problem.control_names)):
         if tuple(have) != tuple(want):

@@ -22,7 +22,7 @@ import tomli_w
 
 from planner.errors import ConfigError, OutputError
 from planner.ocp.plan import Plan
-from planner.planning import check_plan_fits, config_of_plan, versions
+from planner.planning import check_plan_fits, config_of_plan, problem_of, versions
 from validate import report as report_mod
 from validate.rundir import RunDir
 from validate.tally import Done, Tally
@@ -82,8 +82,7 @@ def check_campaign(system, scenario, seed: int | None, draws: int, config=None) 
     if config is not None:
         from planner.multibody.mjcf import compile_mjcf
 
-        built = system.build(config)
-        nx = len((built[0] if isinstance(built, tuple) else built).state_names)
+        nx = len(problem_of(system, config).state_names)
         rotation = getattr(getattr(config, "transcription", None), "rotation", "quat")
         driven = set(system.twin(rotation).joints_of_state(np.ones(nx)))  # names only
         specs = for_plan(scenario, _StandIn(to_dict(config), config.task.kind)).disturbances

@@ -58,6 +58,9 @@ elif point == "report":  # every draw is in; the report is being written
     after(report, "report_json", lambda a, w: w == "before")
 elif point == "manifest":  # report.json and report.md are written, not the manifest
     after(validate_run.RunDir, "write_manifest", lambda a, w: w == "before")
+elif point == "at-2.5s":  # a single replay's recorder, between two of its flushes
+    after(record_mcap.Recorder, "add", lambda a, w: w == "before" and a[1] == "/sim/state"
+          and a[2] >= 2.5)
 from validate.cli import main
 sys.exit(main(argv))
 '''
@@ -187,3 +190,21 @@ def test_a_billion_draws_campaign_does_not_grow_in_memory(swing_up_plan, tmp_pat
         p.wait(timeout=30)
     assert lines1 > lines0 + 4  # draws went on
     assert grown < 20_000, f"grew {grown} kB over {lines1 - lines0} draws"
+
+
+def test_a_killed_recorder_loses_at_most_one_simulated_second(swing_up_plan, tmp_path):
+    r = subprocess.run([sys.executable, "-c", KILL_AT, "at-2.5s", "validate", str(swing_up_plan),
+                        "--out", str(tmp_path), "--run-id", "k"], capture_output=True,
+                       text=True, timeout=600, start_new_session=True)
+    assert r.returncode == -signal.SIGKILL, r.stderr
+    run = tmp_path / "cart_pendulum" / "k"
+    assert not (run / "replay.mcap").exists()
+    rescued = tmp_path / "rescued.mcap"
+    assert twinplan("recover", str(run / "replay.mcap.partial"), str(rescued)).returncode == 0
+    from mcap.reader import make_reader
+
+    with rescued.open("rb") as f:
+        times = [m.log_time / 1e9 for _, _, m in make_reader(f).iter_messages(
+            topics=["/sim/state"])]
+    assert 2.5 - 1.0 <= max(times) < 2.5
+    assert len(times) == len(set(times)) and times == sorted(times)
