@@ -1,6 +1,6 @@
 """The passive compass-gait limit cycle solved by Drake's DirectCollocation + IPOPT and by
-twinplan's hybrid collocation, side by side in one run: solve time, iterations, and the gait
-each finds.
+twinplan's collocation of the periodic problem, side by side in one run: solve time,
+iterations, and the gait each finds.
 
 Same problem on both sides: Goswami's compass gait (on Drake's side its textbook equations as a
 ``SymbolicVectorSystem``, checked against twinplan's model at random states), 40 intervals,
@@ -34,8 +34,7 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planner.ocp import SolverOptions, solve
-from planner.ocp.hybrid import HybridProblem, Phase, collocation
+from planner.ocp import Phase, Problem, SolverOptions, collocation, solve
 from planner.systems.compass_gait import STATE_NAMES, Model
 
 N = 40
@@ -156,11 +155,12 @@ def _piecewise_linear(t, X):
 def twinplan(slope: float, repeats: int, compiled: bool, degree: int) -> dict:
     model = Model(slope)
     x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
-    stance = Phase("stance", model.ode, N, (0.3, 1.2), T0,
-                   ca.Function("effort", [x, u], [u[0] ** 2]), np.zeros(1), np.zeros(1),
-                   guard=model.guard, jump=model.impact)
-    problem = HybridProblem("compass_gait/passive", STATE_NAMES, ("hip_torque",), (stance,),
-                            np.full(4, -np.inf), np.full(4, np.inf))
+    stance = Phase("stance", model.ode, N, T0,
+                   ca.Function("effort", [x, u], [u[0] ** 2], ["x", "u"], ["l"]), np.zeros(1),
+                   np.zeros(1), duration_bounds=(0.3, 1.2), guard=model.guard,
+                   jump=model.impact)
+    problem = Problem("compass_gait/passive", STATE_NAMES, ("hip_torque",), (stance,),
+                      np.full(4, -np.inf), np.full(4, np.inf), periodic=True)
     tr = collocation(problem, degree, "legendre")
     s = np.linspace(0.0, 1.0, N + 1)[:, None]
     tr.set_guess("stance", (1 - s) * X0 + s * XT, np.zeros((N, 1)), T0)
@@ -176,7 +176,7 @@ def twinplan(slope: float, repeats: int, compiled: bool, degree: int) -> dict:
             "median_solve_s": float(np.median([q.wall_s for q in results])),
             "median_eval_s": float(np.median([q.eval_wall_s for q in results])),
             "build_s": build if compiled else None,
-            "fixed_point": seg["states"][0].tolist(), "step_s": seg["duration"]}
+            "fixed_point": seg.states[0].tolist(), "step_s": seg.duration}
 
 
 def main() -> None:

@@ -27,14 +27,12 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from planner import systems
 from planner.ocp import solve
-from planner.planning import versions
+from planner.planning import transcribe, versions
 
 
 def measure(config, repeats: int) -> dict:
     system = systems.get("cart_pendulum")
-    problem, X, U = system.build(config)
-    tr = config.transcription.apply(problem)
-    tr.set_guess(X, U)
+    tr = transcribe(config, system.build(config))
     t0 = time.perf_counter()
     results = [solve(tr.nlp, config.solver.options)]
     first = time.perf_counter() - t0

@@ -47,10 +47,8 @@ def resimulate(plan: Plan, ode: ca.Function, layout, substeps: int = 100) -> np.
 
 
 def problem_of(system, config):
-    """The problem ``system.build`` makes of ``config`` (without its guess, where it gives
-    one)."""
-    built = system.build(config)
-    return built[0] if isinstance(built, tuple) else built
+    """The problem ``system.build`` makes of ``config``."""
+    return system.build(config).problem
 
 
 def check_plan_fits(plan: Plan, system, config, where: str) -> None:
@@ -86,23 +84,65 @@ def plan_task(system, config, log_path: Path | None = None, warm_start: Plan | N
               progress: bool = False) -> Outcome:
     """Solve ``config`` for ``system``; the plan is returned whatever IPOPT's status (the caller
     decides what a failed solve means)."""
+    if system.stages is not None:
+        from planner import stages
+
+        plan = system.stages(config)
+        if len(plan) > 1:
+            return stages.run(system, plan, log_path, warm_start, progress)
+    build = system.build(config)
+    tr = transcribe(config, build, warm_start)
+    result = solve_transcription(tr, config, log_path, progress)
+    return Outcome(plan_of(system, config, tr, result), result)
+
+
+def transcribe(config, build, warm_start: Plan | None = None):
+    """The problem of ``build`` transcribed as ``config`` says, started from its guess or
+    from a saved plan (resampled onto the problem's grid)."""
+    tr = config.transcription.apply(build.problem)
+    for phase in build.problem.phases:
+        g = build.guess[phase.name]
+        X, U, T, Z = g.states, g.controls, g.duration, g.algebraic
+        if warm_start is not None:
+            X, U = resample(warm_start, phase.intervals)
+            T = warm_start.horizon
+        tr.set_guess(phase.name, X, U, T, Z)
+    return tr
+
+
+def solve_transcription(tr, config, log_path: Path | None = None, progress: bool = False):
     from planner.ocp import solve
 
-    if system.plan is not None:
-        return system.plan(system, config, log_path, warm_start, progress)
-    problem, X, U = system.build(config)
-    tr = config.transcription.apply(problem)
-    T0 = problem.horizon
-    if warm_start is not None:
-        X, U = resample(warm_start, problem.intervals)
-        T0 = warm_start.horizon
-    tr.set_guess(X, U, T0)
-    result = solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
-    t, Xs, Us, _ = tr.unpack(result.x)
-    plan = Plan(
-        system=system.name, task=config.task.kind, config=to_dict(config), t=t, states=Xs,
-        controls=Us, state_names=problem.state_names, control_names=problem.control_names,
-        phases=(Phase(system.phase_name, 0, problem.intervals, system.contacts),),
+    return solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
+
+
+def periodic_report(tr, result, config) -> dict:
+    """The periodic section of a plan (DESIGN.md), the multipliers from the sensitivities of
+    the transcription's own integrator (RK4 for collocation)."""
+    from planner.ocp import periodic
+
+    ts = config.transcription
+    method = ts.integrator if tr.method.startswith("multiple_shooting") else "rk4"
+    return periodic.report(tr.problem, tr.unpack(result.x), tr.problem.convention,
+                           tr.nlp.p0, method, ts.substeps)
+
+
+def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
+    """The plan artifact of a solve (one phase: the plan's nodes are that phase's); a
+    converged periodic problem carries its ``periodic`` report."""
+    problem = tr.problem
+    if len(problem.phases) != 1:
+        raise ValueError(f"{problem.name}: a plan holds one phase's nodes, the problem has "
+                         f"{len(problem.phases)}")
+    extra = dict(extra or {})
+    if problem.periodic and result.status.converged and "periodic" not in extra:
+        extra["periodic"] = periodic_report(tr, result, config)
+    seg = tr.unpack(result.x)[0]
+    phase = problem.phases[0]
+    return Plan(
+        system=system.name, task=config.task.kind, config=to_dict(config), t=seg.t,
+        states=seg.states, controls=seg.controls, state_names=problem.state_names,
+        control_names=problem.control_names,
+        phases=(Phase(phase.name, 0, phase.intervals, phase.contacts),),
         solver=result.summary, versions=versions(result.ipopt_version),
-        transcription=config.transcription.label)
-    return Outcome(plan, result)
+        transcription=config.transcription.label, extra=extra)

@@ -51,7 +51,7 @@ def solve_one(args: tuple) -> dict:
 
     system = systems.get(system_name)
     config = system.load_config(task, overrides(rotation, method, seed) + list(extra))
-    problem, _, _ = system.build(config)
+    problem = system.build(config).problem
     outcome = plan_task(system, config)
     r = outcome.result
     x = ca.SX.sym("x", problem.nx)

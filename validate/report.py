@@ -217,8 +217,8 @@ def robust_md(rob: dict) -> list[str]:
                      f"{_fmt(g['period_s'])} s | " + " | ".join(cells) + f" | {std} |")
     c = rob.get("continued_from")
     if c:
-        lines += ["", f"Started from the gait of the `{c['task']}` task ({c['slope_deg']}°, "
-                  f"{c['speed']} m/s; spectral radius {_fmt(c['spectral_radius'])})."]
+        lines += ["", f"Started from the plan of the `{c['task']}` task (cost {_fmt(c['cost'])}, "
+                  f"spectral radius {_fmt(c['spectral_radius'])})."]
     return [*lines, ""]
 
 

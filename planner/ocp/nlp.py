@@ -40,9 +40,36 @@ class NLP:
         default_factory=list)
     constraints: list[tuple[Block, ca.MX, np.ndarray, np.ndarray]] = field(default_factory=list)
     objective: ca.MX = field(default_factory=lambda: ca.MX(0))
+    parameters: list[tuple[str, ca.MX, np.ndarray]] = field(default_factory=list)
     _g_rows: int = 0
     _x_rows: int = 0
     _x_blocks: dict[str, Block] = field(default_factory=dict)
+
+    def parameter(self, name: str, value) -> ca.MX:
+        """An NLP parameter of ``value``'s size: fixed in a solve, changed without rebuilding
+        the NLP (``set_parameter``)."""
+        value = np.atleast_1d(np.asarray(value, dtype=float)).ravel()
+        p = ca.MX.sym(name, len(value))
+        self.parameters.append((name, p, value))
+        return p
+
+    def set_parameter(self, name: str, value) -> None:
+        i = [q[0] for q in self.parameters].index(name)
+        n, p, old = self.parameters[i]
+        value = np.asarray(value, dtype=float).ravel()
+        if value.shape != old.shape:
+            raise ValueError(f"parameter {name!r}: {old.size} values, got {value.size}")
+        self.parameters[i] = (n, p, value)
+
+    @property
+    def p(self) -> ca.MX:
+        return ca.vertcat(*[q[1] for q in self.parameters]) if self.parameters else \
+            ca.MX(0, 1)
+
+    @property
+    def p0(self) -> np.ndarray:
+        return np.concatenate([q[2] for q in self.parameters]) if self.parameters else \
+            np.zeros(0)
 
     def variable(self, name: str, rows: int, cols: int = 1, lb=-np.inf, ub=np.inf,
                  guess=0.0) -> ca.MX:

@@ -1,9 +1,21 @@
-"""An optimal control problem: dynamics, costs, bounds, path and boundary constraints.
+"""An optimal control problem: a sequence of phases, each with its dynamics, costs, bounds and
+constraints, optionally periodic.
 
 The problem states *what* is optimised; a transcription (``transcription.py``) turns it into an
-NLP; ``solve.py`` solves that. Boundary conditions are named constraint functions of the state
-at t₀ or at T. On rotations they must be independent: ``orientation_equals`` imposes three
-conditions (never the four or nine redundant coordinates), ``axis_equals`` two.
+NLP; ``solve.py`` solves that. A phase has states x (the problem's), controls u (piecewise
+constant over its intervals), optional per-interval algebraic variables z (contact forces, say)
+and the problem's NLP parameters p (task data or a relaxation weight: changing them changes
+neither the NLP's structure nor its compiled code); its dynamics ẋ = f(x, u, z, p), a running
+cost l(x, u, z, p), path constraints h(x, u, z, p), a fixed or free duration, and at its end an
+optional guard g(x) = 0 and jump x⁺ = Δ(x⁻) into the next phase. The phase functions are CasADi
+``Function``s whose inputs are named from ``x``, ``u``, ``z``, ``p``: each takes the ones it
+names. A smooth problem is the one-phase case.
+
+Boundary conditions are named constraint functions of (``x``, ``T``[, ``p``]): the first state
+and the total time, or the last state and the total time. On rotations they must be
+independent: ``orientation_equals`` imposes three conditions (never the four or nine redundant
+coordinates), ``axis_equals`` two. A periodic problem returns, after its last phase's jump, to
+its first state, except for the coordinates in ``periodic_skip`` (a horizontal translation).
 """
 
 from __future__ import annotations
@@ -16,11 +28,13 @@ import numpy as np
 from planner.integrators import RotationBlock, StateLayout
 from planner.lie import quat, so3
 
+ARGUMENTS = ("x", "u", "z", "p")
+
 
 @dataclass(frozen=True)
 class Constraint:
-    """lb ≤ fn(...) ≤ ub, named for infeasibility reports. Boundary constraints take (x, T);
-    path constraints take (x, u)."""
+    """lb ≤ fn(...) ≤ ub, named for infeasibility reports. Boundary constraints take (x, T)
+    (and p, where they name it); path constraints take named x, u, z, p."""
 
     name: str
     fn: ca.Function
@@ -29,33 +43,72 @@ class Constraint:
 
 
 @dataclass(frozen=True)
-class Problem:
-    """A single-phase OCP on [0, T] with N intervals and piecewise-constant controls.
+class Algebraic:
+    """A per-interval algebraic variable of a phase (one value per interval)."""
 
-    ``horizon`` fixes T; with ``free_time`` T is a decision variable in ``time_bounds`` started
-    from ``horizon``.
-    """
+    name: str
+    size: int
+    lb: np.ndarray | float = -np.inf
+    ub: np.ndarray | float = np.inf
+    guess: np.ndarray | float = 0.0
+
+
+@dataclass(frozen=True)
+class Phase:
+    """One phase on N equal intervals. ``duration`` is the fixed duration, or with
+    ``duration_bounds`` the guess of a free one."""
+
+    name: str
+    ode: ca.Function  # named inputs from x, u, z, p -> ẋ
+    intervals: int
+    duration: float
+    running_cost: ca.Function  # named inputs from x, u, z, p -> l
+    u_lb: np.ndarray
+    u_ub: np.ndarray
+    duration_bounds: tuple[float, float] | None = None
+    guard: ca.Function | None = None  # x -> g, zero at the phase's end
+    jump: ca.Function | None = None  # x⁻ -> x⁺ at the phase's end (identity if None)
+    path: tuple[Constraint, ...] = ()
+    algebraic: tuple[Algebraic, ...] = ()
+    contacts: tuple[str, ...] = ()
+
+    @property
+    def free(self) -> bool:
+        return self.duration_bounds is not None
+
+    @property
+    def nz(self) -> int:
+        return sum(a.size for a in self.algebraic)
+
+
+@dataclass(frozen=True)
+class Parameter:
+    """An NLP parameter: a value fixed for one solve, changeable without rebuilding."""
+
+    name: str
+    value: np.ndarray
+
+
+@dataclass(frozen=True)
+class Problem:
+    """A sequence of phases sharing states, controls and parameters."""
 
     name: str
     state_names: tuple[str, ...]
     control_names: tuple[str, ...]
-    ode: ca.Function  # (x, u) -> ẋ
-    layout: StateLayout
-    running_cost: ca.Function  # (x, u) -> l, integrated over time
-    intervals: int
-    horizon: float
+    phases: tuple[Phase, ...]
     x_lb: np.ndarray
     x_ub: np.ndarray
-    u_lb: np.ndarray
-    u_ub: np.ndarray
+    layout: StateLayout | None = None
     initial: tuple[Constraint, ...] = ()
     final: tuple[Constraint, ...] = ()
-    path: tuple[Constraint, ...] = ()
     terminal_cost: ca.Function | None = None  # (x, T) -> Φ
-    free_time: bool = False
-    time_bounds: tuple[float, float] = (0.0, np.inf)
-    time_weight: float = 0.0
+    time_weight: float = 0.0  # on the total time
+    periodic: bool = False
+    periodic_skip: tuple[int, ...] = ()
+    parameters: tuple[Parameter, ...] = ()
     x_scale: np.ndarray | None = field(default=None)
+    convention: str = ""  # what the states mean, for reports (a periodic orbit's fixed point)
 
     @property
     def nx(self) -> int:
@@ -64,6 +117,57 @@ class Problem:
     @property
     def nu(self) -> int:
         return len(self.control_names)
+
+    @property
+    def n_params(self) -> int:
+        return sum(len(np.atleast_1d(p.value)) for p in self.parameters)
+
+    @property
+    def state_layout(self) -> StateLayout:
+        return self.layout or StateLayout(self.nx, "quat", ())
+
+    def phase(self, name: str) -> Phase:
+        for p in self.phases:
+            if p.name == name:
+                return p
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class Guess:
+    """A phase's initial guess: node states (N+1 × nx), controls (N × nu), its duration (of a
+    free phase) and algebraic variables (N × nz)."""
+
+    states: np.ndarray
+    controls: np.ndarray
+    duration: float | None = None
+    algebraic: np.ndarray | None = None
+
+
+@dataclass(frozen=True)
+class Build:
+    """What a system makes of a configuration: the problem and each phase's guess."""
+
+    problem: Problem
+    guess: dict[str, Guess]
+
+
+def call(fn: ca.Function, **args):
+    """``fn`` evaluated on the arguments it names (of x, u, z, p, T), its first output."""
+    return fn.call({n: args[n] for n in fn.name_in()})[fn.name_out(0)]
+
+
+def with_inputs(fn: ca.Function, phase: Phase, problem: Problem, what: str) -> ca.Function:
+    """``fn`` as a function of (x, v), v = [u; z; p] stacked: the form the integrators and the
+    transcriptions map over the intervals."""
+    unknown = [n for n in fn.name_in() if n not in ARGUMENTS]
+    if unknown:
+        raise ValueError(f"{phase.name}.{what}: inputs must be named from {ARGUMENTS}, "
+                         f"got {unknown}")
+    x = ca.SX.sym("x", problem.nx)
+    u, z, p = ca.SX.sym("u", problem.nu), ca.SX.sym("z", phase.nz), ca.SX.sym("p", problem.n_params)
+    out = call(fn, x=x, u=u, z=z, p=p)
+    return ca.Function(f"{fn.name()}_v", [x, ca.vertcat(u, z, p)], [out], ["x", "u"], [what])
 
 
 def _fn(name, x, T, expr):

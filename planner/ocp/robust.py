@@ -9,7 +9,7 @@ obeys Ṗ = A P + P Aᵀ + B W Bᵀ, A = ∂f/∂x, B = ∂f/∂w; over a shooti
 
 with A_k the interval map's sensitivity and V_k the trapezoidal rule for ∫ Φ Q Φᵀ. Through a
 jump at a guard, P⁺ = S P⁻ Sᵀ with S = DΔ (I − f⁻ ∇gᵀ / (∇gᵀ f⁻)), the map onto the event
-surface that ``hybrid.monodromy`` uses; its trivial multiplier is 0, so the time direction
+surface (``periodic.saltation``); its trivial multiplier is 0, so the time direction
 needs no projecting out. Coordinates in ``periodic_skip`` (cyclic, e.g. a horizontal position,
 multiplier 1) are left out of the covariance.
 
@@ -25,14 +25,14 @@ A chance constraint P(h(x, u) ≥ 0) ≥ p at a node becomes h(x̄, ū) − γ �
 
 from __future__ import annotations
 
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from statistics import NormalDist
 
 import casadi as ca
 import numpy as np
 
 from planner.errors import ConfigError
-from planner.integrators import StateLayout, integrator
+from planner.ocp.periodic import interval_sensitivity, periodic_covariance, saltation
 
 EPS = 1e-12  # under the square root of a variance: keeps its gradient finite at zero
 
@@ -86,7 +86,6 @@ def _phases(tr, robust: Robust, n_sub: int, values=None) -> tuple[list, list[int
     of a solution ``values``) and the Functions giving each interval's sensitivity A, noise Q
     and the phase end's saltation S, all on the kept coordinates."""
     problem, nlp = tr.problem, tr.nlp
-    layout = problem.layout or StateLayout(problem.nx, "quat", ())
     nx = problem.nx
     keep = [k for k in range(nx) if k not in set(problem.periodic_skip)]
     W = np.diag(np.asarray(robust.intensity, dtype=float))
@@ -95,6 +94,9 @@ def _phases(tr, robust: Robust, n_sub: int, values=None) -> tuple[list, list[int
     for p in problem.phases:
         if p.name not in robust.noisy_ode:
             raise ConfigError(f"robust: no noise model for phase {p.name!r}")
+        if p.nz or problem.n_params:
+            raise ConfigError(f"robust: phase {p.name!r} has algebraic variables or the "
+                              "problem parameters; the covariance follows states and controls")
         fw = robust.noisy_ode[p.name]
         ws = ca.SX.sym("w", fw.size1_in(2))
         if ws.shape[0] != len(W):
@@ -102,20 +104,15 @@ def _phases(tr, robust: Robust, n_sub: int, values=None) -> tuple[list, list[int
                               f"the intensity {len(W)} values")
         B = ca.substitute(ca.jacobian(fw(x, u, ws), ws), ws, ca.SX.zeros(ws.shape[0]))
         Q = ca.Function("Q", [x, u], [(B @ W @ B.T)[keep, keep]])
-        step = integrator("rk4", p.ode, layout, n_sub)
-        A = ca.Function("A", [x, u, h], [ca.jacobian(step(x, u, h)[0], x)[keep, keep]])
-        S = ca.SX.eye(nx)
-        if p.guard is not None:
-            fm = p.ode(x, u)
-            dg = ca.jacobian(p.guard(x), x)
-            S = S - fm @ dg / (dg @ fm)
-        if p.jump is not None:
-            S = ca.jacobian(p.jump(x), x) @ S
-        S = ca.Function("S", [x, u], [S[keep, keep]])
+        A_full = interval_sensitivity(problem, p, "rk4", n_sub)
+        A = ca.Function("A", [x, u, h], [A_full(x, u, h)[keep, keep]])
+        S = ca.Function("S", [x, u], [saltation(p, x, u)[keep, keep]])
         if values is None:
-            X, U, T = (_symbol(nlp, f"{p.name}.{v}") for v in ("x", "u", "T"))
+            X, U = (_symbol(nlp, f"{p.name}.{v}") for v in ("x", "u"))
+            T = _symbol(nlp, f"{p.name}.T") if p.free else p.duration
         else:
-            X, U, T = (ca.DM(nlp.value(f"{p.name}.{v}", values)) for v in ("x", "u", "T"))
+            X, U = (ca.DM(nlp.value(f"{p.name}.{v}", values)) for v in ("x", "u"))
+            T = tr.duration(p, values)
         out.append((p, X, U, T, A, Q, S))
     return out, keep
 
@@ -233,13 +230,8 @@ def covariance_of(tr, w, robust: Robust, n_sub: int) -> dict:
     S0 = np.array(S_last(x_end, u_end))
     out["P_plus"] = S0 @ P @ S0.T
     # at the event itself: P⁻ carried along the flow onto the guard, Π = I − f⁻ ∇gᵀ / (∇gᵀ f⁻)
-    Pi = np.eye(tr.problem.nx)
-    if p_last.guard is not None:
-        x = ca.SX.sym("x", tr.problem.nx)
-        fm = np.array(p_last.ode(x_end, u_end)).ravel()
-        dg = np.array(ca.Function("dg", [x], [ca.jacobian(p_last.guard(x), x)])(x_end)).ravel()
-        Pi = Pi - np.outer(fm, dg) / (dg @ fm)
-    Pi = Pi[np.ix_(keep, keep)]
+    Pi = saltation(replace(p_last, jump=None), np.asarray(x_end).ravel(),
+                   np.asarray(u_end).ravel())[np.ix_(keep, keep)]
     out["P_event"] = Pi @ P @ Pi.T
     node_P, _ = _cycle(phases, ca.DM(P))
     for c, value, sigma in _chance_terms(tr, robust, phases, keep, node_P):
@@ -268,14 +260,3 @@ def _symbol(nlp, name: str) -> ca.MX:
         if n == name:
             return v
     raise KeyError(name)
-
-
-def periodic_covariance(monodromy: np.ndarray, noise: np.ndarray) -> np.ndarray | None:
-    """The P with P = Ψ P Ψᵀ + V of a stable orbit (None when ρ(Ψ) ≥ 1: no periodic
-    covariance exists), by the Kronecker form of the discrete Lyapunov equation."""
-    if np.max(np.abs(np.linalg.eigvals(monodromy))) >= 1:
-        return None
-    n = len(monodromy)
-    P = np.linalg.solve(np.eye(n * n) - np.kron(monodromy, monodromy), noise.ravel())
-    P = P.reshape(n, n)
-    return (P + P.T) / 2

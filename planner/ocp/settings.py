@@ -8,12 +8,11 @@ from typing import Literal
 from planner.config import require
 from planner.ocp.problem import Problem
 from planner.ocp.solve import SolverOptions
-from planner.ocp.transcription import Transcription as NLPTranscription
-from planner.ocp.transcription import collocation, multiple_shooting
+from planner.ocp.transcription import Transcription, collocation, multiple_shooting
 
 
 @dataclass(frozen=True)
-class Transcription:
+class TranscriptionConfig:
     """How the problem becomes an NLP. ``kappa`` (1/s) is Baumgarte's gain: keep κ h ≲ 1."""
 
     method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
@@ -32,7 +31,7 @@ class Transcription:
         require(1 <= self.degree <= 9, f"{w}degree", f"need 1..9, got {self.degree}")
         require(self.kappa >= 0, f"{w}kappa", f"must be non-negative, got {self.kappa}")
 
-    def apply(self, problem: Problem) -> NLPTranscription:
+    def apply(self, problem: Problem) -> Transcription:
         if self.method == "collocation":
             return collocation(problem, self.degree, self.scheme)
         return multiple_shooting(problem, self.integrator, self.substeps, self.kappa)
@@ -45,7 +44,7 @@ class Transcription:
 
 
 @dataclass(frozen=True)
-class Solver:
+class SolverConfig:
     """IPOPT settings. ``strict`` rejects a solve that met only the acceptable tolerances;
     ``time_limit`` is wall-clock seconds; ``compiled`` JIT-compiles the NLP's functions."""
 

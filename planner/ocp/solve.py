@@ -111,9 +111,10 @@ class _Watchdog(ca.Callback):
     """Stops IPOPT (User_Requested_Stop) once the wall-clock limit has passed; on a terminal
     reports progress."""
 
-    def __init__(self, nx: int, ng: int, limit_s: float, progress: bool):
+    def __init__(self, nx: int, ng: int, limit_s: float, progress: bool, np_: int = 0):
         ca.Callback.__init__(self)
         self.nx, self.ng, self.limit_s, self.progress = nx, ng, limit_s, progress
+        self.np = np_
         self.start = time.perf_counter()
         self.iterations = 0
         self.fired = False
@@ -139,6 +140,8 @@ class _Watchdog(ca.Callback):
             return ca.Sparsity.dense(self.nx)
         if name in ("g", "lam_g"):
             return ca.Sparsity.dense(self.ng)
+        if name == "lam_p":
+            return ca.Sparsity.dense(self.np)
         return ca.Sparsity(0, 0)
 
     def eval(self, arg):
@@ -167,7 +170,8 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
           x0: np.ndarray | None = None, progress: bool = False) -> SolveResult:
     """Solve ``nlp`` from its guess (or ``x0``); IPOPT's iteration log goes to ``log_path``."""
     x, g = nlp.x, nlp.g
-    watchdog = _Watchdog(x.shape[0], g.shape[0], options.time_limit, progress)
+    watchdog = _Watchdog(x.shape[0], g.shape[0], options.time_limit, progress,
+                         nlp.p.shape[0])
     opts = {
         "expand": False,  # keep the mapped per-interval structure (fast setup, compact JIT)
         "print_time": False,
@@ -185,7 +189,10 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
         log_path = Path(log_path)
         opts["ipopt.output_file"] = str(log_path)
         opts["ipopt.file_print_level"] = 5
-    solver = ca.nlpsol("solver", "ipopt", {"x": x, "f": nlp.objective, "g": g}, opts)
+    problem = {"x": x, "f": nlp.objective, "g": g}
+    if nlp.parameters:
+        problem["p"] = nlp.p
+    solver = ca.nlpsol("solver", "ipopt", problem, opts)
     if options.compiled:
         t0 = time.perf_counter()
         solver, built = codegen.compiled_nlp(solver, "ipopt", opts)
@@ -193,8 +200,9 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
             log.info("compiled the NLP's functions in %.1f s", time.perf_counter() - t0)
     wall0, cpu0 = time.perf_counter(), time.process_time()
     watchdog.start = wall0
+    args = {"p": nlp.p0} if nlp.parameters else {}
     sol = solver(x0=nlp.x0 if x0 is None else x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg,
-                 ubg=nlp.ubg)
+                 ubg=nlp.ubg, **args)
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     if progress:
         sys.stderr.write("\n")

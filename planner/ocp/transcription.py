@@ -1,13 +1,17 @@
-"""Transcriptions of a ``Problem`` into an ``NLP``: direct multiple shooting and collocation.
+"""Transcriptions of a ``Problem`` into an ``NLP``: direct multiple shooting and collocation,
+phase by phase.
 
-Multiple shooting: the states at the N+1 nodes and the N controls are variables; the gaps
-``dyn_gap[k] = step(x_k, u_k, h) − x_{k+1}`` vanish, with ``step`` any integrator of
+Per phase the states at its N+1 nodes, its N controls (and algebraic variables) and, when free,
+its duration are variables; every interval has length T_p / N. Multiple shooting: the gaps
+``<phase>.dyn_gap[k] = step(x_k, u_k, h) − x_{k+1}`` vanish, ``step`` any integrator of
 ``planner.integrators`` (which also integrates the running cost). Collocation: per interval a
 polynomial of degree d through x_k and d collocation states (Legendre or Radau points) meets the
-ODE at the collocation points (``collocation[k]``) and joins x_{k+1} (``continuity[k]``); the
-running cost uses the scheme's quadrature. Gauss–Legendre collocation preserves quadratic
-invariants such as qᵀq and RᵀR exactly (it is a symplectic Runge–Kutta method); Radau does not.
-With ``free_time`` the horizon T is a variable and every interval has length T/N.
+ODE at the collocation points (``<phase>.collocation[k]``) and joins x_{k+1}
+(``<phase>.continuity[k]``); the running cost uses the scheme's quadrature. Gauss–Legendre
+collocation preserves quadratic invariants such as qᵀq and RᵀR exactly (it is a symplectic
+Runge–Kutta method); Radau does not. A phase's end meets its guard (``<phase>.guard``) and its
+jump lands on the next phase's first state (``<phase>.jump``); a periodic problem's last jump
+lands on the first state (``periodicity``). The NLP parameters are the problem's.
 """
 
 from __future__ import annotations
@@ -20,9 +24,22 @@ import numpy as np
 
 from planner.integrators import Method, integrator
 from planner.ocp.nlp import NLP
-from planner.ocp.problem import Problem
+from planner.ocp.problem import Phase, Problem, call, with_inputs
 
 Scheme = Literal["legendre", "radau"]
+
+
+@dataclass(frozen=True)
+class Segment:
+    """One phase of a solution: node times (from the problem's start), states (N+1 × nx),
+    controls (N × nu), algebraic variables (N × nz) and duration."""
+
+    phase: str
+    t: np.ndarray
+    states: np.ndarray
+    controls: np.ndarray
+    algebraic: np.ndarray
+    duration: float
 
 
 @dataclass
@@ -32,69 +49,128 @@ class Transcription:
     problem: Problem
     method: str
     nlp: NLP
-    T: ca.MX | float
     degree: int = 0  # collocation only
     scheme: str = ""
+    integrator: str = ""  # multiple shooting only
+    substeps: int = 1
 
-    def unpack(self, w) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
-        """(t, X (N+1 × nx), U (N × nu), T) from a stacked solution ``w``."""
+    def duration(self, phase: Phase, w) -> float:
+        if phase.free:
+            return float(self.nlp.value(f"{phase.name}.T", w)[0, 0])
+        return float(phase.duration)
+
+    def unpack(self, w) -> list[Segment]:
+        """The solution ``w`` phase by phase."""
         w = np.asarray(w, dtype=float).ravel()
-        X = self.nlp.value("x", w).T
-        U = self.nlp.value("u", w).T
-        T = float(self.nlp.value("T", w)[0, 0]) if self.problem.free_time else \
-            float(self.problem.horizon)
-        return np.linspace(0.0, T, self.problem.intervals + 1), X, U, T
+        out, t0 = [], 0.0
+        for p in self.problem.phases:
+            T = self.duration(p, w)
+            Z = self.nlp.value(f"{p.name}.z", w).T if p.nz else np.zeros((p.intervals, 0))
+            out.append(Segment(p.name, t0 + np.linspace(0.0, T, p.intervals + 1),
+                               self.nlp.value(f"{p.name}.x", w).T,
+                               self.nlp.value(f"{p.name}.u", w).T, Z, T))
+            t0 += T
+        return out
 
-    def set_guess(self, X: np.ndarray, U: np.ndarray, T: float | None = None) -> None:
-        """Initial guess from node states X (N+1 × nx) and controls U (N × nu)."""
+    def set_guess(self, phase: str, X, U=None, T: float | None = None, Z=None) -> None:
+        """A phase's guess: node states X (N+1 × nx), controls U (N × nu), duration T (of a
+        free phase), algebraic variables Z (N × nz); collocation states on the straight lines
+        between the nodes."""
         X = np.asarray(X, dtype=float)
-        U = np.asarray(U, dtype=float)
-        self.nlp.set_guess("x", X.T)
-        self.nlp.set_guess("u", U.T)
+        self.nlp.set_guess(f"{phase}.x", X.T)
         if self.degree:
             tau = np.asarray(ca.collocation_points(self.degree, self.scheme))
             Xc = np.concatenate([X[k] + np.outer(tau, X[k + 1] - X[k])
-                                 for k in range(self.problem.intervals)])
-            self.nlp.set_guess("xc", Xc.T)
-        if self.problem.free_time and T is not None:
-            self.nlp.set_guess("T", T)
+                                 for k in range(len(X) - 1)])
+            self.nlp.set_guess(f"{phase}.xc", Xc.T)
+        if U is not None:
+            self.nlp.set_guess(f"{phase}.u", np.asarray(U, dtype=float).T)
+        if T is not None and self.problem.phase(phase).free:
+            self.nlp.set_guess(f"{phase}.T", T)
+        if Z is not None:
+            self.nlp.set_guess(f"{phase}.z", np.asarray(Z, dtype=float).T)
 
 
-def _common(problem: Problem, nlp: NLP):
-    N = problem.intervals
-    X = nlp.variable("x", problem.nx, N + 1, np.asarray(problem.x_lb)[:, None],
-                     np.asarray(problem.x_ub)[:, None])
-    U = nlp.variable("u", problem.nu, N, np.asarray(problem.u_lb)[:, None],
-                     np.asarray(problem.u_ub)[:, None])
-    if problem.free_time:
-        T = nlp.variable("T", 1, 1, problem.time_bounds[0], problem.time_bounds[1],
-                         problem.horizon)
-        nlp.minimize(problem.time_weight * T)
-    else:
-        T = problem.horizon
+def _variables(problem: Problem, nlp: NLP, collocated: int):
+    """Per phase (X, U, Z, T, Xc) and the NLP parameters; the boundary constraints, time
+    weight and terminal cost."""
+    lb, ub = np.asarray(problem.x_lb)[:, None], np.asarray(problem.x_ub)[:, None]
+    P = ca.vertcat(*[nlp.parameter(q.name, q.value) for q in problem.parameters]) \
+        if problem.parameters else ca.MX(0, 1)
+    out = []
+    for p in problem.phases:
+        N = p.intervals
+        X = nlp.variable(f"{p.name}.x", problem.nx, N + 1, lb, ub)
+        U = nlp.variable(f"{p.name}.u", problem.nu, N, np.asarray(p.u_lb)[:, None],
+                         np.asarray(p.u_ub)[:, None])
+        T = nlp.variable(f"{p.name}.T", 1, 1, p.duration_bounds[0], p.duration_bounds[1],
+                         p.duration) if p.free else p.duration
+        Xc = nlp.variable(f"{p.name}.xc", problem.nx, N * collocated, lb, ub) \
+            if collocated else None
+        Z = ca.MX(0, N)
+        if p.nz:
+            bounds = [np.concatenate([np.broadcast_to(getattr(a, k), a.size) for a in
+                                      p.algebraic])[:, None] for k in ("lb", "ub", "guess")]
+            Z = nlp.variable(f"{p.name}.z", p.nz, N, *bounds)
+        out.append((p, X, U, Z, T, Xc))
+    total = sum((T for *_, T, _ in out), 0)
+    if problem.time_weight:
+        nlp.minimize(problem.time_weight * total)
+    x_first, x_last = out[0][1][:, 0], out[-1][1][:, -1]
     for c in problem.initial:
-        nlp.constrain(c.name, c.fn(X[:, 0], T), c.lb, c.ub)
+        nlp.constrain(c.name, call(c.fn, x=x_first, T=total, p=P), c.lb, c.ub)
     for c in problem.final:
-        nlp.constrain(c.name, c.fn(X[:, N], T), c.lb, c.ub)
-    for c in problem.path:
-        values = c.fn.map(N)(X[:, :N], U)
-        nlp.constrain(c.name, values, np.asarray(c.lb)[:, None], np.asarray(c.ub)[:, None])
+        nlp.constrain(c.name, call(c.fn, x=x_last, T=total, p=P), c.lb, c.ub)
     if problem.terminal_cost is not None:
-        nlp.minimize(problem.terminal_cost(X[:, N], T))
-    return X, U, T
+        nlp.minimize(call(problem.terminal_cost, x=x_last, T=total, p=P))
+    return out, P
+
+
+def _inputs(U, Z, P, N: int):
+    """v = [u; z; p] per interval (nu + nz + np × N)."""
+    return ca.vertcat(U, Z, ca.repmat(P, 1, N))
+
+
+def _ends(problem: Problem, nlp: NLP, phases: list) -> None:
+    """Guards, jumps between phases, periodicity."""
+    previous = None
+    for p, X, *_ in phases:
+        if previous is not None:
+            nlp.constrain(f"{previous[0]}.jump", previous[1] - X[:, 0])
+        x_end = X[:, -1]
+        if p.guard is not None:
+            nlp.constrain(f"{p.name}.guard", p.guard(x_end))
+        previous = (p.name, p.jump(x_end) if p.jump is not None else x_end)
+    if problem.periodic:
+        keep = [k for k in range(problem.nx) if k not in set(problem.periodic_skip)]
+        nlp.constrain("periodicity", previous[1][keep] - phases[0][1][keep, 0])
+
+
+def _path(problem: Problem, nlp: NLP, p: Phase, X, V) -> None:
+    N = p.intervals
+    for c in p.path:
+        fn = with_inputs(c.fn, p, problem, c.name)
+        nlp.constrain(f"{p.name}.{c.name}", fn.map(N)(X[:, :N], V), np.asarray(c.lb)[:, None],
+                      np.asarray(c.ub)[:, None])
 
 
 def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1,
                       kappa: float = 10.0) -> Transcription:
     """Direct multiple shooting with the integrator ``method`` and ``n_sub`` sub-steps."""
     nlp = NLP()
-    X, U, T = _common(problem, nlp)
-    N = problem.intervals
-    step = integrator(method, problem.ode, problem.layout, n_sub, kappa, problem.running_cost)
-    Xf, Q = step.map(N)(X[:, :N], U, T / N)
-    nlp.constrain("dyn_gap", Xf - X[:, 1:])
-    nlp.minimize(ca.sum2(Q))
-    return Transcription(problem, f"multiple_shooting/{method}", nlp, T)
+    phases, P = _variables(problem, nlp, 0)
+    for p, X, U, Z, T, _ in phases:
+        N = p.intervals
+        V = _inputs(U, Z, P, N)
+        _path(problem, nlp, p, X, V)
+        step = integrator(method, with_inputs(p.ode, p, problem, "xdot"), problem.state_layout,
+                          n_sub, kappa, with_inputs(p.running_cost, p, problem, "l"))
+        Xf, Q = step.map(N)(X[:, :N], V, T / N)
+        nlp.constrain(f"{p.name}.dyn_gap", Xf - X[:, 1:])
+        nlp.minimize(ca.sum2(Q))
+    _ends(problem, nlp, phases)
+    return Transcription(problem, f"multiple_shooting/{method}", nlp, integrator=method,
+                         substeps=n_sub)
 
 
 def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre") -> Transcription:
@@ -102,22 +178,25 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre") 
     if scheme not in ("legendre", "radau"):
         raise ValueError(f"unknown collocation scheme {scheme!r}")
     nlp = NLP()
-    X, U, T = _common(problem, nlp)
-    N, d = problem.intervals, degree
-    Xc = nlp.variable("xc", problem.nx, N * d, np.asarray(problem.x_lb)[:, None],
-                      np.asarray(problem.x_ub)[:, None])
+    d = degree
+    phases, P = _variables(problem, nlp, d)
     tau = ca.collocation_points(d, scheme)
     C, D, B = (np.asarray(m) for m in ca.collocation_coeff(tau))
-    h = T / N
-    Uc = ca.repmat(U, d, 1).reshape((problem.nu, N * d))  # u_k at each of its d points
-    F = problem.ode.map(N * d)(Xc, Uc)
-    L = problem.running_cost.map(N * d)(Xc, Uc)
-    defects, ends = [], []
-    for k in range(N):
-        Z = ca.horzcat(X[:, k], Xc[:, k * d:(k + 1) * d])
-        defects.append(Z @ C - h * F[:, k * d:(k + 1) * d])
-        ends.append(Z @ D)
-    nlp.constrain("collocation", ca.horzcat(*[ca.vec(e) for e in defects]))
-    nlp.constrain("continuity", ca.horzcat(*ends) - X[:, 1:])
-    nlp.minimize(h * (L @ ca.repmat(ca.DM(B), N, 1)))
-    return Transcription(problem, f"collocation/{scheme}{d}", nlp, T, d, scheme)
+    for p, X, U, Z, T, Xc in phases:
+        N = p.intervals
+        h = T / N
+        V = _inputs(U, Z, P, N)
+        _path(problem, nlp, p, X, V)
+        Vc = ca.repmat(V, d, 1).reshape((V.shape[0], N * d))  # v_k at each of its d points
+        F = with_inputs(p.ode, p, problem, "xdot").map(N * d)(Xc, Vc)
+        L = with_inputs(p.running_cost, p, problem, "l").map(N * d)(Xc, Vc)
+        defects, finals = [], []
+        for k in range(N):
+            Zk = ca.horzcat(X[:, k], Xc[:, k * d:(k + 1) * d])
+            defects.append(ca.vec(Zk @ C - h * F[:, k * d:(k + 1) * d]))
+            finals.append(Zk @ D)
+        nlp.constrain(f"{p.name}.collocation", ca.horzcat(*defects))
+        nlp.constrain(f"{p.name}.continuity", ca.horzcat(*finals) - X[:, 1:])
+        nlp.minimize(h * (L @ ca.repmat(ca.DM(B), N, 1)))
+    _ends(problem, nlp, phases)
+    return Transcription(problem, f"collocation/{scheme}{d}", nlp, d, scheme)

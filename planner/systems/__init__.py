@@ -62,12 +62,11 @@ class System:
     name: str
     summary: str
     config_class: type
-    build: Callable  # config -> (Problem, X guess, U guess)
+    build: Callable  # config -> planner.ocp.problem.Build (the problem and its guess)
     mjcf: Path
-    phase_name: str = "free"
-    contacts: tuple[str, ...] = ()
     twin: Callable | None = None  # rotation ("quat"/"dcm") -> Twin
-    plan: Callable | None = None  # its own planning (hybrid problems), else plan_task's
+    # config -> the solves of a staged task (planner.stages), else the task is one solve
+    stages: Callable | None = None
 
     @property
     def scenarios_dir(self) -> Path:

@@ -37,11 +37,13 @@ from planner.integrators import RotationBlock, StateLayout
 from planner.lie import quat, so3
 from planner.multibody import load_mjcf
 from planner.multibody.dynamics import rotation_rate
-from planner.ocp import Problem, axis_equals, state_equals
-from planner.ocp.settings import Solver, Transcription
+from planner.ocp import Phase, Problem, axis_equals, state_equals
+from planner.ocp.problem import Build, Guess
+from planner.ocp.settings import SolverConfig, TranscriptionConfig
 from planner.systems import Criterion, System, Twin, register
 
 NAME = "cart_pendulum"
+PHASE = "rolling"  # the one phase: both wheels on the ground
 MJCF = mjcf.path(NAME)
 WELD = ("mount_left", "mount_right")  # suspensions at rest: they move only vertically
 PENDULUM_AXIS = (0.0, 0.0, -1.0)  # the rod, from the pivot to the bob, in the pendulum frame
@@ -89,8 +91,8 @@ class Config:
     """A resolved plan configuration: ``[task]``, ``[transcription]``, ``[solver]``."""
 
     task: Task = field(default_factory=Task)
-    transcription: Transcription = field(default_factory=Transcription)
-    solver: Solver = field(default_factory=Solver)
+    transcription: TranscriptionConfig = field(default_factory=TranscriptionConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
 
 
 def random_rotation(seed: int) -> np.ndarray:
@@ -235,16 +237,18 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
     x_, u_ = ca.SX.sym("x", nx), ca.SX.sym("u", 2)
     effort = (task.force_weight * (u_[0] / task.force_max) ** 2
               + task.torque_weight * (u_[1] / task.torque_max) ** 2)
-    problem = Problem(
-        name=f"{NAME}/{task.kind}", state_names=model.state_names,
-        control_names=model.control_names, ode=model.ode, layout=model.layout,
-        running_cost=ca.Function("effort", [x_, u_], [effort], ["x", "u"], ["l"]),
-        intervals=N, horizon=task.horizon,
-        x_lb=x_lb, x_ub=-x_lb,
+    phase = Phase(
+        PHASE, model.ode, N, task.horizon,
+        ca.Function("effort", [x_, u_], [effort], ["x", "u"], ["l"]),
         u_lb=np.array([-task.force_max, -task.torque_max]),
         u_ub=np.array([task.force_max, task.torque_max]),
-        initial=(state_equals("initial_state", nx, range(nx), x0),), final=final,
-        free_time=task.free_time, time_bounds=task.time_bounds, time_weight=task.time_weight)
+        duration_bounds=tuple(task.time_bounds) if task.free_time else None,
+        contacts=("tyre_left", "tyre_right"))
+    problem = Problem(
+        name=f"{NAME}/{task.kind}", state_names=model.state_names,
+        control_names=model.control_names, phases=(phase,), x_lb=x_lb, x_ub=-x_lb,
+        layout=model.layout, initial=(state_equals("initial_state", nx, range(nx), x0),),
+        final=final, time_weight=task.time_weight)
     # naive guess: poses interpolated linearly, the pendulum turned along the shortest way to
     # upright at a constant rate, the cart's speeds zero, the pendulum's rates per guess_rates
     s = np.linspace(0.0, 1.0, N + 1)
@@ -338,12 +342,11 @@ def twin(rotation: Literal["quat", "dcm"] = "quat") -> Twin:
                 criteria=criteria)
 
 
-def _build(config: Config):
+def _build(config: Config) -> Build:
     problem, X, U, _ = build_problem(config)
-    return problem, X, U
+    return Build(problem, {PHASE: Guess(X, U, config.task.horizon)})
 
 
 SYSTEM = register(System(
     name=NAME, summary="differential-drive cart with a spherical pendulum (thesis ch. 4)",
-    config_class=Config, build=_build, mjcf=MJCF, phase_name="rolling",
-    contacts=("tyre_left", "tyre_right"), twin=twin))
+    config_class=Config, build=_build, mjcf=MJCF, twin=twin))

@@ -21,7 +21,7 @@ about the new stance foot is conserved by this impulse (tested).
 
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cache, cached_property
 from pathlib import Path
 from typing import Literal
@@ -33,9 +33,12 @@ import numpy as np
 import mjcf
 from planner.config import require
 from planner.errors import ConfigError
+from planner.integrators import StateLayout, integrator
 from planner.multibody import load_mjcf
-from planner.ocp.problem import Constraint
-from planner.ocp.settings import Solver
+from planner.ocp.periodic import saltation
+from planner.ocp.problem import Build, Constraint, Guess, Phase, Problem
+from planner.ocp.settings import SolverConfig, TranscriptionConfig
+from planner.stages import Stage
 from planner.systems import Criterion, System, Twin, register
 
 NAME = "compass_gait"
@@ -182,16 +185,19 @@ class Model:
     def flow(self, steps: int = 200) -> ca.Function:
         """φ(T, x0, u): the stance phase integrated over T with ``steps`` RK4 steps."""
         x0, T, u = ca.SX.sym("x0", 4), ca.SX.sym("T"), ca.SX.sym("u", 1)
-        h = T / steps
-        xs = ca.SX.sym("x", 4)
-        f = self.ode
-        k1 = f(xs, u)
-        k2 = f(xs + h / 2 * k1, u)
-        k3 = f(xs + h / 2 * k2, u)
-        k4 = f(xs + h * k3, u)
-        step = ca.Function("rk4", [xs, T, u], [xs + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)])
-        x = step.fold(steps)(x0, T, u)
-        return ca.Function("stance_flow", [T, x0, u], [x], ["T", "x0", "u"], ["xT"])
+        rk4 = integrator("rk4", self.ode, StateLayout(4, "quat", ()))
+        one = ca.Function("rk4", [x0, T, u], [rk4(x0, u, T / steps)[0]])
+        return ca.Function("stance_flow", [T, x0, u], [one.fold(steps)(x0, T, u)],
+                           ["T", "x0", "u"], ["xT"])
+
+    @cached_property
+    def stance(self) -> Phase:
+        """The stance phase as the OCP layer sees it (unit bounds on the hip torque; the
+        problems set their own): its dynamics, the heel-strike guard and the impact."""
+        x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
+        effort = ca.Function("effort", [x, u], [u[0] ** 2], ["x", "u"], ["l"])
+        return Phase("stance", self.ode, 1, 0.735, effort, -np.ones(1), np.ones(1),
+                     guard=self.guard, jump=self.impact, contacts=("foot_st",))
 
     def passive_gait(self, guess, steps: int = 200) -> tuple[np.ndarray, float]:
         """A period-one passive gait: the post-impact state x* and step time T* with
@@ -215,18 +221,13 @@ class Model:
 
     def monodromy(self, x_star, T_star, steps: int = 200) -> np.ndarray:
         """∂P/∂x of the step-to-step map P(x) = Δ(φ(T(x), x)) at a fixed point, T(x) the time
-        of the next heel strike: DΔ (I − f⁻ ∇gᵀ / (∇gᵀ f⁻)) Φ(T), Φ the flow sensitivity —
-        the impact's saltation makes the time of the strike state dependent."""
+        of the next heel strike: the saltation of the strike times Φ(T), the flow
+        sensitivity."""
         x, T = ca.SX.sym("x", 4), ca.SX.sym("T")
         flow = self.flow(steps)
-        xT = flow(T, x, 0)
-        Phi = ca.Function("Phi", [T, x], [ca.jacobian(xT, x)])(T_star, x_star)
+        Phi = ca.Function("Phi", [T, x], [ca.jacobian(flow(T, x, 0), x)])(T_star, x_star)
         x_minus = np.array(flow(T_star, x_star, 0)).ravel()
-        f_minus = np.array(self.ode(x_minus, 0)).ravel()
-        dg = np.array(ca.Function("dg", [x], [ca.jacobian(self.guard(x), x)])(x_minus)).ravel()
-        D = np.array(ca.Function("D", [x], [ca.jacobian(self.impact(x), x)])(x_minus))
-        saltation = np.eye(4) - np.outer(f_minus, dg) / (dg @ f_minus)
-        return D @ saltation @ np.array(Phi)
+        return saltation(self.stance, x_minus, np.zeros(1)) @ np.array(Phi)
 
     def return_map(self, x0, steps: int = 200, T_guess: float = 0.7) -> np.ndarray:
         """P(x0) by simulation: integrate until the guard, Newton on the strike time."""
@@ -237,15 +238,6 @@ class Model:
                                {"abstol": 1e-14, "max_iter": 50})
         T_hit = float(strike(T_guess, np.asarray(x0, dtype=float)))
         return np.array(self.impact(self.flow(steps)(T_hit, x0, 0))).ravel()
-
-
-def floquet(monodromy: np.ndarray, tol: float = 1e-8) -> list[dict]:
-    """The monodromy's eigenvalues, largest first; a zero one (the post-impact states lie on a
-    3-dimensional surface, so the step map has rank 3) is marked trivial."""
-    ev = np.linalg.eigvals(monodromy)
-    ev = ev[np.argsort(-np.abs(ev))]
-    return [{"value": [float(e.real), float(e.imag)], "trivial": bool(abs(e) < tol)}
-            for e in ev]
 
 
 # -- tasks and planning ------------------------------------------------------------------------
@@ -321,35 +313,13 @@ class Task:
 
 
 @dataclass(frozen=True)
-class Transcription:
-    """The stance phase by multiple shooting (``intervals`` × ``substeps`` RK4 steps) or by
-    collocation (``degree`` Legendre or Radau points per interval)."""
-
-    method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
-    integrator: Literal["rk4"] = "rk4"
-    intervals: int = 40
-    substeps: int = 4
-    degree: int = 3
-    scheme: Literal["legendre", "radau"] = "legendre"
-
-    def check(self, where: str) -> None:
-        w = f"{where}." if where else ""
-        require(self.intervals >= 2, f"{w}intervals", f"need at least 2, got {self.intervals}")
-        require(self.substeps >= 1, f"{w}substeps", f"need at least 1, got {self.substeps}")
-        require(1 <= self.degree <= 9, f"{w}degree", f"need 1..9, got {self.degree}")
-
-    @property
-    def label(self) -> str:
-        if self.method == "collocation":
-            return f"hybrid/collocation/{self.scheme}{self.degree}"
-        return f"hybrid/multiple_shooting/{self.integrator}x{self.substeps}"
-
-
-@dataclass(frozen=True)
 class Config:
     task: Task = field(default_factory=Task)
-    transcription: Transcription = field(default_factory=Transcription)
-    solver: Solver = field(default_factory=Solver)
+    # the stance phase by multiple shooting (``intervals`` × ``substeps`` RK4 steps) or by
+    # collocation (``degree`` Legendre or Radau points per interval)
+    transcription: TranscriptionConfig = field(default_factory=lambda: TranscriptionConfig(
+        integrator="rk4", intervals=40, substeps=4))
+    solver: SolverConfig = field(default_factory=SolverConfig)
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -358,18 +328,21 @@ class Config:
                 "covariance follows the shooting intervals' sensitivities)")
 
 
-def build_problem(config: Config):
-    """The periodic hybrid OCP of a configuration and its guess (x0, xT, T)."""
-    from planner.ocp.hybrid import HybridProblem, Phase
+CONVENTION = ("absolute leg angles from the vertical just after heel strike, "
+              "foot = hip + l (sin θ, −cos θ)")
 
-    task, tr = config.task, config.transcription
+
+def build_problem(config: Config) -> Build:
+    """The periodic OCP of a configuration: one stance phase ending at the heel strike, whose
+    impact lands on the first state; the guess runs from the task's post-impact state to
+    the legs swapped and faster."""
+    task, ts = config.task, config.transcription
     model = Model(np.deg2rad(task.slope_deg))
-    x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
+    x = ca.SX.sym("x", 4)
     bound = 0.0 if task.kind == "passive" else task.torque_max
-    effort = ca.Function("effort", [x, u], [u[0] ** 2], ["x", "u"], ["l"])
-    stance = Phase("stance", model.ode, tr.intervals, task.step_time_bounds,
-                   task.guess_step_time, effort, np.full(1, -bound), np.full(1, bound),
-                   guard=model.guard, jump=model.impact, contacts=("foot_st",))
+    stance = replace(model.stance, intervals=ts.intervals, duration=task.guess_step_time,
+                     duration_bounds=tuple(task.step_time_bounds), u_lb=np.full(1, -bound),
+                     u_ub=np.full(1, bound))
     T = ca.SX.sym("T")
     chord = 2 * model.leg_length * ca.sin((x[0] - x[1]) / 2)  # post-impact feet apart
     initial = (Constraint("step_length", ca.Function("step", [x, T], [chord], ["x", "T"],
@@ -379,83 +352,39 @@ def build_problem(config: Config):
         initial += (Constraint("speed", ca.Function("speed", [x, T], [chord / T], ["x", "T"],
                                                     ["speed"]),
                                np.full(1, task.speed), np.full(1, task.speed)),)
-    problem = HybridProblem(f"{NAME}/{task.kind}", STATE_NAMES, ("hip_torque",), (stance,),
-                            np.full(4, -np.inf), np.full(4, np.inf), periodic=True,
-                            initial=initial)
+    problem = Problem(f"{NAME}/{task.kind}", STATE_NAMES, ("hip_torque",), (stance,),
+                      np.full(4, -np.inf), np.full(4, np.inf), initial=initial, periodic=True,
+                      convention=CONVENTION)
     x0 = np.asarray(task.guess, dtype=float)
     xT = np.array([x0[1], x0[0], 1.4 * x0[2], 4.8 * x0[3]])  # the legs swapped, faster
-    return problem, model, (x0, xT, task.guess_step_time)
+    s_ = np.linspace(0.0, 1.0, ts.intervals + 1)[:, None]
+    guess = Guess((1 - s_) * x0 + s_ * xT, np.zeros((ts.intervals, 1)), task.guess_step_time)
+    return Build(problem, {"stance": guess})
 
 
-def plan(system, config: Config, log_path=None, warm_start=None, progress: bool = False):
-    """Solve the periodic gait; the plan carries its ``periodic`` report (DESIGN.md) and, for a
-    robust gait, the ``robust`` comparison with the nominal optimum."""
-    from planner.planning import Outcome
-
-    if config.task.kind == "robust":
-        return _plan_robust(system, config, log_path, warm_start, progress)
-    tr, result = _solve(config, _guess(config, warm_start), log_path, progress)
-    extra = {"periodic": _periodic(tr, result.x, config)} if result.status.converged else {}
-    return Outcome(_plan_of(system, config, tr, result, extra), result)
-
-
-def _guess(config: Config, warm_start) -> tuple:
-    N = config.transcription.intervals
-    if warm_start is not None:
-        if len(warm_start.states) != N + 1:
-            raise ConfigError(f"warm start has {len(warm_start.states) - 1} intervals, the "
-                              f"task {N}")
-        return warm_start.states, warm_start.controls, warm_start.horizon
-    _, _, (x0, xT, T0) = build_problem(config)
-    s = np.linspace(0.0, 1.0, N + 1)[:, None]
-    return (1 - s) * x0 + s * xT, np.zeros((N, 1)), T0
-
-
-def _transcribe(config: Config):
-    from planner.ocp.hybrid import collocation, multiple_shooting
-
-    problem, _, _ = build_problem(config)
-    ts = config.transcription
-    return collocation(problem, ts.degree, ts.scheme) if ts.method == "collocation" else \
-        multiple_shooting(problem, ts.integrator, ts.substeps)
-
-
-def _solve(config: Config, guess, log_path, progress, tr=None):
-    from planner.ocp import solve
-
-    tr = tr or _transcribe(config)
-    tr.set_guess("stance", *guess)
-    return tr, solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
-
-
-def _periodic(tr, w, config: Config) -> dict:
-    """The orbit's report, its multipliers from RK4 sensitivities at the solution."""
-    from planner.ocp.hybrid import monodromy
-
-    seg = tr.unpack(w)[0]
-    multipliers = floquet(monodromy(tr, w, "rk4", config.transcription.substeps))
-    return {"period_s": seg["duration"], "fixed_point": seg["states"][0].tolist(),
-            "floquet_multipliers": multipliers,
-            "spectral_radius": max(np.hypot(*f["value"]) for f in multipliers
-                                   if not f["trivial"]),
-            "convention": "absolute leg angles from the vertical just after heel strike, "
-                          "foot = hip + l (sin θ, −cos θ)"}
-
-
-def _plan_of(system, config: Config, tr, result, extra: dict):
-    from planner.config import to_dict
-    from planner.ocp.plan import Phase as PlanPhase
-    from planner.ocp.plan import Plan
-    from planner.planning import versions
-
-    seg = tr.unpack(result.x)[0]
-    N = config.transcription.intervals
-    return Plan(system=system.name, task=config.task.kind, config=to_dict(config), t=seg["t"],
-                states=seg["states"], controls=seg["controls"],
-                state_names=tr.problem.state_names, control_names=tr.problem.control_names,
-                phases=(PlanPhase("stance", 0, N, ("foot_st",)),), solver=result.summary,
-                versions=versions(result.ipopt_version),
-                transcription=config.transcription.label, extra=extra)
+def stages(config: Config) -> tuple[Stage, ...]:
+    """A robust gait is planned in stages: its nominal optimum (the ``actuated`` task with the
+    same numbers, kept beside it for comparison), then the robust problem from that orbit and
+    its covariance — after, where ``continue_from`` names one, a robust preset of this system
+    planned first, whose gait starts both instead (at an unstable nominal optimum no periodic
+    covariance exists to start from)."""
+    task = config.task
+    if task.kind != "robust":
+        return (Stage("plan", config),)
+    nominal = replace(config, task=replace(task, kind="actuated", continue_from=""))
+    out: tuple[Stage, ...] = ()
+    if task.continue_from:
+        start = SYSTEM.load_config(task.continue_from)
+        if start.task.kind != "robust" or start.task.continue_from:
+            raise ConfigError(f"task.continue_from: {task.continue_from!r} must be a robust "
+                              "task that does not continue from another")
+        if start.transcription.intervals != config.transcription.intervals:
+            raise ConfigError(f"task.continue_from: {task.continue_from!r} has "
+                              f"{start.transcription.intervals} intervals, this task "
+                              f"{config.transcription.intervals}")
+        out = (Stage(task.continue_from, continue_from=task.continue_from),)
+    return (*out, Stage("nominal", nominal, keep=True),
+            Stage("robust", config, robust=robustness))
 
 
 def robustness(config: Config, nominal_states: np.ndarray):
@@ -476,121 +405,6 @@ def robustness(config: Config, nominal_states: np.ndarray):
     chance = tuple(ChanceConstraint(name, "stance", fns[name], nodes[name]) for name in fns)
     return Robust({"stance": model.ode_noise}, np.asarray(task.noise_intensity, dtype=float),
                   task.confidence, chance, task.covariance_weight)
-
-
-def _plan_robust(system, config: Config, log_path, warm_start, progress):
-    """The nominal optimum first (the actuated task with the same numbers), then the robust
-    problem from it."""
-    from dataclasses import replace
-
-    from planner.ocp.robust import add_covariance, covariance_of
-    from planner.planning import Outcome
-
-    continued = None
-    if config.task.continue_from and warm_start is None:
-        warm_start, continued = _continue_from(system, config, log_path, progress)
-        if warm_start is None:
-            return continued
-    nominal_config = replace(config, task=replace(config.task, kind="actuated",
-                                                  continue_from=""))
-    nominal_log = None if log_path is None else \
-        Path(log_path).with_name(f"{Path(log_path).stem}-nominal.log")
-    tr_n, res_n = _solve(nominal_config, _guess(config, warm_start), nominal_log, progress)
-    n_sub = config.transcription.substeps
-    if not res_n.status.converged:
-        return Outcome(_plan_of(system, config, tr_n, res_n, {"robust": {
-            "failed": "the nominal optimum", "nominal": res_n.summary}}), res_n)
-    seg_n = tr_n.unpack(res_n.x)[0]
-    robust = robustness(config, seg_n["states"])
-    nominal_cov = covariance_of(tr_n, res_n.x, robust, n_sub)
-    tr = _transcribe(config)
-    add_covariance(tr, robust, n_sub)
-    guess = (seg_n["states"], seg_n["controls"], seg_n["duration"])
-    P = nominal_cov["P_minus"]
-    L_warm = _robust_warm_start(warm_start, robust)
-    if L_warm is not None:  # a robust gait of nearby numbers: its orbit and covariance
-        guess = _guess(config, warm_start)
-        tr.nlp.set_guess("cov.L", L_warm)
-    elif P is not None:  # start from the nominal orbit's own covariance
-        L = np.linalg.cholesky(P / robust.scale + 1e-12 * np.eye(len(P)))
-        tr.nlp.set_guess("cov.L", L[np.tril_indices(len(P))])
-    tr, res = _solve(config, guess, log_path, progress, tr)
-    chance_nodes = {c.name: list(c.nodes) for c in robust.chance}
-    extra = {"chance_constraints": chance_nodes,
-             "robust": {"noise_intensity": list(config.task.noise_intensity),
-                        "confidence": robust.confidence, "gamma": robust.gamma,
-                        "chance_constraints": {c.name: list(c.nodes) for c in robust.chance},
-                        "nominal": _robust_summary(tr_n, res_n, nominal_cov, config),
-                        "nominal_states": seg_n["states"].tolist(),
-                        "nominal_controls": seg_n["controls"].tolist()}}
-    if continued is not None:
-        extra["robust"]["continued_from"] = continued
-    if res.status.converged:
-        extra["periodic"] = _periodic(tr, res.x, config)
-        extra["robust"]["robust"] = _robust_summary(
-            tr, res, covariance_of(tr, res.x, robust, n_sub), config)
-        extra["robust"]["robust"]["cholesky"] = tr.nlp.value("cov.L", res.x).ravel().tolist()
-        extra["covariance"] = extra["robust"]["robust"]
-    nominal = _plan_of(system, nominal_config, tr_n, res_n,
-                       {"periodic": _periodic(tr_n, res_n.x, config),
-                        "chance_constraints": chance_nodes,
-                        "covariance": extra["robust"]["nominal"]})
-    return Outcome(_plan_of(system, config, tr, res, extra), res, {"nominal": nominal})
-
-
-def _continue_from(system, config: Config, log_path, progress) -> tuple:
-    """Plan the robust task preset ``continue_from`` names: (its plan, a summary of it), or
-    (None, its failed Outcome)."""
-    name = config.task.continue_from
-    start = system.load_config(name)
-    if start.task.kind != "robust" or start.task.continue_from:
-        raise ConfigError(f"task.continue_from: {name!r} must be a robust task that does not "
-                          "continue from another")
-    if start.transcription.intervals != config.transcription.intervals:
-        raise ConfigError(f"task.continue_from: {name!r} has {start.transcription.intervals} "
-                          f"intervals, this task {config.transcription.intervals}")
-    log = None if log_path is None else Path(log_path).with_name(f"ipopt-{name}.log")
-    outcome = _plan_robust(system, start, log, None, progress)
-    if not outcome.result.status.converged:
-        return None, outcome
-    rob = outcome.plan.extra["robust"]["robust"]
-    return outcome.plan, {"task": name, "slope_deg": start.task.slope_deg,
-                          "speed": start.task.speed, "cost": rob["cost"],
-                          "spectral_radius": rob["spectral_radius"],
-                          "iterations": rob["iterations"]}
-
-
-def _robust_warm_start(warm_start, robust) -> np.ndarray | None:
-    """The Cholesky factor of a robust warm start's pre-impact covariance, rescaled to this
-    problem's unit (None for a warm start that is not a robust gait). Continuation: a robust
-    gait where the nominal optimum is unstable is reached from one where it is not, because
-    at an unstable orbit the periodic covariance the NLP starts from does not exist."""
-    if warm_start is None:
-        return None
-    cov = warm_start.extra.get("robust", {}).get("robust") or {}
-    if not cov.get("P_pre_impact"):
-        return None
-    P = np.asarray(cov["P_pre_impact"], dtype=float)
-    L = np.linalg.cholesky(P / robust.scale + 1e-12 * np.eye(len(P)))
-    return L[np.tril_indices(len(P))]
-
-
-def _robust_summary(tr, result, cov: dict, config: Config) -> dict:
-    periodic = _periodic(tr, result.x, config)
-    out = {"cost": result.cost, "iterations": result.iterations, "status": result.status.value,
-           "spectral_radius": periodic["spectral_radius"], "period_s": periodic["period_s"],
-           "fixed_point": periodic["fixed_point"],
-           "stable": bool(periodic["spectral_radius"] < 1),
-           "P_pre_impact": None if cov["P_minus"] is None else cov["P_minus"].tolist(),
-           "P_post_impact": None if cov["P_plus"] is None else cov["P_plus"].tolist(),
-           "P_heel_strike": None if cov["P_event"] is None else cov["P_event"].tolist(),
-           "chance": {}}
-    for name, c in cov["chance"].items():
-        slack = np.subtract(c["value"], c["margin"])
-        out["chance"][name] = {"max_margin": max(c["margin"], default=0.0),
-                               "min_value": min(c["value"], default=None),
-                               "min_slack": float(slack.min()) if len(slack) else None}
-    return out
 
 
 # -- the twin ----------------------------------------------------------------------------------
@@ -772,8 +586,7 @@ def twin(rotation: str = "quat") -> Twin:
 
 SYSTEM = register(System(
     name=NAME, summary="planar compass-gait biped, passive and actuated gaits (thesis ch. 7)",
-    config_class=Config, build=lambda config: build_problem(config)[0], mjcf=MJCF,
-    phase_name="stance", contacts=("foot_st",), plan=plan, twin=twin))
+    config_class=Config, build=build_problem, mjcf=MJCF, stages=stages, twin=twin))
 
 
 def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
@@ -792,13 +605,9 @@ def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
     only way it can."""
     model = Model(np.deg2rad(plan.config["task"]["slope_deg"]))
     x, u, w = ca.SX.sym("x", 4), ca.SX.sym("u", 1), ca.SX.sym("w", 2)
-    f = model.ode
-    k1 = f(x, u)
-    k2 = f(x + dt / 2 * k1, u)
-    k3 = f(x + dt / 2 * k2, u)
-    k4 = f(x + dt * k3, u)
+    rk4 = integrator("rk4", model.ode, StateLayout(4, "quat", ()))
     B = ca.jacobian(model.ode_noise(x, u, w), w)
-    step = ca.Function("step", [x, u, w], [x + dt / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
+    step = ca.Function("step", [x, u, w], [rk4(x, u, dt)[0]
                                             + ca.substitute(B, w, ca.DM.zeros(2)) @ w])
     step = step.map(draws)
     impact = model.impact.map(draws)

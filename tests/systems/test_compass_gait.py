@@ -6,7 +6,8 @@ import mujoco
 import numpy as np
 import pytest
 
-from planner.systems.compass_gait import MJCF, Model, floquet
+from planner.ocp.periodic import floquet
+from planner.systems.compass_gait import MJCF, Model
 
 PUBLISHED = np.array([0.2187, -0.3234, -1.0918, -0.3772])  # just after impact, 3° slope
 PUBLISHED_STEP_S = 0.735
@@ -165,6 +166,6 @@ def test_the_swing_foot_reaches_the_slope_at_the_heel_strike(model, stable):
     # (mjcf/compass_gait/README.md: up to 3.5 mm, from 0.26 m behind to 0.02 m ahead)
     path = np.array([np.array(model.swing_foot(model.flow(100)(t, x0, 0))).ravel()
                      for t in np.linspace(0.0, T, 201)])
-    low = path[path[:, 1] < 0]
+    low = path[path[:, 1] < -1e-9]  # the start is on the slope, to round-off either side
     assert -0.0036 < path[:, 1].min() < -0.0034
     assert low[:, 0].min() > -0.27 and low[:, 0].max() < 0.03

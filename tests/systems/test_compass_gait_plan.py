@@ -75,7 +75,7 @@ def test_passive_plan_by_collocation_agrees_with_shooting(tmp_path):
     periodic = plan.extra["periodic"]
     np.testing.assert_allclose(periodic["fixed_point"], [0.21867, -0.32339, -1.09183, -0.37718],
                                atol=2e-5)
-    assert plan.transcription == "hybrid/collocation/legendre3"
+    assert plan.transcription.startswith("collocation/legendre3")
     assert 0.5 < periodic["spectral_radius"] < 0.7
 
 

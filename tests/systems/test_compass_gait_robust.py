@@ -41,7 +41,7 @@ def test_the_nlps_covariance_is_the_orbits_periodic_covariance(robust_run):
 
     plan = Plan.load(robust_run / "plan.json")
     config = systems.get("compass_gait").load_config("robust")
-    tr = cg._transcribe(config)
+    tr = config.transcription.apply(cg.build_problem(config).problem)
     robust = cg.robustness(config, np.array(plan.extra["robust"]["nominal_states"]))
     cov = add_covariance(tr, robust, config.transcription.substeps)
     tr.set_guess("stance", plan.states, plan.controls, plan.horizon)

@@ -1,0 +1,198 @@
+"""Staged solves as data: a task planned as a sequence of solves, each started from the last.
+
+A system whose tasks need more than one solve declares them (``System.stages``: config → a
+tuple of ``Stage``): a *continuation* from another task preset of the system, planned whole
+first, whose plan starts the next stage; a *plain* stage, the task's problem with another
+configuration (a robust gait's nominal optimum); and a *robust* stage, the problem with its
+periodic covariance and backed-off chance constraints added (``planner.ocp.robust``), started
+from the previous stage's orbit and covariance, or from a robust warm start's. Each stage logs
+IPOPT to ``<log>-<stage>.log`` (the last to the task's log); a stage marked ``keep`` is saved
+beside the plan as ``plan.<stage>.json``. A stage that fails ends the pipeline with its
+outcome.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from planner.errors import ConfigError
+
+
+@dataclass(frozen=True)
+class Stage:
+    """One solve of a staged task. ``continue_from`` names a task preset planned whole (all
+    its stages) as this stage; ``robust`` (config, previous stage's node states) → the
+    ``Robust`` model this stage adds to the problem."""
+
+    name: str
+    config: object = None
+    continue_from: str = ""
+    robust: Callable | None = None
+    keep: bool = False
+
+
+def _log(log_path, name: str) -> Path | None:
+    """``<log>-<name>.log`` beside the task's IPOPT log."""
+    if log_path is None:
+        return None
+    log_path = Path(log_path)
+    return log_path.with_name(f"{log_path.stem}-{name}.log")
+
+
+def run(system, stages: tuple[Stage, ...], log_path=None, warm_start=None,
+        progress: bool = False):
+    """Plan ``stages`` in order; the last is the task's. Returns the last stage's
+    ``Outcome`` (or the first failed one's), with the kept stages as companions."""
+    from planner.planning import Outcome, plan_of, solve_transcription, transcribe
+
+    previous = None  # (stage, transcription, result) of the last solve
+    continued = None
+    kept = {}
+    final_config = stages[-1].config
+    for i, stage in enumerate(stages):
+        log = log_path if i == len(stages) - 1 else _log(log_path, stage.name)
+        if stage.continue_from:
+            if warm_start is not None:
+                continue  # a warm start given: it starts the next stage instead
+            outcome = _continuation(system, stage, log, progress)
+            if not outcome.result.status.converged:
+                return outcome
+            warm_start, continued = outcome.plan, _summary_of_continuation(stage, outcome)
+            continue
+        config = stage.config
+        extra: dict = {}
+        if stage.robust is None:
+            tr = transcribe(config, system.build(config), warm_start if previous is None
+                            else None)
+            if previous is not None:  # from the previous stage's solution, node for node
+                for seg in previous[1].unpack(previous[2].x):
+                    tr.set_guess(seg.phase, seg.states, seg.controls, seg.duration,
+                                 seg.algebraic)
+            result = solve_transcription(tr, config, log, progress)
+        else:
+            tr, result, extra = _robust_solve(system, stage, previous, warm_start, log,
+                                              progress)
+            if continued is not None:
+                extra["robust"]["continued_from"] = continued
+            kept = {name: _with_robust_view(plan, extra, name) for name, plan in kept.items()}
+        if not result.status.converged:
+            if previous is not None:
+                extra["failed_stage"] = stage.name
+            return Outcome(plan_of(system, final_config, tr, result, extra), result, kept)
+        if stage.keep:
+            kept[stage.name] = plan_of(system, config, tr, result, extra)
+        previous = (stage, tr, result)
+    stage, tr, result = previous
+    return Outcome(plan_of(system, stage.config, tr, result, extra), result,
+                   {k: v for k, v in kept.items() if k != stage.name})
+
+
+def _continuation(system, stage: Stage, log, progress):
+    from planner.planning import plan_task
+
+    config = system.load_config(stage.continue_from)
+    return plan_task(system, config, log, None, progress)
+
+
+def _summary_of_continuation(stage: Stage, outcome) -> dict:
+    rob = outcome.plan.extra.get("robust", {}).get("robust") or {}
+    return {"task": stage.continue_from, "cost": outcome.result.cost,
+            "iterations": outcome.result.iterations,
+            "spectral_radius": rob.get("spectral_radius",
+                                       outcome.plan.extra.get("periodic", {})
+                                       .get("spectral_radius"))}
+
+
+def _robust_solve(system, stage: Stage, previous, warm_start, log, progress):
+    """The problem with its periodic covariance, started from the previous stage (its orbit,
+    and its periodic covariance where the orbit is stable) or from a robust warm start."""
+    from planner.ocp.problem import Guess
+    from planner.ocp.robust import add_covariance, covariance_of
+    from planner.planning import solve_transcription
+
+    if previous is None:
+        raise ConfigError(f"stage {stage.name!r}: a robust stage needs a stage before it")
+    config = stage.config
+    n_sub = config.transcription.substeps
+    p_stage, tr_n, res_n = previous
+    seg_n = tr_n.unpack(res_n.x)[0]
+    robust = stage.robust(config, seg_n.states)
+    nominal_cov = covariance_of(tr_n, res_n.x, robust, n_sub)
+    tr = config.transcription.apply(system.build(config).problem)
+    add_covariance(tr, robust, n_sub)
+    phase = tr.problem.phases[0].name
+    start = Guess(seg_n.states, seg_n.controls, seg_n.duration)
+    L_warm = _warm_cholesky(warm_start, robust, stage.name)
+    if L_warm is not None:  # a robust plan of nearby numbers: its orbit and covariance
+        start = Guess(warm_start.states, warm_start.controls, warm_start.horizon)
+        tr.nlp.set_guess("cov.L", L_warm)
+    elif nominal_cov["P_minus"] is not None:  # the previous orbit's own covariance
+        P = nominal_cov["P_minus"]
+        L = np.linalg.cholesky(P / robust.scale + 1e-12 * np.eye(len(P)))
+        tr.nlp.set_guess("cov.L", L[np.tril_indices(len(P))])
+    tr.set_guess(phase, start.states, start.controls, start.duration)
+    res = solve_transcription(tr, config, log, progress)
+    nodes = {c.name: list(c.nodes) for c in robust.chance}
+    extra = {"chance_constraints": nodes,
+             "robust": {"noise_intensity": [float(w) for w in robust.intensity],
+                        "confidence": robust.confidence, "gamma": robust.gamma,
+                        "chance_constraints": nodes,
+                        p_stage.name: summary(tr_n, res_n, nominal_cov, p_stage.config),
+                        f"{p_stage.name}_states": seg_n.states.tolist(),
+                        f"{p_stage.name}_controls": seg_n.controls.tolist()}}
+    if res.status.converged:
+        rob = summary(tr, res, covariance_of(tr, res.x, robust, n_sub), config)
+        rob["cholesky"] = tr.nlp.value("cov.L", res.x).ravel().tolist()
+        extra["robust"][stage.name] = rob
+        extra["covariance"] = rob
+    return tr, res, extra
+
+
+def _with_robust_view(plan, extra: dict, name: str):
+    """A kept stage's plan carrying the robust stage's chance constraints and its own
+    covariance, so that it can be validated against the same claims."""
+    from dataclasses import replace
+
+    view = {"chance_constraints": extra["chance_constraints"],
+            "covariance": extra["robust"][name]}
+    return replace(plan, extra={**plan.extra, **view})
+
+
+def _warm_cholesky(warm_start, robust, stage: str) -> np.ndarray | None:
+    """The Cholesky factor of a robust warm start's pre-jump covariance in this problem's
+    unit (None for a warm start that is not a plan of a ``stage`` of its own)."""
+    if warm_start is None:
+        return None
+    cov = warm_start.extra.get("robust", {}).get(stage) or {}
+    if not cov.get("P_pre_impact"):
+        return None
+    P = np.asarray(cov["P_pre_impact"], dtype=float)
+    L = np.linalg.cholesky(P / robust.scale + 1e-12 * np.eye(len(P)))
+    return L[np.tril_indices(len(P))]
+
+
+def summary(tr, result, cov: dict, config) -> dict:
+    """A stage's orbit beside its covariance: cost, spectral radius, period, the covariance
+    before, at and after the jump, and each chance constraint's smallest value, largest
+    back-off and smallest slack."""
+    from planner.planning import periodic_report
+
+    periodic = periodic_report(tr, result, config)
+    out = {"cost": result.cost, "iterations": result.iterations, "status": result.status.value,
+           "spectral_radius": periodic["spectral_radius"], "period_s": periodic["period_s"],
+           "fixed_point": periodic["fixed_point"],
+           "stable": bool(periodic["spectral_radius"] < 1),
+           "P_pre_impact": None if cov["P_minus"] is None else cov["P_minus"].tolist(),
+           "P_post_impact": None if cov["P_plus"] is None else cov["P_plus"].tolist(),
+           "P_heel_strike": None if cov["P_event"] is None else cov["P_event"].tolist(),
+           "chance": {}}
+    for name, c in cov["chance"].items():
+        slack = np.subtract(c["value"], c["margin"])
+        out["chance"][name] = {"max_margin": max(c["margin"], default=0.0),
+                               "min_value": min(c["value"], default=None),
+                               "min_slack": float(slack.min()) if len(slack) else None}
+    return out
