@@ -1,5 +1,5 @@
 """The passive compass gait replayed open-loop in its MuJoCo twin on two-lane stepping stones
-(``validate/stepping_stones.py``). Prints JSON: steps walked, step period, foothold drift per
+(``tests/systems/passive_walk.py``). Prints JSON: steps walked, step period, foothold drift per
 step, and the largest heel-strike state error against the planned pre-impact state.
 
     python benchmarks/twin_compass_gait.py [--steps 60]
@@ -18,8 +18,8 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planner.systems.compass_gait import MJCF, Model
-from validate.stepping_stones import stepping_stones, walk
+from planner.systems.compass_gait import MJCF, Model, stepping_stones
+from tests.systems.passive_walk import walk
 
 
 def main() -> None:

@@ -91,7 +91,7 @@ def summarize(rows: list[dict]) -> list[dict]:
     return table
 
 
-def run_study(system_name: str, n_tasks: int, seed: int, jobs: int, task: str = "large_rotation",
+def run_study(system_name: str, n_tasks: int, seed: int, jobs: int, task: str,
               extra: tuple[str, ...] = (), progress=None) -> StudyResult:
     """Solve every (task, column) pair on ``jobs`` processes."""
     work = [(system_name, task, s, rot, m, extra) for s in task_seeds(seed, n_tasks)

@@ -204,7 +204,10 @@ def cmd_study(args: argparse.Namespace) -> int:
     system = systems.get(args.system)
     if args.tasks < 1:
         raise ConfigError(f"--tasks {args.tasks}: need at least 1")
-    system.load_config("large_rotation", args.set)  # bad overrides fail before any work
+    if not system.study_task:
+        raise ConfigError(f"{system.name}: no study of random tasks (the systems with one: "
+                          f"{', '.join(n for n, s in systems.load_all().items() if s.study_task)})")
+    system.load_config(system.study_task, args.set)  # bad overrides fail before any work
     run = RunDir(args.out, system.name, args.run_id)
     tty = sys.stderr.isatty()
 
@@ -214,7 +217,7 @@ def cmd_study(args: argparse.Namespace) -> int:
             sys.stderr.flush()
 
     result = study.run_study(system.name, args.tasks, args.seed, args.jobs or os.cpu_count(),
-                             extra=tuple(args.set), progress=progress)
+                             task=system.study_task, extra=tuple(args.set), progress=progress)
     if tty:
         sys.stderr.write("\n")
     run.write_text("study.json", study.to_json(result, args.tasks, args.seed))
@@ -255,7 +258,8 @@ def build_parser() -> argparse.ArgumentParser:
                    help="treat a solve to the acceptable tolerances only as a failure")
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("study", help="the chapter-4 study: representations x integrators")
+    p = sub.add_parser("study", help="a study of random tasks: representations x integrators "
+                       "(the chapter-4 study of cart_pendulum)")
     p.add_argument("system")
     p.add_argument("--tasks", type=int, default=20, help="number of random tasks")
     p.add_argument("--seed", type=int, default=0, help="root seed of the tasks")

@@ -48,7 +48,8 @@ def run_plan(system, config, out_root: str | Path, run_id: str | None = None,
     for companion, p in outcome.companions.items():
         p.save(run.file(f"plan.{companion}.json"))
         run.record(f"plan.{companion}.json")
-    run.record("ipopt-nominal.log")
+    for stage_log in sorted(run.path.glob("ipopt-*.log")):  # a staged task's other solves
+        run.record(stage_log.name)
     if code:
         from validate import report
 

@@ -14,7 +14,7 @@
     kind = "push"
     ...
 
-Each system ships ready-made scenarios in ``planner/systems/scenarios/<system>/``; a scenario
+Each system ships ready-made scenarios in ``planner/systems/<system>/scenarios/``; a scenario
 is named by file path or by the name of a shipped one.
 """
 

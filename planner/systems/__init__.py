@@ -1,6 +1,6 @@
-"""The registry of systems. A system is one module beside this file that defines ``SYSTEM``, a
-folder of task presets ``tasks/<name>/*.toml`` and a twin in ``mjcf/<name>/``; adding one is
-one more name in ``MODULES``."""
+"""The registry of systems. A system is one package beside this file (``<name>/``: its model, its
+tasks, its twin map, and the folders ``tasks/`` and ``scenarios/`` of presets) that registers
+``SYSTEM``, with its twin in ``mjcf/<name>/``; adding one is one more name in ``MODULES``."""
 
 from __future__ import annotations
 
@@ -13,7 +13,7 @@ from planner.config import apply_overrides, build, load_toml
 from planner.errors import ConfigError
 
 MODULES = ("cart_pendulum", "compass_gait")
-TASKS = Path(__file__).with_name("tasks")
+HOME = Path(__file__).parent
 
 
 @dataclass(frozen=True)
@@ -67,17 +67,19 @@ class System:
     twin: Callable | None = None  # rotation ("quat"/"dcm") -> Twin
     # config -> the solves of a staged task (planner.stages), else the task is one solve
     stages: Callable | None = None
+    study_task: str = ""  # the preset ``twinplan study`` draws its random tasks from
+    home: Path | None = None  # where tasks/ and scenarios/ are (default: its package here)
 
     @property
     def scenarios_dir(self) -> Path:
-        return TASKS.with_name("scenarios") / self.name
+        return (self.home or HOME / self.name) / "scenarios"
 
     def scenarios(self) -> list[str]:
         return sorted(p.stem for p in self.scenarios_dir.glob("*.toml"))
 
     @property
     def tasks_dir(self) -> Path:
-        return TASKS / self.name
+        return (self.home or HOME / self.name) / "tasks"
 
     def tasks(self) -> list[str]:
         return sorted(p.stem for p in self.tasks_dir.glob("*.toml"))
@@ -105,6 +107,11 @@ def register(system: System) -> System:
         raise ValueError(f"system {system.name!r} is registered twice")
     REGISTRY[system.name] = system
     return system
+
+
+def unregister(name: str) -> None:
+    """Remove a registered system (one defined for a session, such as a test's)."""
+    REGISTRY.pop(name, None)
 
 
 def load_all() -> dict[str, System]:

@@ -58,6 +58,20 @@ def test_stance_dynamics_conserve_energy(model):
     assert abs(energy(xT) - energy(x0)) < 1e-9 * abs(energy(x0))
 
 
+def _angular_momentum_about(model, x, point) -> float:
+    """Angular momentum (about +y) of the biped about a world point, by MuJoCo from the twin's
+    masses."""
+    m = mujoco.MjModel.from_xml_path(str(model.path))
+    d = mujoco.MjData(m)
+    q, v = (np.array(ca.DM(a)).ravel() for a in model.floating(ca.DM(x)))
+    d.qpos[:], d.qvel[:] = q, v
+    mujoco.mj_forward(m, d)
+    mujoco.mj_subtreeVel(m, d)
+    c, vc = d.subtree_com[0], d.subtree_linvel[0]
+    L = d.subtree_angmom[0] + m.body_subtreemass[0] * np.cross(c - point, vc)
+    return float(L[1])
+
+
 def test_the_impact_conserves_angular_momentum_about_the_new_stance_foot(model, stable):
     x_star, T = stable
     x_minus = np.array(model.flow()(T, x_star, 0)).ravel()
@@ -65,8 +79,8 @@ def test_the_impact_conserves_angular_momentum_about_the_new_stance_foot(model, 
     l = model.leg_length
     hip = np.array([-l * np.sin(x_minus[0]), 0.0, l * np.cos(x_minus[0])])
     new_foot = hip + l * np.array([np.sin(x_minus[1]), 0.0, -np.cos(x_minus[1])])
-    L_minus = model.angular_momentum_about(x_minus, new_foot)
-    L_plus = model.angular_momentum_about(x_plus, np.zeros(3))
+    L_minus = _angular_momentum_about(model, x_minus, new_foot)
+    L_plus = _angular_momentum_about(model, x_plus, np.zeros(3))
     assert L_plus == pytest.approx(L_minus, rel=1e-12)
     assert abs(L_plus) > 1.0  # a real exchange of momentum, not a vacuous zero
     # the legs swapped, the positions did not change, and energy was lost
@@ -109,7 +123,8 @@ def test_the_twin_walks_the_passive_gait_open_loop_on_stepping_stones(model, sta
     """50 steps on the two-lane stones without falling; heel strikes within 5 mrad and
     0.15 rad/s of the planned pre-impact state (measured: 4.0 mrad, 0.097 rad/s over 60),
     the step period within 1 ms of the plan."""
-    from validate.stepping_stones import stepping_stones, walk
+    from planner.systems.compass_gait import stepping_stones
+    from tests.systems.passive_walk import walk
 
     x_star, T = stable
     x_minus = np.array(model.flow()(T, x_star, 0)).ravel()

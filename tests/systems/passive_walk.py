@@ -1,5 +1,6 @@
-"""An open-loop passive walk across the compass gait's two-lane stepping stones
-(``planner.systems.compass_gait.stepping_stones``), read step by step from MuJoCo."""
+"""An open-loop passive walk of the compass gait's twin across its two-lane stepping stones
+(``planner.systems.compass_gait.stepping_stones``), read step by step from MuJoCo: a check of
+the twin itself, from the Newton fixed point of the step map, without a plan."""
 
 from __future__ import annotations
 
@@ -7,8 +8,6 @@ from dataclasses import dataclass
 
 import mujoco
 import numpy as np
-
-from planner.systems.compass_gait import stepping_stones  # noqa: F401  (re-exported)
 
 
 @dataclass(frozen=True)

@@ -1,0 +1,144 @@
+"""The worked example of docs/adding_a_system.md: a bouncing ball defined from the public API
+— its MJCF twin, its periodic problem (one flight phase, the ground as guard, the bounce as
+jump), a task preset, its twin map and a scenario — registered, planned and validated in its
+twin like the shipped systems."""
+
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from planner import systems
+from planner.config import require
+from planner.ocp import Constraint, Phase, Problem
+from planner.ocp.problem import Build, Guess
+from planner.ocp.settings import SolverConfig, TranscriptionConfig
+from planner.planning import plan_task
+from planner.systems import Criterion, System, Twin
+
+TWIN = """<mujoco model="ball">
+  <!-- a 10 cm ball on a slide joint above the floor: radius chosen; contact solref
+       (time constant, damping ratio) = (0.002 s, 0): stiff and without damping, so a bounce
+       returns nearly all the energy, as the plan's elastic jump assumes -->
+  <option timestep="0.0005"/>
+  <worldbody>
+    <geom name="floor" type="plane" size="2 2 0.1" solref="0.002 0"/>
+    <body name="ball" pos="0 0 0">
+      <joint name="z" type="slide" axis="0 0 1"/>
+      <geom name="ball" type="sphere" size="0.1" mass="1" solref="0.002 0"/>
+    </body>
+  </worldbody>
+</mujoco>
+"""
+RADIUS, G = 0.1, 9.81
+
+TASK = """[task]
+apex = 0.5
+
+[transcription]
+integrator = "rk4"
+intervals = 30
+
+[solver]
+tol = 1e-10
+"""
+
+SCENARIO = """[scenario]
+description = "the plan replayed for three bounces"
+cycles = 3
+"""
+
+
+@dataclass(frozen=True)
+class Task:
+    """Bounce periodically to ``apex`` (m above the ground, of the ball's bottom)."""
+
+    kind: str = "bounce"
+    apex: float = 0.5
+
+    def check(self, where: str) -> None:
+        require(self.apex > 0, f"{where}.apex" if where else "apex", "must be positive")
+
+
+@dataclass(frozen=True)
+class Config:
+    task: Task = field(default_factory=Task)
+    transcription: TranscriptionConfig = field(default_factory=TranscriptionConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+
+
+def build(config: Config) -> Build:
+    """One flight phase from a bounce to the next: ḣ = v, v̇ = −g; the guard is the ground
+    (h = 0), the jump the elastic bounce v⁺ = −v⁻; periodic in h (the speed returns by energy
+    conservation), launched at √(2 g apex)."""
+    x, u, T = ca.SX.sym("x", 2), ca.SX.sym("u", 1), ca.SX.sym("T")
+    ode = ca.Function("ode", [x, u], [ca.vertcat(x[1], -G)], ["x", "u"], ["xdot"])
+    none = ca.Function("l", [x, u], [0], ["x", "u"], ["l"])
+    ground = ca.Function("ground", [x], [x[0]], ["x"], ["g"])
+    bounce = ca.Function("bounce", [x], [ca.vertcat(x[0], -x[1])], ["x"], ["x_plus"])
+    v0 = np.sqrt(2 * G * config.task.apex)
+    launch = Constraint("launch", ca.Function("launch", [x, T], [x[1]], ["x", "T"], ["v"]),
+                        np.array([v0]), np.array([v0]))
+    N = config.transcription.intervals
+    flight = Phase("flight", ode, N, 2 * v0 / G * 0.8, none, np.zeros(1), np.zeros(1),
+                   duration_bounds=(0.05, 5.0), guard=ground, jump=bounce,
+                   contacts=("ball",))
+    problem = Problem("ball/bounce", ("h", "v"), ("none",), (flight,), np.full(2, -np.inf),
+                      np.full(2, np.inf), initial=(launch,), periodic=True, periodic_skip=(1,),
+                      convention="height of the ball's bottom and its speed, just after a bounce")
+    s = np.linspace(0.0, 1.0, N + 1)[:, None]
+    guess = np.hstack([config.task.apex * np.sin(np.pi * s), v0 * (1 - 2 * s)])
+    return Build(problem, {"flight": Guess(guess, np.zeros((N, 1)), 2 * v0 / G * 0.8)})
+
+
+def twin(rotation: str = "quat") -> Twin:
+    """The plan's height is the ball's bottom: the slide joint carries the centre."""
+    return Twin(
+        joints_of_state=lambda x: {"z": ([x[0] + RADIUS], [x[1]])},
+        state_of_joints=lambda j, cycle=0: np.array([j["z"][0][0] - RADIUS, j["z"][1][0]]),
+        actuators_of_control=lambda u, cycle=0: {},
+        bodies=("ball",),
+        errors={"height": (lambda Xp, Xs: np.abs(Xs[:, 0] - Xp[:, 0]), 0.02, "m")},
+        criteria=(Criterion("max_height_error", 0.02, "m"),))
+
+
+@pytest.fixture
+def ball(tmp_path):
+    home = tmp_path / "ball"
+    (home / "tasks").mkdir(parents=True)
+    (home / "scenarios").mkdir()
+    (home / "tasks" / "bounce.toml").write_text(TASK)
+    (home / "scenarios" / "nominal.toml").write_text(SCENARIO)
+    (home / "ball.xml").write_text(TWIN)
+    system = systems.register(System(
+        name="ball", summary="a ball bouncing on the floor (the adding-a-system example)",
+        config_class=Config, build=build, mjcf=home / "ball.xml", twin=twin, home=home))
+    yield system
+    systems.unregister("ball")
+
+
+def test_the_example_system_plans_its_bounce(ball):
+    config = ball.load_config("bounce")
+    outcome = plan_task(ball, config)
+    assert outcome.result.status.value == "success"
+    plan = outcome.plan
+    v0 = np.sqrt(2 * G * 0.5)
+    assert plan.horizon == pytest.approx(2 * v0 / G, abs=1e-9)  # RK4: exact for free fall
+    assert plan.states[:, 0].max() == pytest.approx(0.5, abs=2e-3)  # the apex, on the grid
+    periodic = plan.extra["periodic"]
+    assert periodic["spectral_radius"] == pytest.approx(1.0, abs=1e-9)  # neutral: energy
+
+
+def test_the_example_system_is_validated_in_its_twin(ball, tmp_path):
+    from validate import scenario as scenario_mod
+    from validate.validation import run_draw
+
+    plan = plan_task(ball, ball.load_config("bounce")).plan
+    scenario = scenario_mod.load(ball, "nominal")
+    r = run_draw(ball, plan, scenario, 0, 0, tmp_path, "replay.mcap", None, {})
+    assert r.status == "completed"
+    # the twin's soft contact takes a few ms per bounce; the first flight is followed to
+    # within its criterion
+    assert r.criteria["max_height_error"]["passed"], r.criteria
+    assert (tmp_path / "replay.mcap").stat().st_size > 0
