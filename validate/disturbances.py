@@ -228,28 +228,19 @@ class Disturbances:
         for a in self.of("parameter"):
             p = a.spec
             if p.body:
-                body = spec.body(p.body)
-                if body is None:
-                    raise ConfigError(f"disturbance[{a.index}].body: the twin has no body "
-                                      f"{p.body!r}")
+                body = _named(spec.body, p.body, "body", a.index)
                 s = draw(p.mass_scale, a.rng)
                 for g in body.geoms:
                     g.mass = g.mass * s
                     g.density = g.density * s
                 changes.append({"body": p.body, "mass_scale": s})
             if p.geom:
-                geom = spec.geom(p.geom)
-                if geom is None:
-                    raise ConfigError(f"disturbance[{a.index}].geom: the twin has no geom "
-                                      f"{p.geom!r}")
+                geom = _named(spec.geom, p.geom, "geom", a.index)
                 s = draw(p.friction_scale, a.rng)
                 geom.friction = np.asarray(geom.friction) * s
                 changes.append({"geom": p.geom, "friction_scale": s})
             if p.joint:
-                joint = spec.joint(p.joint)
-                if joint is None:
-                    raise ConfigError(f"disturbance[{a.index}].joint: the twin has no joint "
-                                      f"{p.joint!r}")
+                joint = _named(spec.joint, p.joint, "joint", a.index)
                 c = draw(p.damping, a.rng)
                 joint.damping[0] = joint.damping[0] + c
                 changes.append({"joint": p.joint, "damping_added": c})
@@ -368,6 +359,15 @@ class Disturbances:
             limited = m.actuator_ctrllimited.astype(bool)
             u = np.where(limited, np.clip(u, mid - half, mid + half), u)
         return u
+
+
+def _named(find, name: str, what: str, index: int):
+    """The spec element ``find(name)`` (``MjSpec.body``, ``.geom``, ``.joint``), or a
+    ``ConfigError`` naming the disturbance."""
+    element = find(name)
+    if element is None:
+        raise ConfigError(f"disturbance[{index}].{what}: the twin has no {what} {name!r}")
+    return element
 
 
 def _per_actuator(values, nu: int, index: int, key: str) -> np.ndarray:

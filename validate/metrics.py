@@ -64,8 +64,8 @@ def compute(plan, trace, X_nodes: np.ndarray, twin, m: mujoco.MjModel,
                        if len(trace.contact_counts) else 0.0}
     out["energy"] = _energy(m, trace, plan_qpos, plan_qvel)
     out["plan_invariant_drift"] = plan_invariant_drift(plan)
-    if twin.metrics is not None:
-        out.update(twin.metrics(plan, trace, m))
+    if twin.gait is not None:
+        out.update(twin.gait.metrics(plan, trace, m))
     if trace.divergence:
         out["divergence"] = trace.divergence
     return out
@@ -112,7 +112,8 @@ def criterion_names(twin) -> list[str]:
     """Every metric a criterion can name for this twin: its default criteria, the max, RMS and
     final value of each of its error signals, its own scalar metrics, the plan's invariant
     drift."""
-    names = {c.metric for c in twin.criteria} | set(twin.metric_names) | {
+    gait_names = twin.gait.metric_names if twin.gait else ()
+    names = {c.metric for c in twin.criteria} | set(gait_names) | {
         "plan_invariant_drift"}
     names |= {f"{p}_{e}_error" for e in twin.errors for p in ("max", "rms", "final")}
     return sorted(names)

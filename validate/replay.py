@@ -5,7 +5,7 @@ applied exactly as the plan defines it (piecewise constant over its interval), w
 timestep set to the plan interval divided by a whole number of steps (the largest step no longer
 than the twin's own). Optionally a periodic plan's controls repeat for ``cycles`` and the replay
 runs on for ``run_on`` seconds with the actuators off. A walker's twin names the geoms whose
-touchdown starts the next cycle (``Twin.phase_reset``: its heel strikes): the plan's control
+touchdown starts the next cycle (``Gait.reset_geoms``: its heel strikes): the plan's control
 is then a function of the time since the last heel strike, as the plan defines it, held at its
 last value if the step runs long; the only thing the replay senses is that contact event.
 
@@ -158,8 +158,8 @@ def _compile(system, plan, disturbances: Disturbances, cycles: int) -> CompiledT
     except (ValueError, mujoco.FatalError) as e:
         raise ModelError(f"{system.mjcf}: {' '.join(str(e).split())}") from None
     changes = disturbances.edit(spec)
-    if twin.terrain is not None:  # e.g. stepping stones at the plan's footholds
-        changes = changes + twin.terrain(spec, plan, cycles)
+    if twin.gait is not None and twin.gait.terrain is not None:  # e.g. stepping stones
+        changes = changes + twin.gait.terrain(spec, plan, cycles)
     h = float(plan.t[1] - plan.t[0])
     if not np.allclose(np.diff(plan.t), h, rtol=1e-9, atol=1e-12):
         raise ConfigError("the plan's time grid is not uniform; replay needs equal intervals")
@@ -174,10 +174,10 @@ def _compile(system, plan, disturbances: Disturbances, cycles: int) -> CompiledT
     joints = twin.joints_of_state(plan.states[0])
     actuators = twin.actuators_of_control(plan.controls[0], 0)
     tmap = TwinMap(m, joints, actuators, twin.bodies)
-    unknown = [g for g in twin.phase_reset if g not in geoms]
+    unknown = [g for g in twin.reset_geoms if g not in geoms]
     if unknown:
         raise ModelError(f"the twin has no colliding geom named {unknown[0]!r} to reset on")
-    return CompiledTwin(m, tmap, changes, _sensors(m, twin.bodies, geoms, twin.phase_reset))
+    return CompiledTwin(m, tmap, changes, _sensors(m, twin.bodies, geoms, twin.reset_geoms))
 
 
 def _add_sensors(spec: mujoco.MjSpec, bodies) -> list[str]:
@@ -253,7 +253,7 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     sensordata = np.empty((K, m.nsensordata))
     ctrl = np.zeros((K, m.nu))
     cycle_of = np.zeros(K + 1, dtype=np.int64)
-    airborne = _Airborne(len(sens.resets), spec.airborne_s)
+    airborne = _Airborne(len(sens.resets), spec.gait.airborne_s if spec.gait else 0.0)
     touchdowns: list[tuple[int, int]] = []
     status, divergence = "completed", None
     cycle, k_start, k = 0, 0, 0

@@ -303,9 +303,10 @@ def _model_monte_carlo(plan, draws: int, scenario):
 
     twin = systems.get(plan.system).twin("quat")
     noise = [s for k, s in for_plan(scenario, plan).disturbances if k == "force_noise"]
-    if twin.model_monte_carlo is None or len(noise) != 1 or len(set(noise[0].intensity)) != 1:
+    mc = twin.gait.model_monte_carlo if twin.gait else None
+    if mc is None or len(noise) != 1 or len(set(noise[0].intensity)) != 1:
         return None
-    return twin.model_monte_carlo(plan, noise[0].intensity[0], draws,
+    return mc(plan, noise[0].intensity[0], draws,
                                   scenario.settings.cycles, scenario.settings.seed)
 
 

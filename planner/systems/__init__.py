@@ -26,13 +26,35 @@ class Criterion:
 
 
 @dataclass(frozen=True)
+class Gait:
+    """What makes a twin a walker's: a repeated periodic plan starts its next cycle when one of
+    ``reset_geoms`` touches down after more than ``airborne_s`` in the air (a heel strike), not
+    on the plan's clock; ``terrain`` (MjSpec, plan, cycles) → what it added to the twin (e.g.
+    stepping stones at the plan's footholds), for the report; ``metrics`` (plan, trace,
+    MjModel) → the gait's metrics (steps walked, falls, heel-strike errors, chance constraints
+    in the twin), of which ``metric_names`` are scalars a criterion can name; ``fall_height``
+    (m): a walker whose hip is lower above the ground has fallen; ``model_monte_carlo``
+    (plan, intensity, draws, steps, seed) → the analytic model's own Monte Carlo under
+    generalized-force noise ({"states": pre-impact states (draws, steps, nx), "chance":
+    violations per node, as ``metrics`` counts them in the twin})."""
+
+    reset_geoms: tuple[str, ...]
+    metrics: Callable
+    metric_names: tuple[str, ...] = ()
+    airborne_s: float = 0.2
+    fall_height: float = 0.0
+    terrain: Callable | None = None
+    model_monte_carlo: Callable | None = None
+
+
+@dataclass(frozen=True)
 class Twin:
     """How a plan drives the system's MuJoCo twin, in names, never in MuJoCo array offsets
     (``validate.conventions`` resolves those): plan state → per-joint (qpos, qvel) values, the
     twin's joints → plan state, plan controls → per-actuator ctrl; which bodies to draw and
     push; the error signals that say how far the twin is from the plan (name → (function of
     (planned states, simulated states) → per-time values, tolerance that marks divergence,
-    unit)); and the default criteria."""
+    unit)); the default criteria; and for a walker its ``gait``."""
 
     joints_of_state: Callable  # x (nx,) -> {joint: (qpos values, qvel values)}
     # ({joint: (qpos values, qvel values)}, cycle) -> x (nx,); the cycle of a periodic plan
@@ -42,17 +64,11 @@ class Twin:
     bodies: tuple[str, ...]
     errors: dict  # name -> (fn(X_plan, X_sim) -> (T,), tolerance, unit)
     criteria: tuple[Criterion, ...]
-    terrain: Callable | None = None  # (MjSpec, plan, cycles) -> what was added, for the report
-    metrics: Callable | None = None  # (plan, trace, MjModel) -> more metrics (gaits)
-    metric_names: tuple[str, ...] = ()  # the scalar ones among them, which criteria can name
-    # a repeated periodic plan starts its next cycle when one of these geoms touches down after
-    # more than ``airborne_s`` in the air (a walker's heel strike), not on the plan's clock
-    phase_reset: tuple[str, ...] = ()
-    airborne_s: float = 0.2
-    # the analytic model's own Monte Carlo of a periodic plan under generalized-force noise:
-    # (plan, intensity, draws, steps, seed) -> {"states": pre-impact states (draws, steps, nx),
-    # "chance": chance-constraint violations per node, as the twin's metrics count them}
-    model_monte_carlo: Callable | None = None
+    gait: Gait | None = None
+
+    @property
+    def reset_geoms(self) -> tuple[str, ...]:
+        return self.gait.reset_geoms if self.gait else ()
 
 
 @dataclass(frozen=True)

@@ -9,6 +9,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from planner.systems.compass_gait.twin import FALL_HEIGHT
+
 
 @dataclass(frozen=True)
 class Walk:
@@ -22,8 +24,8 @@ class Walk:
 
 def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, steps: int,
          max_time: float) -> Walk:
-    """Step ``d`` with zero controls until ``steps`` heel strikes, a fall (hip lower than 0.7
-    leg lengths above the slope) or ``max_time``. A heel strike is a foot touching a stone
+    """Step ``d`` with zero controls until ``steps`` heel strikes, a fall (hip lower than
+    ``FALL_HEIGHT`` above the slope) or ``max_time``. A heel strike is a foot touching a stone
     after more than 0.2 s in the air; the state is read at that step, in the convention of
     ``planner.systems.compass_gait`` (θ = −hinge angle)."""
     feet = [m.geom("foot_a").id, m.geom("foot_b").id]
@@ -59,7 +61,7 @@ def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, s
                 if anchor[i] is not None:
                     max_slip = max(max_slip, abs(here - anchor[i]))
                 airborne_since[i] = None
-        if d.xpos[hip][[0, 2]] @ normal < 0.7 * leg_length:
+        if d.xpos[hip][[0, 2]] @ normal < FALL_HEIGHT:
             fell = float(d.time)
             break
     return Walk(np.array(times), np.array(states).reshape(-1, 4), np.array(footholds), fell,

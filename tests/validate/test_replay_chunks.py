@@ -57,7 +57,7 @@ def _stepwise(plan, dist):
             if g not in touching:
                 since[i] = t if since[i] is None else since[i]
                 continue
-            if since[i] is not None and t - since[i] > twin.airborne_s:
+            if since[i] is not None and t - since[i] > twin.gait.airborne_s:
                 strikes.append((k, i))
                 cycle, k_cycle = cycle + 1, 0
             since[i] = None

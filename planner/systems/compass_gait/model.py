@@ -55,6 +55,9 @@ class Model:
         if float(-m.site_pos[m.site("foot_b").id][2]) != self.leg_length:
             raise ConfigError(f"{self.path}: the two legs must be equally long")
         self.gravity = float(-m.opt.gravity[2])
+        # chosen: a walker whose hip is lower than 0.7 leg lengths above the slope has fallen
+        # (a walking gait's hip stays above cos 0.4 rad = 0.92 of it)
+        self.fall_height = 0.7 * self.leg_length
         self.hip_home = np.array(m.body_pos[m.body("hip").id])  # where qpos (x, z) = 0 puts it
 
     # -- coordinates -------------------------------------------------------------------------

@@ -11,9 +11,11 @@ import mujoco
 import numpy as np
 
 from planner.integrators import StateLayout, integrator
-from planner.systems import Criterion, Twin
+from planner.systems import Criterion, Gait, Twin
 from planner.systems.compass_gait.model import Model
 from planner.systems.compass_gait.problem import chance_functions
+
+FALL_HEIGHT = Model().fall_height  # m above the slope, of the hip (the model's, from its MJCF)
 
 PIT_BEHIND, PIT_AHEAD = 0.3, 0.2  # m along the slope, around the other leg's footholds
 STONE_DEPTH = 0.1  # m
@@ -72,7 +74,7 @@ def gait_metrics(plan, trace, m: mujoco.MjModel) -> dict:
     slope = np.deg2rad(plan.config["task"]["slope_deg"])
     hip = trace.xpos[:, 0, :]  # the twin's first drawn body is the hip
     height = hip[:, 0] * np.sin(slope) + hip[:, 2] * np.cos(slope)
-    fallen = np.flatnonzero(height < 0.7 * 1.0)
+    fallen = np.flatnonzero(height < FALL_HEIGHT)
     errors = np.array(errors).reshape(-1, 4)
     return {
         **_chance_in_twin(plan, trace, m, strikes),
@@ -169,13 +171,12 @@ def twin(rotation: str = "quat") -> Twin:
                 Criterion("max_heel_strike_angle_error", 0.01, "rad"),
                 Criterion("max_heel_strike_rate_error", 0.2, "rad/s"),
                 Criterion("step_period_error", 0.002, "s"))
-    return Twin(joints_of_state, state_of_joints, actuators_of_control,
-                bodies=("hip", "leg_a", "leg_b"), errors=errors, criteria=criteria,
-                terrain=terrain, metrics=gait_metrics,
+    gait = Gait(reset_geoms=("foot_a", "foot_b"), metrics=gait_metrics,
                 metric_names=("missing_steps", "max_heel_strike_angle_error",
                               "max_heel_strike_rate_error", "step_period_error"),
-                phase_reset=("foot_a", "foot_b"),
-                model_monte_carlo=monte_carlo)
+                fall_height=FALL_HEIGHT, terrain=terrain, model_monte_carlo=monte_carlo)
+    return Twin(joints_of_state, state_of_joints, actuators_of_control,
+                bodies=("hip", "leg_a", "leg_b"), errors=errors, criteria=criteria, gait=gait)
 
 
 def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
@@ -185,7 +186,7 @@ def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
     controls from each heel strike (as the twin's replay does), and integrates RK4 steps of
     ``dt`` with an Euler–Maruyama impulse B ξ √(W dt) after each; a strike is the guard
     crossed with the feet at least the task's ``min_step`` apart, more than ``airborne_s`` into
-    the step; a walker whose hip drops below 0.7 of the leg length has fallen. Returns the
+    the step; a walker whose hip drops below the model's ``fall_height`` has fallen. Returns the
     pre-impact states of every strike (``states``: draws × steps × 4, NaN where a draw fell
     short), each step's duration (``durations``: draws × steps) and, for a plan with chance
     constraints, the swing clearance's violations counted as the twin counts them
@@ -223,7 +224,7 @@ def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
         # together it is the rigid swing foot passing through the slope, not a strike)
         chord = 2 * model.leg_length * np.sin((X_new[1] - X_new[0]) / 2)
         struck = (g <= 0) & (chord >= min_step) & (since > airborne_s) & (count < steps)
-        down = np.cos(X_new[0] + guard / 2) < 0.7  # the hip below 0.7 l: fallen
+        down = model.leg_length * np.cos(X_new[0] + guard / 2) < model.fall_height
         count[down & (count < steps)] = steps  # no more strikes for a fallen walker
         if struck.any():
             live = np.flatnonzero(struck)

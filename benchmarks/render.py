@@ -1,0 +1,123 @@
+"""``docs/benchmarks.md`` from the benchmark scripts' JSON in ``benchmarks/results/``, so the
+figures there are the scripts' own. A test checks that the page is this rendering.
+
+    python benchmarks/dynamics_eval.py > benchmarks/results/dynamics_eval.json   # and the others
+    python benchmarks/render.py            # writes docs/benchmarks.md
+"""
+
+from __future__ import annotations
+
+import json
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+RESULTS = ROOT / "benchmarks" / "results"
+PAGE = ROOT / "docs" / "benchmarks.md"
+
+
+def _load(name: str) -> dict:
+    return json.loads((RESULTS / f"{name}.json").read_text())
+
+
+def _s(x: float) -> str:
+    return f"{x:.3g} s" if x < 10 else f"{x:.1f} s"
+
+
+def dynamics(d: dict) -> list[str]:
+    us, ratio, v = d["us_per_state"], d["ratio_to_mj_forward"], d["versions"]
+    return [
+        f"Forward dynamics of the {d['nv']}-DoF branching fixture (free base, two ball joints, "
+        "hinges, a slide, a two-joint body), per state, median of "
+        f"{d['repeats']} repeats over {d['states']} random states "
+        f"(`python benchmarks/dynamics_eval.py`; casadi {v['casadi']}, mujoco {v['mujoco']}, "
+        f"{v['machine']}):", "",
+        "| evaluation | µs per state | ratio to `mj_forward` |", "|---|---|---|",
+        f"| CasADi `Function`, interpreted | {us['casadi_interpreted']:.3g} | "
+        f"{ratio['casadi_interpreted']:.2g} |",
+        f"| CasADi `Function`, compiled (C code generation, gcc -O3) | "
+        f"{us['casadi_compiled']:.2g} | {ratio['casadi_compiled']:.2g} |",
+        f"| MuJoCo `mj_forward` (state already loaded) | {us['mj_forward']:.3g} | 1 |",
+        f"| MuJoCo: load state into `MjData`, then `mj_forward` | "
+        f"{us['mj_forward_with_state_load']:.3g} | "
+        f"{us['mj_forward_with_state_load'] / us['mj_forward']:.3g} |", "",
+        f"The tree and MuJoCo agree on these states to {d['max_abs_diff_vs_mujoco']:.1e}.", ""]
+
+
+def planning(d: dict) -> list[str]:
+    rows = d["configurations"]
+    lines = [f"Planning the default swing-up from the naive guess, median of {d['repeats']} "
+             "solves (`python benchmarks/plan_cart_pendulum.py`; a fresh cache, so the first "
+             "compiled call builds):", "",
+             "| transcription | NLP functions | iterations | solve time | in function "
+             "evaluations | in IPOPT | build |", "|---|---|---|---|---|---|---|"]
+    for label, r in rows.items():
+        *transcription, how = label.split("/")
+        build = _s(r["build_s"]) if "build_s" in r else "–"
+        lines.append(f"| {'/'.join(transcription)} | {how} | {r['iterations']} | "
+                     f"{_s(r['median_solve_s'])} | {r['eval_fraction']:.0%} | "
+                     f"{_s(r['median_ipopt_s'])} | {build} |")
+    lines += ["", f"Compiling makes the default multiple shooting {d['speedup_compiled']:.2g}× "
+              f"faster; the fastest configuration is {d['fastest']}, with "
+              f"{d['fastest_eval_fraction']:.0%} of its time in evaluating the NLP's functions. "
+              "The compiled library is cached by the hash of its C source (`$TWINPLAN_CACHE`, "
+              "default `~/.cache/twinplan`): a second process, and every task that differs "
+              "only in bounds and guess, reuses it.", ""]
+    return lines
+
+
+def matrix(d: dict) -> list[str]:
+    lines = ["The default swing-up from the naive guess with every transcription "
+             "(interpreted; the guess's rates per `guess_rates = auto`), "
+             "`python benchmarks/swing_up_matrix.py`:", "",
+             "| rotation | transcription | status | iterations | cost | solve time |",
+             "|---|---|---|---|---|---|"]
+    for r in d["rows"]:
+        lines.append(f"| {r['rotation']} | {r['method']} | {r['status']} | {r['iterations']} | "
+                     f"{r['cost']:.6g} | {_s(r['wall_s'])} |")
+    solved = [r for r in d["rows"] if r["status"] == "success"]
+    groups: dict = {}  # costs within 0.01% of each other: one optimum
+    for r in solved:
+        key = next((k for k in groups if abs(r["cost"] - k) < 1e-4 * k), r["cost"])
+        groups.setdefault(key, []).append(r)
+    common = max(groups.values(), key=len)
+    costs = [r["cost"] for r in common]
+    lines += ["", f"{len(solved)} of {len(d['rows'])} transcriptions solve it; {len(common)} "
+              f"reach the same optimum (cost {min(costs):.6g} to {max(costs):.6g}), the "
+              f"other {len(solved) - len(common)} land in other local optima (3-D pumping ones of "
+              "higher cost, or another in-plane one). Warm-started from one solution, every "
+              "transcription converges to its own version of the same optimum "
+              "(`test_transcriptions_agree_on_the_optimal_cost`, `-m slow`).", ""]
+    return lines
+
+
+def resimulation(d: dict) -> list[str]:
+    return [f"Re-simulating the swing-up plan's piecewise-constant controls with 100 RKMK4 "
+            f"sub-steps per interval (`python benchmarks/resimulate_swing_up.py`; bounded in "
+            f"`tests/systems/test_cart_pendulum.py`) lands {d['max_pose_error_m']:.2g} m from "
+            f"its planned final position, {d['max_orientation_coordinate_error']:.2g} off in "
+            f"the orientation coordinates and {d['max_rate_error']:.2g} in the rates: the "
+            f"accuracy of the transcription ({d['transcription']}, {d['intervals']} intervals) "
+            "itself.", ""]
+
+
+def render() -> str:
+    lines = ["# Measured figures", "",
+             "Generated by `python benchmarks/render.py` from the JSON the benchmark scripts "
+             "printed (`benchmarks/results/`); each figure names the command that made it. The "
+             "compass gait's figures (against Drake, campaigns, spread) are on its page, "
+             "[systems/compass_gait.md](systems/compass_gait.md).", ""]
+    lines += dynamics(_load("dynamics_eval"))
+    lines += planning(_load("plan_cart_pendulum"))
+    lines += matrix(_load("swing_up_matrix"))
+    lines += resimulation(_load("resimulate_swing_up"))
+    return "\n".join(lines).rstrip() + "\n"
+
+
+def main() -> None:
+    PAGE.write_text(render())
+    print(f"{PAGE}: written from {len(list(RESULTS.glob('*.json')))} results", file=sys.stderr)
+
+
+if __name__ == "__main__":
+    main()
