@@ -44,7 +44,7 @@ def test_every_preset_builds_a_problem_with_a_guess_per_phase(name, task):
         assert g.states.shape == (phase.intervals + 1, problem.nx)
         assert g.controls.shape == (phase.intervals, problem.nu)
         assert np.all(np.isfinite(g.states)) and np.all(np.isfinite(g.controls))
-        assert np.all(np.isfinite(phase.ode(g.states[0], g.controls[0])))
+        assert np.all(np.isfinite(phase.ode(g.states[0], g.controls[0]).full()))
 
 
 @pytest.mark.parametrize(("name", "task"), PRESETS)
