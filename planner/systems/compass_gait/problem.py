@@ -167,12 +167,11 @@ def stages(config: Config) -> tuple[Stage, ...]:
 def robustness(config: Config, nominal_states: np.ndarray):
     """The noise model and chance constraints of a robust task; the clearance nodes are those
     where the nominal gait's swing foot is more than ``clearance_ahead`` in front."""
-    from planner.config import to_dict
     from planner.ocp.robust import ChanceConstraint, Robust
 
     task = config.task
     model = Model(np.deg2rad(task.slope_deg))
-    fns = chance_functions(to_dict(task))
+    fns = chance_functions(task)
     N = len(nominal_states) - 1
     every = tuple(range(N + 1))
     along = [float(model.swing_foot(xk)[0]) for xk in nominal_states]
@@ -184,13 +183,20 @@ def robustness(config: Config, nominal_states: np.ndarray):
                   task.confidence, chance, task.covariance_weight)
 
 
-def chance_functions(task: dict) -> dict:
-    """The robust task's constraint functions h(x, u) ≥ 0 for a task table (a plan's config)."""
-    model = Model(np.deg2rad(task["slope_deg"]))
+def chance_functions(task: Task) -> dict:
+    """The robust task's constraint functions h(x, u) ≥ 0."""
+    model = Model(np.deg2rad(task.slope_deg))
     x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
     nt = model.contact_force(x, u)
-    mu = task.get("friction", 1.0)
+    mu = task.friction
     return {"normal_force": ca.Function("n", [x, u], [nt[0]]),
             "friction_downhill": ca.Function("fd", [x, u], [mu * nt[0] - nt[1]]),
             "friction_uphill": ca.Function("fu", [x, u], [mu * nt[0] + nt[1]]),
             "swing_clearance": ca.Function("c", [x, u], [model.swing_foot(x)[1]])}
+
+
+def config_of(plan) -> Config:
+    """A plan's own configuration, rebuilt into the frozen ``Config`` (its defaults once)."""
+    from planner.config import build
+
+    return build(Config, plan.config, f"the plan of {plan.task}")

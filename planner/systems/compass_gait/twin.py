@@ -13,7 +13,7 @@ import numpy as np
 from planner.integrators import StateLayout, integrator
 from planner.systems import Criterion, Gait, Twin
 from planner.systems.compass_gait.model import Model
-from planner.systems.compass_gait.problem import chance_functions
+from planner.systems.compass_gait.problem import chance_functions, config_of
 
 FALL_HEIGHT = Model().fall_height  # m above the slope, of the hip (the model's, from its MJCF)
 
@@ -71,7 +71,7 @@ def gait_metrics(plan, trace, m: mujoco.MjModel) -> dict:
         errors.append(np.abs(state - x_minus))
         states.append(state)
         times.append(trace.t[k])
-    slope = np.deg2rad(plan.config["task"]["slope_deg"])
+    slope = np.deg2rad(config_of(plan).task.slope_deg)
     hip = trace.xpos[:, 0, :]  # the twin's first drawn body is the hip
     height = hip[:, 0] * np.sin(slope) + hip[:, 2] * np.cos(slope)
     fallen = np.flatnonzero(height < FALL_HEIGHT)
@@ -104,7 +104,7 @@ def _chance_in_twin(plan, trace, m: mujoco.MjModel, strikes) -> dict:
     nodes = plan.extra.get("chance_constraints")
     if not nodes:
         return {}
-    fns = chance_functions(plan.config["task"])
+    fns = chance_functions(config_of(plan).task)
     a = [m.jnt_qposadr[m.joint(j).id] for j in ("leg_a", "leg_b")]
     va = [m.jnt_dofadr[m.joint(j).id] for j in ("leg_a", "leg_b")]
     motors = [m.actuator(n).id for n in ("hip_a", "hip_b")]
@@ -155,7 +155,7 @@ def twin(rotation: str = "quat") -> Twin:
         return {"hip_a": tau, "hip_b": -tau}
 
     def terrain(spec, plan, cycles):
-        slope = np.deg2rad(plan.config["task"]["slope_deg"])
+        slope = np.deg2rad(config_of(plan).task.slope_deg)
         step = step_chord(plan.states[-1], model.leg_length)
         stepping_stones(spec, slope, step, cycles + 1)
         return [{"stepping_stones": cycles + 4, "step_m": step}]
@@ -193,7 +193,8 @@ def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
     (``chance``, as ``chance_in_twin``): a step that ends before a clearance node violates it
     there — the rigid model's swing foot reaches the slope only at the strike, so that is the
     only way it can."""
-    model = Model(np.deg2rad(plan.config["task"]["slope_deg"]))
+    task = config_of(plan).task
+    model = Model(np.deg2rad(task.slope_deg))
     x, u, w = ca.SX.sym("x", 4), ca.SX.sym("u", 1), ca.SX.sym("w", 2)
     rk4 = integrator("rk4", model.ode, StateLayout(4, "quat", ()))
     B = ca.jacobian(model.ode_noise(x, u, w), w)
@@ -201,8 +202,8 @@ def monte_carlo(plan, intensity: float, draws: int, steps: int, seed: int = 0,
                                             + ca.substitute(B, w, ca.DM.zeros(2)) @ w])
     step = step.map(draws)
     impact = model.impact.map(draws)
-    guard = np.deg2rad(plan.config["task"]["slope_deg"]) * 2
-    min_step = plan.config["task"].get("min_step", 0.1)
+    guard = np.deg2rad(task.slope_deg) * 2
+    min_step = task.min_step
     h = plan.horizon / len(plan.controls)
     rng = np.random.default_rng(seed)
     X = np.tile(np.asarray(plan.states[0], dtype=float)[:, None], (1, draws))
