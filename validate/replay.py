@@ -152,7 +152,7 @@ def build_twin(system, plan, disturbances: Disturbances, cycles: int = 1) -> Com
 
 
 def _compile(system, plan, disturbances: Disturbances, cycles: int) -> CompiledTwin:
-    twin = system.twin(_rotation(plan))
+    twin = system.twin(plan_rotation(plan))
     try:
         spec = mujoco.MjSpec.from_file(str(system.mjcf))
     except (ValueError, mujoco.FatalError) as e:
@@ -217,7 +217,8 @@ def _sensors(m: mujoco.MjModel, bodies, geoms: list[str], resets) -> Sensors:
                    resets=np.array([geoms.index(g) for g in resets], dtype=np.int64))
 
 
-def _rotation(plan) -> str:
+def plan_rotation(plan) -> str:
+    """The orientation coordinates (``quat`` or ``dcm``) the plan's states carry."""
     return plan.config.get("transcription", {}).get("rotation", "quat")
 
 
@@ -227,7 +228,7 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     recompute each step's contacts in full (positions, forces, geom pairs) for recording."""
     tw = build_twin(system, plan, disturbances, cycles)
     m, tmap, sens = tw.m, tw.map, tw.sensors
-    spec = system.twin(_rotation(plan))
+    spec = system.twin(plan_rotation(plan))
     d = mujoco.MjData(m)
     tmap.set_state(d, spec.joints_of_state(plan.states[0]))
     initial = disturbances.perturb_initial(m, d, tmap)
@@ -465,7 +466,7 @@ def _contacts(m: mujoco.MjModel, states: np.ndarray, ctrl: np.ndarray, inputs: _
 def plan_states_of(trace: Trace, system, plan, tmap: TwinMap, rows=None) -> np.ndarray:
     """The simulated states in the plan's coordinates (K+1 × nx, or at ``rows``), relabelled per
     cycle of a repeated plan (the state at a boundary belongs to the cycle it ends)."""
-    spec = system.twin(_rotation(plan))
+    spec = system.twin(plan_rotation(plan))
     rows = np.arange(len(trace.t)) if rows is None else np.asarray(rows, dtype=np.int64)
     cyc = trace.cycle if trace.cycle is not None else np.zeros(len(trace.t), dtype=np.int64)
     return np.array([spec.state_of_joints(tmap.state_values(trace.qpos[k], trace.qvel[k]),
