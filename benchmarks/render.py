@@ -24,6 +24,12 @@ def _s(x: float) -> str:
     return f"{x:.3g} s" if x < 10 else f"{x:.1f} s"
 
 
+def _table(header: tuple[str, ...], rows) -> list[str]:
+    """A Markdown table: the header, its rule, a line per row of cells."""
+    lines = ["| " + " | ".join(header) + " |", "|" + "---|" * len(header)]
+    return lines + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
+
+
 def dynamics(d: dict) -> list[str]:
     us, ratio, v = d["us_per_state"], d["ratio_to_mj_forward"], d["versions"]
     return [
@@ -32,15 +38,15 @@ def dynamics(d: dict) -> list[str]:
         f"{d['repeats']} repeats over {d['states']} random states "
         f"(`python benchmarks/dynamics_eval.py`; casadi {v['casadi']}, mujoco {v['mujoco']}, "
         f"{v['machine']}):", "",
-        "| evaluation | µs per state | ratio to `mj_forward` |", "|---|---|---|",
-        f"| CasADi `Function`, interpreted | {us['casadi_interpreted']:.3g} | "
-        f"{ratio['casadi_interpreted']:.2g} |",
-        f"| CasADi `Function`, compiled (C code generation, gcc -O3) | "
-        f"{us['casadi_compiled']:.2g} | {ratio['casadi_compiled']:.2g} |",
-        f"| MuJoCo `mj_forward` (state already loaded) | {us['mj_forward']:.3g} | 1 |",
-        f"| MuJoCo: load state into `MjData`, then `mj_forward` | "
-        f"{us['mj_forward_with_state_load']:.3g} | "
-        f"{us['mj_forward_with_state_load'] / us['mj_forward']:.3g} |", "",
+        *_table(("evaluation", "µs per state", "ratio to `mj_forward`"), [
+            ("CasADi `Function`, interpreted", f"{us['casadi_interpreted']:.3g}",
+             f"{ratio['casadi_interpreted']:.2g}"),
+            ("CasADi `Function`, compiled (C code generation, gcc -O3)",
+             f"{us['casadi_compiled']:.2g}", f"{ratio['casadi_compiled']:.2g}"),
+            ("MuJoCo `mj_forward` (state already loaded)", f"{us['mj_forward']:.3g}", 1),
+            ("MuJoCo: load state into `MjData`, then `mj_forward`",
+             f"{us['mj_forward_with_state_load']:.3g}",
+             f"{us['mj_forward_with_state_load'] / us['mj_forward']:.3g}")]), "",
         f"The tree and MuJoCo agree on these states to {d['max_abs_diff_vs_mujoco']:.1e}.", ""]
 
 
@@ -48,15 +54,13 @@ def planning(d: dict) -> list[str]:
     rows = d["configurations"]
     lines = [f"Planning the default swing-up from the naive guess, median of {d['repeats']} "
              "solves (`python benchmarks/plan_cart_pendulum.py`; a fresh cache, so the first "
-             "compiled call builds):", "",
-             "| transcription | NLP functions | iterations | solve time | in function "
-             "evaluations | in IPOPT | build |", "|---|---|---|---|---|---|---|"]
-    for label, r in rows.items():
-        *transcription, how = label.split("/")
-        build = _s(r["build_s"]) if "build_s" in r else "–"
-        lines.append(f"| {'/'.join(transcription)} | {how} | {r['iterations']} | "
-                     f"{_s(r['median_solve_s'])} | {r['eval_fraction']:.0%} | "
-                     f"{_s(r['median_ipopt_s'])} | {build} |")
+             "compiled call builds):", ""]
+    lines += _table(("transcription", "NLP functions", "iterations", "solve time",
+                     "in function evaluations", "in IPOPT", "build"),
+                    [("/".join(label.split("/")[:-1]), label.split("/")[-1], r["iterations"],
+                      _s(r["median_solve_s"]), f"{r['eval_fraction']:.0%}",
+                      _s(r["median_ipopt_s"]), _s(r["build_s"]) if "build_s" in r else "–")
+                     for label, r in rows.items()])
     lines += ["", f"Compiling makes the default multiple shooting {d['speedup_compiled']:.2g}× "
               f"faster; the fastest configuration is {d['fastest']}, with "
               f"{d['fastest_eval_fraction']:.0%} of its time in evaluating the NLP's functions. "
@@ -69,12 +73,10 @@ def planning(d: dict) -> list[str]:
 def matrix(d: dict) -> list[str]:
     lines = ["The default swing-up from the naive guess with every transcription "
              "(interpreted; the guess's rates per `guess_rates = auto`), "
-             "`python benchmarks/swing_up_matrix.py`:", "",
-             "| rotation | transcription | status | iterations | cost | solve time |",
-             "|---|---|---|---|---|---|"]
-    for r in d["rows"]:
-        lines.append(f"| {r['rotation']} | {r['method']} | {r['status']} | {r['iterations']} | "
-                     f"{r['cost']:.6g} | {_s(r['wall_s'])} |")
+             "`python benchmarks/swing_up_matrix.py`:", ""]
+    lines += _table(("rotation", "transcription", "status", "iterations", "cost", "solve time"),
+                    [(r["rotation"], r["method"], r["status"], r["iterations"],
+                      f"{r['cost']:.6g}", _s(r["wall_s"])) for r in d["rows"]])
     solved = [r for r in d["rows"] if r["status"] == "success"]
     groups: dict = {}  # costs within 0.01% of each other: one optimum
     for r in solved:

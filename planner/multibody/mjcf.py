@@ -34,86 +34,62 @@ KINDS = {
 }
 NDOF = {"free": 6, "ball": 3, "slide": 1, "hinge": 1}
 
-# Every field of MjModel, by exact name or by prefix (the longest match wins), and its role:
-#   read        the tree reads it (or its effect: flags, sizes, addresses)
-#   refused     a non-default value is refused, naming the element
-#   constraint  enters only the constraint solver, contacts or collision
-#   actuation   actuator forces (the tree's generalized forces are inputs) and their dynamics
-#   derived     computed by the compiler from fields that are read
-#   other       drawing, names, sensors, keyframes, sizes of things the tree does not have
-FIELDS: dict[str, str] = {
-    # bodies
-    "body_parentid": "read", "body_jntadr": "read", "body_jntnum": "read", "body_pos": "read",
-    "body_quat": "read", "body_mass": "read", "body_ipos": "read", "body_iquat": "read",
-    "body_inertia": "read", "body_dofadr": "read", "body_dofnum": "read", "body_mocapid": "read",
-    "body_gravcomp": "refused", "body_plugin": "refused", "body_rootid": "derived",
-    "body_weldid": "derived", "body_treeid": "derived", "body_subtreemass": "derived",
-    "body_invweight0": "derived", "body_sameframe": "derived", "body_simple": "derived",
-    "body_conaffinity": "constraint", "body_contype": "constraint",
-    "body_margin": "constraint", "body_geomadr": "other", "body_geomnum": "other",
-    "body_bvhadr": "other", "body_bvhnum": "other", "body_user": "other",
-    # joints and their degrees of freedom
-    "jnt_type": "read", "jnt_qposadr": "read", "jnt_dofadr": "read", "jnt_bodyid": "read",
-    "jnt_pos": "read", "jnt_axis": "read", "jnt_stiffness": "read",
-    "jnt_stiffnesspoly": "read", "jnt_range": "read", "jnt_limited": "read",
-    "jnt_springyield": "refused", "jnt_plasticadr": "derived",
-    "jnt_actgravcomp": "refused", "jnt_actfrclimited": "actuation", "jnt_actfrcrange": "actuation",
-    "jnt_actuatorid": "derived", "jnt_margin": "constraint", "jnt_solimp": "constraint",
-    "jnt_solref": "constraint", "jnt_group": "other", "jnt_user": "other",
-    "dof_damping": "read", "dof_dampingpoly": "read", "dof_armature": "read",
-    "dof_frictionloss": "constraint", "dof_solimp": "constraint", "dof_solref": "constraint",
-    "dof_bodyid": "derived", "dof_jntid": "derived", "dof_parentid": "derived",
-    "dof_treeid": "derived", "dof_Madr": "derived", "dof_simplenum": "derived",
-    "dof_M0": "derived", "dof_invweight0": "derived", "dof_length": "derived",
-    "qpos0": "read", "qpos_spring": "read",
-    # actuators: forces are the tree's inputs, but armature and damping are passive
-    "actuator_armature": "read", "actuator_damping": "read", "actuator_dampingpoly": "read",
-    "actuator_gear": "read", "actuator_trntype": "read", "actuator_trnid": "read",
-    "actuator_": "actuation",
-    # elements the tree does not have: refused when present (counts) or when they move
-    "ntendon": "read", "tendon_": "refused", "ten_": "refused", "wrap_": "read",
-    "neq": "refused", "eq_": "refused", "nflex": "refused", "flex": "refused",
-    "nplugin": "refused", "plugin": "refused", "npluginattr": "refused",
-    "npluginstate": "refused", "ngravcomp": "refused", "nplastic": "refused",
-    "flg_gravcomp": "refused",
-    # options
-    "opt": "read",
-    # sizes and addresses of what the tree reads
-    "nq": "read", "nv": "read", "nbody": "read", "njnt": "read", "nsite": "read",
-    "nu": "read", "nmocap": "read", "ntree": "derived", "tree_": "derived", "nM": "derived",
-    "nC": "derived", "nD": "derived", "nB": "derived", "mapM2D": "derived",
-    "mapD2M": "derived", "mapM2M": "derived", "D_": "derived", "B_": "derived",
-    "M_": "derived", "nJmom": "derived", "nJten": "derived", "nJfe": "derived",
-    # sites: read for kinematics
-    "site_bodyid": "read", "site_pos": "read", "site_quat": "read", "site_": "other",
-    # collision, contacts, solver sizes
-    "geom_": "constraint", "pair_": "constraint", "exclude_": "constraint",
-    "npair": "constraint", "nexclude": "constraint", "ngeom": "constraint",
-    "nconmax": "constraint", "njmax": "constraint", "nemax": "constraint",
-    "flg_adhesion": "constraint", "flg_surfacevel": "constraint", "bvh_": "constraint",
-    "nbvh": "constraint", "nbvhstatic": "constraint", "nbvhdynamic": "constraint",
-    "oct_": "constraint", "noct": "constraint", "hfield_": "constraint", "nhfield": "constraint",
-    "nhfielddata": "constraint", "mesh_": "constraint", "nmesh": "constraint",
-    "efm0_": "constraint", "efmC_": "constraint", "nefm0L": "constraint",
-    "nefm0dof": "constraint", "nefmCvert": "constraint", "npolygonmax": "constraint",
-    # actuator sizes and states
-    "na": "actuation", "nactuator": "actuation", "nhistory": "actuation", "nout": "actuation",
-    # everything else: drawing, names, sensors, keyframes, memory, user data
-    "cam_": "other", "ncam": "other", "light_": "other", "nlight": "other", "mat_": "other",
-    "nmat": "other", "tex_": "other", "ntex": "other", "ntexdata": "other", "skin_": "other",
-    "nskin": "other", "sensor_": "other", "nsensor": "other", "nsensordata": "other",
-    "key_": "other", "nkey": "other", "tuple_": "other", "ntuple": "other",
-    "ntupledata": "other", "numeric_": "other", "nnumeric": "other", "nnumericdata": "other",
-    "text_": "other", "ntext": "other", "ntextdata": "other", "name_": "other", "names": "other",
-    "names_map": "other", "nnames": "other", "nnames_map": "other", "paths": "other",
-    "npaths": "other", "nuser": "other", "nuserdata": "other", "nbuffer": "other",
-    "narena": "other", "nwrap": "read", "nmeshvert": "constraint", "stat": "other",
-    "vis": "other", "signature": "other", "bind": "other", "nmeshnormal": "constraint",
-    "nmeshtexcoord": "constraint", "nmeshface": "constraint", "nmeshgraph": "constraint",
-    "nmeshpoly": "constraint", "nmeshpolyvert": "constraint", "nmeshpolymap": "constraint",
-    "nmeshdegmax": "constraint", "nskinvert": "other", "nskintexvert": "other",
-    "nskinface": "other", "nskinbone": "other", "nskinbonevert": "other",
+# Every field of MjModel, by exact name or by prefix (the longest match wins), under its role.
+# Actuators' forces are actuation, but their armature, damping and transmission are read;
+# tendons, equality constraints, flexes and plugins are refused when present or moving.
+FIELDS_BY_ROLE: dict[str, tuple[str, ...]] = {
+    # the tree reads it (or its effect: flags, sizes, addresses)
+    "read": (
+        "actuator_armature", "actuator_damping", "actuator_dampingpoly", "actuator_gear",
+        "actuator_trnid", "actuator_trntype", "body_dofadr", "body_dofnum", "body_inertia",
+        "body_ipos", "body_iquat", "body_jntadr", "body_jntnum", "body_mass", "body_mocapid",
+        "body_parentid", "body_pos", "body_quat", "dof_armature", "dof_damping", "dof_dampingpoly",
+        "jnt_axis", "jnt_bodyid", "jnt_dofadr", "jnt_limited", "jnt_pos", "jnt_qposadr",
+        "jnt_range", "jnt_stiffness", "jnt_stiffnesspoly", "jnt_type", "nbody", "njnt", "nmocap",
+        "nq", "nsite", "ntendon", "nu", "nv", "nwrap", "opt", "qpos0", "qpos_spring",
+        "site_bodyid", "site_pos", "site_quat", "wrap_"
+    ),
+    # a non-default value is refused, naming the element
+    "refused": (
+        "body_gravcomp", "body_plugin", "eq_", "flex", "flg_gravcomp", "jnt_actgravcomp",
+        "jnt_springyield", "neq", "nflex", "ngravcomp", "nplastic", "nplugin", "npluginattr",
+        "npluginstate", "plugin", "ten_", "tendon_"
+    ),
+    # enters only the constraint solver, contacts or collision
+    "constraint": (
+        "body_conaffinity", "body_contype", "body_margin", "bvh_", "dof_frictionloss",
+        "dof_solimp", "dof_solref", "efm0_", "efmC_", "exclude_", "flg_adhesion", "flg_surfacevel",
+        "geom_", "hfield_", "jnt_margin", "jnt_solimp", "jnt_solref", "mesh_", "nbvh",
+        "nbvhdynamic", "nbvhstatic", "nconmax", "nefm0L", "nefm0dof", "nefmCvert", "nemax",
+        "nexclude", "ngeom", "nhfield", "nhfielddata", "njmax", "nmesh", "nmeshdegmax",
+        "nmeshface", "nmeshgraph", "nmeshnormal", "nmeshpoly", "nmeshpolymap", "nmeshpolyvert",
+        "nmeshtexcoord", "nmeshvert", "noct", "npair", "npolygonmax", "oct_", "pair_"
+    ),
+    # actuator forces (the tree's generalized forces are inputs) and their dynamics
+    "actuation": (
+        "actuator_", "jnt_actfrclimited", "jnt_actfrcrange", "na", "nactuator", "nhistory", "nout"
+    ),
+    # computed by the compiler from fields that are read
+    "derived": (
+        "B_", "D_", "M_", "body_invweight0", "body_rootid", "body_sameframe", "body_simple",
+        "body_subtreemass", "body_treeid", "body_weldid", "dof_M0", "dof_Madr", "dof_bodyid",
+        "dof_invweight0", "dof_jntid", "dof_length", "dof_parentid", "dof_simplenum", "dof_treeid",
+        "jnt_actuatorid", "jnt_plasticadr", "mapD2M", "mapM2D", "mapM2M", "nB", "nC", "nD", "nJfe",
+        "nJmom", "nJten", "nM", "ntree", "tree_"
+    ),
+    # drawing, names, sensors, keyframes, sizes of things the tree does not have
+    "other": (
+        "bind", "body_bvhadr", "body_bvhnum", "body_geomadr", "body_geomnum", "body_user", "cam_",
+        "jnt_group", "jnt_user", "key_", "light_", "mat_", "name_", "names", "names_map", "narena",
+        "nbuffer", "ncam", "nkey", "nlight", "nmat", "nnames", "nnames_map", "nnumeric",
+        "nnumericdata", "npaths", "nsensor", "nsensordata", "nskin", "nskinbone", "nskinbonevert",
+        "nskinface", "nskintexvert", "nskinvert", "ntex", "ntexdata", "ntext", "ntextdata",
+        "ntuple", "ntupledata", "numeric_", "nuser", "nuserdata", "paths", "sensor_", "signature",
+        "site_", "skin_", "stat", "tex_", "text_", "tuple_", "vis"
+    ),
 }
+FIELDS: dict[str, str] = {f: role for role, names in FIELDS_BY_ROLE.items() for f in names}
+
 ROLES = ("read", "refused", "constraint", "actuation", "derived", "other")
 
 

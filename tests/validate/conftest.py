@@ -1,3 +1,7 @@
+import subprocess
+import sys
+import time
+
 import pytest
 
 from planner import systems
@@ -12,3 +16,16 @@ def swing_up_plan(tmp_path_factory):
     outcome = plan_task(SYSTEM, SYSTEM.load_config("swing_up"))
     assert outcome.result.status.value == "success"
     return outcome.plan.save(tmp_path_factory.mktemp("plan") / "plan.json")
+
+
+def start_campaign(plan, out, run_id: str, *args: str, **popen) -> subprocess.Popen:
+    """``twinplan validate PLAN ARGS --out OUT --run-id RUN_ID`` started in the background."""
+    return subprocess.Popen([sys.executable, "-m", "validate.cli", "validate", str(plan), *args,
+                             "--out", str(out), "--run-id", run_id], **popen)
+
+
+def wait_until(condition, timeout: float, poll: float = 0.05) -> None:
+    """Poll ``condition()`` until it holds or ``timeout`` seconds have passed."""
+    deadline = time.time() + timeout
+    while not condition() and time.time() < deadline:
+        time.sleep(poll)

@@ -3,11 +3,10 @@
 import json
 import signal
 import subprocess
-import sys
-import time
 
 import pytest
 
+from tests.validate.conftest import start_campaign, wait_until
 from tests.validate.test_validate_cli import twinplan
 
 
@@ -45,14 +44,10 @@ def test_an_unreachable_scheduler_is_one_line_and_exit_2(swing_up_plan, tmp_path
 
 
 def test_a_killed_campaign_resumes_without_redoing_finished_draws(swing_up_plan, tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "validate.cli", "validate", str(swing_up_plan),
-                          "--scenario", "pushes", "--draws", "6", "--jobs", "1", "--out",
-                          str(tmp_path), "--run-id", "k"], stdout=subprocess.PIPE,
-                         stderr=subprocess.PIPE, text=True)
+    p = start_campaign(swing_up_plan, tmp_path, "k", "--scenario", "pushes", "--draws", "6",
+                       "--jobs", "1", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     run = tmp_path / "cart_pendulum" / "k"
-    deadline = time.time() + 120
-    while not (run / "draw-2.mcap").exists() and time.time() < deadline:
-        time.sleep(0.05)
+    wait_until(lambda: (run / "draw-2.mcap").exists(), 120)
     p.send_signal(signal.SIGTERM)
     p.communicate(timeout=120)
     assert p.returncode == 143

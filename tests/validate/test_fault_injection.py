@@ -16,6 +16,7 @@ from pathlib import Path
 
 import pytest
 
+from tests.validate.conftest import start_campaign, wait_until
 from tests.validate.test_validate_cli import twinplan
 
 DRAWS = "5"
@@ -140,21 +141,16 @@ def _session(sid: int) -> list[int]:
 
 @pytest.mark.skipif(sys.platform != "linux", reason="reads /proc")
 def test_workers_of_a_killed_campaign_stop_with_it(swing_up_plan, tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "validate.cli", "validate", str(swing_up_plan),
-                          "--scenario", "pushes", "--draws", "40", "--jobs", "2", "--out",
-                          str(tmp_path), "--run-id", "o"], stdout=subprocess.DEVNULL,
-                         stderr=subprocess.DEVNULL, start_new_session=True)
+    p = start_campaign(swing_up_plan, tmp_path, "o", "--scenario", "pushes", "--draws", "40",
+                       "--jobs", "2", stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                       start_new_session=True)
     run = tmp_path / "cart_pendulum" / "o"
-    deadline = time.time() + 120
-    while not list(run.glob("draw-*.mcap")) and time.time() < deadline:
-        time.sleep(0.05)
+    wait_until(lambda: list(run.glob("draw-*.mcap")), 120)
     workers = [pid for pid in _session(p.pid) if pid != p.pid]
     assert len(workers) >= 2, "the pool's workers were not found"
     p.send_signal(signal.SIGKILL)  # the campaign's process only, not its workers
     p.wait(timeout=30)
-    deadline = time.time() + 10
-    while _alive(workers) and time.time() < deadline:
-        time.sleep(0.05)
+    wait_until(lambda: not _alive(workers), 10)
     assert not _alive(workers)
     before = {f.name: f.stat().st_mtime_ns for f in run.iterdir()}
     time.sleep(1.5)
@@ -170,17 +166,17 @@ def _rss_kb(pid: int) -> int:
 
 @pytest.mark.skipif(sys.platform != "linux", reason="reads /proc")
 def test_a_billion_draws_campaign_does_not_grow_in_memory(swing_up_plan, tmp_path):
-    p = subprocess.Popen([sys.executable, "-m", "validate.cli", "validate", str(swing_up_plan),
-                          "--scenario", "pushes", "--draws", "1000000000", "--record", "none",
-                          "--jobs", "2", "--out", str(tmp_path), "--run-id", "m"],
-                         stdout=subprocess.DEVNULL, stderr=subprocess.PIPE,
-                         start_new_session=True)
+    p = start_campaign(swing_up_plan, tmp_path, "m", "--scenario", "pushes", "--draws",
+                       "1000000000", "--record", "none", "--jobs", "2",
+                       stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, start_new_session=True)
     log = tmp_path / "cart_pendulum" / "m" / "draws.jsonl.partial"
+
+    def drawing() -> bool:
+        assert p.poll() is None, p.stderr.read().decode()
+        return log.exists() and log.stat().st_size > 0
+
     try:
-        deadline = time.time() + 120
-        while (not log.exists() or log.stat().st_size == 0) and time.time() < deadline:
-            assert p.poll() is None, p.stderr.read().decode()
-            time.sleep(0.1)
+        wait_until(drawing, 120, poll=0.1)
         first, lines0 = _rss_kb(p.pid), len(log.read_text().splitlines())
         time.sleep(20)
         assert p.poll() is None, p.stderr.read().decode()
