@@ -9,7 +9,7 @@ roll without slipping, so the tree's velocities are v = G(ψ) ν with independen
     ẋ = s cos ψ,  ẏ = s sin ψ  (no lateral slip),   φ̇_left = (s − b ψ̇)/r,  φ̇_right = (s + b ψ̇)/r
 
 with r the wheel radius and b half the track. Projecting the tree's dynamics onto these (the
-rolling constraint forces do no work along G) gives
+rolling constraint forces do no work along G; ``planner.multibody.contact``) gives
 
     Gᵀ M G ν̇ = Gᵀ (τ − b(q, G ν) − M Ġ ν),      Gᵀ τ = (F, τ_ψ, 0, 0, 0),
 
@@ -34,6 +34,7 @@ from planner.errors import ConfigError
 from planner.integrators import RotationBlock, StateLayout
 from planner.lie import quat, so3
 from planner.multibody import load_mjcf
+from planner.multibody.contact import reduced_accelerations
 from planner.multibody.dynamics import rotation_rate
 
 NAME = "cart_pendulum"
@@ -112,8 +113,7 @@ class Model:
                              ca.SX.zeros(6))
         M = dyn.mass_matrix(q)
         rhs = ca.vertcat(u[0], u[1], ca.SX.zeros(3)) - G.T @ (dyn.bias_forces(q, v) + M @ Gdot_nu)
-        D, LT, perm = ca.ldl(G.T @ M @ G)  # the reduced mass matrix is positive definite
-        nu_dot = ca.ldl_solve(rhs, D, LT, perm)
+        nu_dot = reduced_accelerations(M, G, rhs, "ldl")  # Gᵀ M G is positive definite
         xdot = ca.vertcat(speed * ca.cos(yaw), speed * ca.sin(yaw), yaw_rate,
                           rotation_rate(rot, w, self.rotation), nu_dot)
         return ca.Function("cart_pendulum_ode", [x, u], [ca.cse(xdot)], ["x", "u"], ["xdot"])

@@ -3,20 +3,22 @@ dynamics, heel-strike impact, step-to-step map, periodic gaits and their Floquet
 
 The analytic model is the twin's own tree (``mjcf/compass_gait``: a non-rotating hip carrying a
 point mass, two legs on hinges with a point mass each) with the stance foot pinned to the ground,
-the constraint eliminated as for the cart-pendulum: with the stance foot at the origin,
+the constraint eliminated on a chart of the stance configurations (``planner.multibody.contact``):
+with the stance foot at the origin,
 
     hip = l (sin φ_st, cos φ_st),   v = G(φ_st) ν,   ν = (φ̇_st, φ̇_sw),
     Gᵀ M G ν̇ = Gᵀ (τ − b(q, v) − M Ġ ν),
 
-where φ are the twin's hinge angles. States are in the published convention (REFERENCE.md):
-absolute leg angles from the vertical x = (θ_st, θ_sw, θ̇_st, θ̇_sw), θ = −φ, a foot at
-hip + l (sin θ, −cos θ), walking downhill towards +x on a slope γ.
+where φ are the twin's hinge angles, G and Ġ ν derived from the chart by AD. States are in the
+published convention (REFERENCE.md): absolute leg angles from the vertical
+x = (θ_st, θ_sw, θ̇_st, θ̇_sw), θ = −φ, a foot at hip + l (sin θ, −cos θ), walking downhill
+towards +x on a slope γ.
 
 Heel strike (the guard): the swing foot reaches the slope in front, θ_st + θ_sw + 2γ = 0 with
 θ_sw > θ_st. The impact is plastic: the new stance foot stops, M (v⁺ − v⁻) = J_newᵀ Λ,
 J_new v⁺ = 0, so v⁺ = (I − M⁻¹ Jᵀ (J M⁻¹ Jᵀ)⁻¹ J) v⁻, computed in the twin's floating
-coordinates from the multibody layer; then the legs swap roles (relabelling). Angular momentum
-about the new stance foot is conserved by this impulse (tested).
+coordinates with the swing foot site's Jacobian from the tree; then the legs swap roles
+(relabelling). Angular momentum about the new stance foot is conserved by this impulse (tested).
 """
 
 from __future__ import annotations
@@ -32,6 +34,12 @@ import mjcf
 from planner.errors import ConfigError
 from planner.integrators import StateLayout, integrator
 from planner.multibody import load_mjcf
+from planner.multibody.contact import (
+    Chart,
+    contact_forces,
+    contact_jacobian,
+    plastic_impact,
+)
 from planner.ocp.periodic import saltation
 from planner.ocp.problem import Phase
 
@@ -61,49 +69,39 @@ class Model:
         self.hip_home = np.array(m.body_pos[m.body("hip").id])  # where qpos (x, z) = 0 puts it
 
     # -- coordinates -------------------------------------------------------------------------
+    @cached_property
+    def chart(self) -> Chart:
+        """The stance configurations: leg a's foot at the world origin, the hip at
+        l (sin φ_st, cos φ_st) (qpos's slides are offsets from the hip body's home position), as
+        a chart of the hinge angles r = (φ_st, φ_sw)."""
+        l, r = self.leg_length, ca.SX.sym("r", 2)
+        q = ca.vertcat(l * ca.sin(r[0]) - self.hip_home[0], l * ca.cos(r[0]) - self.hip_home[2],
+                       r[0], r[1])
+        return Chart(self.tree.dynamics, ca.Function("stance_chart", [r], [q], ["r"], ["q"]))
+
     def floating(self, x):
-        """Twin coordinates (q, v) of a stance state: stance leg = leg_a, its foot at the world
-        origin (qpos's slides are offsets from the hip body's home position)."""
-        l = self.leg_length
-        phi_st, phi_sw, dphi_st, dphi_sw = -x[0], -x[1], -x[2], -x[3]
-        q = ca.vertcat(l * ca.sin(phi_st) - self.hip_home[0], l * ca.cos(phi_st) - self.hip_home[2],
-                       phi_st, phi_sw)
-        v = self._G(phi_st) @ ca.vertcat(dphi_st, dphi_sw)
-        return q, v
+        """Twin coordinates (q, v) of a stance state (stance leg = leg_a)."""
+        return self.chart.state(-x[0:2], -x[2:4])
 
-    def _G(self, phi_st):
-        l = self.leg_length
-        G = ca.MX.zeros(4, 2) if isinstance(phi_st, ca.MX) else ca.SX.zeros(4, 2)
-        G[0, 0], G[1, 0], G[2, 0], G[3, 1] = l * ca.cos(phi_st), -l * ca.sin(phi_st), 1, 1
-        return G
-
-    def swing_foot_jacobian(self, phi_sw):
-        """∂(swing foot position)/∂(x, z, φ_st, φ_sw): the foot is at
-        hip + l (−sin φ_sw, −cos φ_sw)."""
-        l = self.leg_length
-        return ca.horzcat(ca.SX.eye(2), ca.SX.zeros(2, 1),
-                          ca.vertcat(-l * ca.cos(phi_sw), l * ca.sin(phi_sw)))
+    @cached_property
+    def _feet(self) -> dict[str, ca.Function]:
+        """The feet's contact Jacobians: the stance foot (``foot_a``) along the slope's normal
+        and downhill tangent, the swing foot (``foot_b``) along the world's x and z."""
+        g, dyn = self.slope, self.tree.dynamics
+        return {"stance": contact_jacobian(dyn, "foot_a", [[np.sin(g), 0, np.cos(g)],
+                                                           [np.cos(g), 0, -np.sin(g)]]),
+                "swing": contact_jacobian(dyn, "foot_b", [[1, 0, 0], [0, 0, 1]])}
 
     # -- dynamics ----------------------------------------------------------------------------
     def _stance(self, x, u, w):
-        """ẋ and the stance foot's contact force (world x, z) with hip torque u and generalized
-        forces w on the two hinges (stance, swing)."""
-        dyn = self.tree.dynamics
-        phi_st = -x[0]
-        q, v = self.floating(x)
-        nu = -x[2:4]
-        G = self._G(phi_st)
-        l = self.leg_length
-        Gdot_nu = ca.vertcat(-l * ca.sin(phi_st) * nu[0] ** 2, -l * ca.cos(phi_st) * nu[0] ** 2,
-                             0, 0)
+        """ẋ, and the slope's (normal, downhill tangential) force on the stance foot, with hip
+        torque u and generalized forces w on the two hinges (stance, swing)."""
         # hip torque: +u on the stance hinge, −u on the swing one
         tau = ca.vertcat(0, 0, u[0] + w[0], -u[0] + w[1])
-        M, b = dyn.mass_matrix(q), dyn.bias_forces(q, v)
-        nu_dot = ca.solve(G.T @ M @ G, G.T @ (tau - b - M @ Gdot_nu))
-        xdot = ca.vertcat(x[2], x[3], -nu_dot)
-        # M v̇ + b = τ + J_stᵀ λ; the stance foot moves with the hip slides one to one, so the
-        # slide rows of J_stᵀ λ are λ itself (τ has no slide part)
-        force = (M @ (G @ nu_dot + Gdot_nu) + b)[0:2]
+        ddr, a = self.chart.accelerations(-x[0:2], -x[2:4], tau)
+        xdot = ca.vertcat(x[2], x[3], -ddr)
+        q, v = self.floating(x)
+        force = contact_forces(self.tree.dynamics, self._feet["stance"](q), q, v, a, tau)
         return xdot, force
 
     @cached_property
@@ -129,11 +127,7 @@ class Model:
         pointing downhill (+x along the slope)."""
         x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
         _, f = self._stance(x, u, ca.SX.zeros(2))
-        g = self.slope
-        n = ca.vertcat(ca.sin(g), ca.cos(g))
-        t = ca.vertcat(ca.cos(g), -ca.sin(g))
-        return ca.Function("stance_force", [x, u], [ca.cse(ca.vertcat(f.T @ n, f.T @ t))],
-                           ["x", "u"], ["normal_tangent"])
+        return ca.Function("stance_force", [x, u], [ca.cse(f)], ["x", "u"], ["normal_tangent"])
 
     @cached_property
     def swing_foot(self) -> ca.Function:
@@ -159,9 +153,7 @@ class Model:
         x = ca.SX.sym("x", 4)
         q, v = self.floating(x)
         M = self.tree.dynamics.mass_matrix(q)
-        J = self.swing_foot_jacobian(q[3])
-        Minv_Jt = ca.solve(M, J.T)
-        v_plus = v - Minv_Jt @ ca.solve(J @ Minv_Jt, J @ v)
+        v_plus, _ = plastic_impact(M, self._feet["swing"](q), v)
         x_plus = ca.vertcat(-q[3], -q[2], -v_plus[3], -v_plus[2])
         return ca.Function("heel_strike_impact", [x], [ca.cse(x_plus)], ["x_minus"], ["x_plus"])
 
