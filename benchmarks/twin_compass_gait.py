@@ -18,8 +18,9 @@ import numpy as np
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
-from planner.systems.compass_gait import MJCF, Model, stepping_stones
+from planner.systems.compass_gait import MJCF, STONES, Model
 from tests.systems.passive_walk import walk
+from validate.terrain import stepping_stones
 
 
 def main() -> None:
@@ -32,7 +33,7 @@ def main() -> None:
     l = cg.leg_length
     step = 2 * l * np.sin((x_minus[1] - x_minus[0]) / 2)  # chord between the feet at strike
     spec = mujoco.MjSpec.from_file(str(MJCF))
-    stepping_stones(spec, cg.slope, step, args.steps)
+    stepping_stones(spec, cg.slope, step, args.steps, STONES)
     m = spec.compile()
     d = mujoco.MjData(m)
     q, v = (np.array(ca.DM(a)).ravel() for a in cg.floating(ca.DM(x_star)))

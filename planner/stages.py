@@ -148,17 +148,18 @@ def _robust_solve(system, stage: Stage, previous, warm_start, log, progress):
         rob = summary(tr, res, covariance_of(tr, res.x, robust, n_sub), config)
         rob["cholesky"] = tr.nlp.value("cov.L", res.x).ravel().tolist()
         extra["robust"][stage.name] = rob
-        extra["covariance"] = rob
+        extra["covariance"] = {**rob, "noise_intensity": extra["robust"]["noise_intensity"]}
     return tr, res, extra
 
 
 def _with_robust_view(plan, extra: dict, name: str):
     """A kept stage's plan carrying the robust stage's chance constraints and its own
-    covariance, so that it can be validated against the same claims."""
+    covariance under the same noise, so that it can be validated against the same claims."""
     from dataclasses import replace
 
     view = {"chance_constraints": extra["chance_constraints"],
-            "covariance": extra["robust"][name]}
+            "covariance": {**extra["robust"][name],
+                           "noise_intensity": extra["robust"]["noise_intensity"]}}
     return replace(plan, extra={**plan.extra, **view})
 
 

@@ -98,6 +98,7 @@ def twin(rotation: str = "quat") -> Twin:
         joints_of_state=lambda x: {"z": ([x[0] + RADIUS], [x[1]])},
         state_of_joints=lambda j, cycle=0: np.array([j["z"][0][0] - RADIUS, j["z"][1][0]]),
         actuators_of_control=lambda u, cycle=0: {},
+        control_of_actuators=lambda ctrl, cycle=0: np.zeros(1),  # the ball has no actuator
         bodies=("ball",),
         errors={"height": (lambda Xp, Xs: np.abs(Xs[:, 0] - Xp[:, 0]), 0.02, "m")},
         criteria=(Criterion("max_height_error", 0.02, "m"),))

@@ -18,8 +18,8 @@ A scenario is a list of ``[[disturbance]]`` tables, each with a ``kind``:
 - ``force_noise``: generalized-force white noise on the named joints' DOFs with intensity
   (power spectral density) ``intensity``, one per DOF; each step draws qfrc ~ N(0, W/Δt), so the
   impulse over a step has covariance W Δt, as a continuous white noise of intensity W would.
-  ``intensity = "plan"`` takes the plan's ``task.noise_intensity``: exactly the noise a robust
-  plan was designed for.
+  ``intensity = "plan"`` takes the noise the plan's covariance was computed for: exactly the
+  noise a robust plan was designed for.
 
 Any number written as ``[lo, hi]`` where a scalar is expected is drawn uniformly per draw. Each
 disturbance takes its own random stream from the draw's seed (``SeedSequence(seed).spawn``), so
@@ -130,7 +130,7 @@ class Actuator:
 @dataclass(frozen=True)
 class ForceNoise:
     joints: tuple[str, ...] = ()
-    # per DOF, or "plan": the plan's own task.noise_intensity (what a robust plan assumed)
+    # per DOF, or "plan": the noise the plan's covariance was computed for (a robust plan's)
     intensity: tuple[float, ...] | Literal["plan"] = ()
 
     def check(self, where: str) -> None:

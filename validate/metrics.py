@@ -15,6 +15,8 @@ from dataclasses import dataclass
 import mujoco
 import numpy as np
 
+from validate import gait
+
 
 @dataclass(frozen=True)
 class Verdict:
@@ -65,7 +67,7 @@ def compute(plan, trace, X_nodes: np.ndarray, twin, m: mujoco.MjModel,
     out["energy"] = _energy(m, trace, plan_qpos, plan_qvel)
     out["plan_invariant_drift"] = plan_invariant_drift(plan)
     if twin.gait is not None:
-        out.update(twin.gait.metrics(plan, trace, m))
+        out.update(gait.metrics(plan, trace, m, twin))
     if trace.divergence:
         out["divergence"] = trace.divergence
     return out
@@ -112,7 +114,7 @@ def criterion_names(twin) -> list[str]:
     """Every metric a criterion can name for this twin: its default criteria, the max, RMS and
     final value of each of its error signals, its own scalar metrics, the plan's invariant
     drift."""
-    gait_names = twin.gait.metric_names if twin.gait else ()
+    gait_names = gait.METRIC_NAMES if twin.gait else ()
     names = {c.metric for c in twin.criteria} | set(gait_names) | {
         "plan_invariant_drift"}
     names |= {f"{p}_{e}_error" for e in twin.errors for p in ("max", "rms", "final")}

@@ -40,6 +40,7 @@ import numpy as np
 from mujoco import rollout
 
 from planner.errors import ConfigError, ModelError
+from validate import terrain
 from validate.conventions import TwinMap, contact_force_world
 from validate.disturbances import Disturbances
 
@@ -152,14 +153,14 @@ def build_twin(system, plan, disturbances: Disturbances, cycles: int = 1) -> Com
 
 
 def _compile(system, plan, disturbances: Disturbances, cycles: int) -> CompiledTwin:
-    twin = system.twin(plan_rotation(plan))
+    twin = system.twin(plan.rotation)
     try:
         spec = mujoco.MjSpec.from_file(str(system.mjcf))
     except (ValueError, mujoco.FatalError) as e:
         raise ModelError(f"{system.mjcf}: {' '.join(str(e).split())}") from None
     changes = disturbances.edit(spec)
-    if twin.gait is not None and twin.gait.terrain is not None:  # e.g. stepping stones
-        changes = changes + twin.gait.terrain(spec, plan, cycles)
+    if twin.gait is not None:  # e.g. stepping stones
+        changes = changes + terrain.add(spec, plan, cycles, twin.gait)
     h = float(plan.t[1] - plan.t[0])
     if not np.allclose(np.diff(plan.t), h, rtol=1e-9, atol=1e-12):
         raise ConfigError("the plan's time grid is not uniform; replay needs equal intervals")
@@ -217,18 +218,13 @@ def _sensors(m: mujoco.MjModel, bodies, geoms: list[str], resets) -> Sensors:
                    resets=np.array([geoms.index(g) for g in resets], dtype=np.int64))
 
 
-def plan_rotation(plan) -> str:
-    """The orientation coordinates (``quat`` or ``dcm``) the plan's states carry."""
-    return plan.config.get("transcription", {}).get("rotation", "quat")
-
-
 def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
            cycles: int = 1, contacts: bool = True) -> tuple[Trace, CompiledTwin]:
     """Replay ``plan`` open-loop in the twin under ``disturbances``; ``contacts``: also
     recompute each step's contacts in full (positions, forces, geom pairs) for recording."""
     tw = build_twin(system, plan, disturbances, cycles)
     m, tmap, sens = tw.m, tw.map, tw.sensors
-    spec = system.twin(plan_rotation(plan))
+    spec = system.twin(plan.rotation)
     d = mujoco.MjData(m)
     tmap.set_state(d, spec.joints_of_state(plan.states[0]))
     initial = disturbances.perturb_initial(m, d, tmap)
@@ -466,7 +462,7 @@ def _contacts(m: mujoco.MjModel, states: np.ndarray, ctrl: np.ndarray, inputs: _
 def plan_states_of(trace: Trace, system, plan, tmap: TwinMap, rows=None) -> np.ndarray:
     """The simulated states in the plan's coordinates (K+1 × nx, or at ``rows``), relabelled per
     cycle of a repeated plan (the state at a boundary belongs to the cycle it ends)."""
-    spec = system.twin(plan_rotation(plan))
+    spec = system.twin(plan.rotation)
     rows = np.arange(len(trace.t)) if rows is None else np.asarray(rows, dtype=np.int64)
     cyc = trace.cycle if trace.cycle is not None else np.zeros(len(trace.t), dtype=np.int64)
     return np.array([spec.state_of_joints(tmap.state_values(trace.qpos[k], trace.qvel[k]),

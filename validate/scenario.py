@@ -80,17 +80,18 @@ def from_dict(data: dict, name: str, source: str) -> Scenario:
 
 
 def for_plan(scenario: Scenario, plan) -> Scenario:
-    """The scenario with every ``force_noise`` of intensity ``"plan"`` given the plan's own
-    ``task.noise_intensity``."""
+    """The scenario with every ``force_noise`` of intensity ``"plan"`` given the noise the
+    plan's covariance was computed for (``extra.covariance.noise_intensity``)."""
     from dataclasses import replace
 
     items = list(scenario.disturbances)
     for i, (kind, spec) in enumerate(items):
         if kind == "force_noise" and spec.intensity == "plan":
-            w = plan.config.get("task", {}).get("noise_intensity")
+            w = (plan.extra.get("covariance") or {}).get("noise_intensity")
             if not w or not all(isinstance(v, int | float) and v > 0 for v in w):
                 raise ConfigError(f"{scenario.source}: disturbance[{i}].intensity: \"plan\", but "
-                                  f"the plan ({plan.task}) has no positive task.noise_intensity")
+                                  f"the plan ({plan.task}) has no noise model (it is not a "
+                                  "robust plan or its companion)")
             items[i] = (kind, replace(spec, intensity=tuple(float(v) for v in w)))
     return replace(scenario, disturbances=tuple(items))
 

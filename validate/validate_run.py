@@ -14,7 +14,6 @@ import os
 import shutil
 import sys
 import tomllib
-from dataclasses import dataclass
 from pathlib import Path
 
 import numpy as np
@@ -62,10 +61,8 @@ def check_campaign(system, scenario, seed: int | None, draws: int, config=None) 
     twin, the number of draws, the seed (returned, the scenario's when not given), the
     criteria's names, and the names the scenario's disturbances give, against the twin's
     MJCF (and, given the task's ``config``, the joints its plans drive)."""
-    from planner.config import to_dict
     from validate import metrics as metrics_mod
     from validate.disturbances import check_names
-    from validate.scenario import for_plan
 
     require_twin(system)
     if draws < 1:
@@ -85,17 +82,21 @@ def check_campaign(system, scenario, seed: int | None, draws: int, config=None) 
         nx = len(problem_of(system, config).state_names)
         rotation = getattr(getattr(config, "transcription", None), "rotation", "quat")
         driven = set(system.twin(rotation).joints_of_state(np.ones(nx)))  # names only
-        specs = for_plan(scenario, _StandIn(to_dict(config), config.task.kind)).disturbances
+        specs = scenario.disturbances
+        for i, (kind, spec) in enumerate(specs):
+            if kind == "force_noise" and spec.intensity == "plan" and not _plans_noise(system,
+                                                                                         config):
+                raise ConfigError(f"{scenario.source}: disturbance[{i}].intensity: \"plan\", "
+                                  f"but the task ({config.task.kind}) plans no noise model (it "
+                                  "has no robust stage)")
         check_names(specs, compile_mjcf(system.mjcf), driven, scenario.source)
     return seed
 
 
-@dataclass(frozen=True)
-class _StandIn:
-    """What ``for_plan`` reads of a plan, before the plan exists: its config."""
-
-    config: dict
-    task: str
+def _plans_noise(system, config) -> bool:
+    """Whether planning ``config`` gives a plan a noise model: a robust stage."""
+    return system.stages is not None and any(s.robust is not None
+                                             for s in system.stages(config))
 
 
 def check_plan_for(system, plan: Plan, plan_path: Path, scenario) -> None:

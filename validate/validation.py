@@ -25,7 +25,7 @@ from validate import record_mcap, record_rerun
 from validate import report as report_mod
 from validate.contacts import contact_events
 from validate.disturbances import Disturbances
-from validate.replay import plan_rotation, plan_states_of, replay
+from validate.replay import plan_states_of, replay
 
 
 def draw_seed(seed: int, index: int, draws: int) -> int:
@@ -58,7 +58,7 @@ def plan_view(system, plan: Plan, tw) -> dict:
 
 
 def _plan_view(system, plan: Plan, tw) -> dict:
-    spec = system.twin(plan_rotation(plan))
+    spec = system.twin(plan.rotation)
     m, tmap = tw.m, tw.map
     d = mujoco.MjData(m)
     bodies = list(tmap.bodies.values())
@@ -98,7 +98,7 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
     recording = mcap_name is not None
     trace, tw = replay(system, plan, dist, scenario.settings.run_on, scenario.settings.cycles,
                        contacts=recording)
-    twin = system.twin(plan_rotation(plan))
+    twin = system.twin(plan.rotation)
     nodes = metrics_mod.on_plan_grid(trace, len(plan.t))
     pv = plan_view(system, plan, tw)
     metrics = metrics_mod.compute(plan, trace, plan_states_of(trace, system, plan, tw.map, nodes),

@@ -54,6 +54,12 @@ class Plan:
     transcription: str = ""
     extra: dict = field(default_factory=dict)
 
+    @property
+    def rotation(self) -> str:
+        """The orientation coordinates its states carry: ``dcm`` where they name a rotation
+        matrix's entries (``R_00`` …), else ``quat`` (quaternions ``q_w`` …, or none)."""
+        return "dcm" if "R_00" in self.state_names else "quat"
+
     def content(self) -> dict:
         return {
             "schema": SCHEMA, "system": self.system, "task": self.task, "config": self.config,

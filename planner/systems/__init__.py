@@ -25,25 +25,48 @@ class Criterion:
     unit: str = ""
 
 
+def _level(plan) -> float:
+    return 0.0
+
+
+@dataclass(frozen=True)
+class Stones:
+    """Stepping stones in lanes, one lane per foot (``lanes``: lateral offsets, m, in the order
+    of ``Gait.reset_geoms``): each lane is a row of stones ``depth`` deep with a pit from
+    ``pit_behind`` behind to ``pit_ahead`` ahead of every foothold of the *other* feet, so a
+    swing foot passing low never scuffs and stance feet only ever touch stones."""
+
+    lanes: tuple[float, ...]
+    pit_behind: float
+    pit_ahead: float
+    depth: float
+
+
 @dataclass(frozen=True)
 class Gait:
-    """What makes a twin a walker's: a repeated periodic plan starts its next cycle when one of
-    ``reset_geoms`` touches down after more than ``airborne_s`` in the air (a heel strike), not
-    on the plan's clock; ``terrain`` (MjSpec, plan, cycles) → what it added to the twin (e.g.
-    stepping stones at the plan's footholds), for the report; ``metrics`` (plan, trace,
-    MjModel) → the gait's metrics (steps walked, falls, heel-strike errors, chance constraints
-    in the twin), of which ``metric_names`` are scalars a criterion can name; ``fall_height``
-    (m): a walker whose hip is lower above the ground has fallen; ``model_monte_carlo``
+    """What makes a twin a walker's, as data for the generic gait code (``validate.gait``,
+    ``validate.terrain``). A repeated periodic plan starts its next cycle when one of
+    ``reset_geoms`` (the feet, in the order they land: cycle c stands on foot c mod n and
+    swings foot c + 1 mod n) touches down after more than ``airborne_s`` in the air — a heel
+    strike — not on the plan's clock. The ground falls downhill towards +x at ``slope(plan)``
+    (rad); a walker whose ``trunk`` body is less than ``fall_height`` above it has fallen.
+    ``stride(plan)``: the distance between successive footholds along the ground (m), where
+    ``stones`` are laid. ``chance(plan)``: the plan's chance constraints as functions h(x, u) ≥
+    0, by name, to evaluate on the twin's states; those in ``ends_step`` are violated at a node
+    that a step ends before (a swing foot that reached the ground early). ``model_monte_carlo``
     (plan, intensity, draws, steps, seed) → the analytic model's own Monte Carlo under
     generalized-force noise ({"states": pre-impact states (draws, steps, nx), "chance":
-    violations per node, as ``metrics`` counts them in the twin})."""
+    violations per node, as ``validate.gait`` counts them in the twin})."""
 
     reset_geoms: tuple[str, ...]
-    metrics: Callable
-    metric_names: tuple[str, ...] = ()
+    trunk: str
+    fall_height: float
     airborne_s: float = 0.2
-    fall_height: float = 0.0
-    terrain: Callable | None = None
+    slope: Callable = _level
+    stride: Callable | None = None
+    stones: Stones | None = None
+    chance: Callable | None = None
+    ends_step: tuple[str, ...] = ()
     model_monte_carlo: Callable | None = None
 
 
@@ -54,13 +77,15 @@ class Twin:
     twin's joints → plan state, plan controls → per-actuator ctrl; which bodies to draw and
     push; the error signals that say how far the twin is from the plan (name → (function of
     (planned states, simulated states) → per-time values, tolerance that marks divergence,
-    unit)); the default criteria; and for a walker its ``gait``."""
+    unit)); the default criteria; and for a walker its ``gait``. Each map has its inverse
+    (tested: they round-trip)."""
 
     joints_of_state: Callable  # x (nx,) -> {joint: (qpos values, qvel values)}
     # ({joint: (qpos values, qvel values)}, cycle) -> x (nx,); the cycle of a periodic plan
     # relabels (a walker's legs swap roles every step)
     state_of_joints: Callable
     actuators_of_control: Callable  # (u (nu,), cycle) -> {actuator: ctrl}
+    control_of_actuators: Callable  # ({actuator: ctrl}, cycle) -> u (nu,)
     bodies: tuple[str, ...]
     errors: dict  # name -> (fn(X_plan, X_sim) -> (T,), tolerance, unit)
     criteria: tuple[Criterion, ...]

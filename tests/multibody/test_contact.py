@@ -81,7 +81,7 @@ def test_contact_forces_are_newtons_law_for_the_centre_of_mass(dyn, phi, rate):
     f = float(ddr)
     a_c = k * np.array([np.cos(phi) * f - np.sin(phi) * rate ** 2,
                         -np.sin(phi) * f - np.cos(phi) * rate ** 2])
-    assert np.allclose(lam, mt * (a_c + [0, G]), rtol=1e-12, atol=1e-12)
+    assert np.allclose(lam, mt * (a_c + np.array([0, G])), rtol=1e-12, atol=1e-12)
     if phi == 0.0 and rate == 0.0:
         assert lam[1] == pytest.approx(mt * G, rel=1e-14)
 

@@ -1,5 +1,5 @@
 """An open-loop passive walk of the compass gait's twin across its two-lane stepping stones
-(``planner.systems.compass_gait.stepping_stones``), read step by step from MuJoCo: a check of
+(``validate.terrain.stepping_stones``), read step by step from MuJoCo: a check of
 the twin itself, from the Newton fixed point of the step map, without a plan."""
 
 from __future__ import annotations

@@ -123,14 +123,15 @@ def test_the_twin_walks_the_passive_gait_open_loop_on_stepping_stones(model, sta
     """50 steps on the two-lane stones without falling; heel strikes within 5 mrad and
     0.15 rad/s of the planned pre-impact state (measured: 4.0 mrad, 0.097 rad/s over 60),
     the step period within 1 ms of the plan."""
-    from planner.systems.compass_gait import stepping_stones
+    from planner.systems.compass_gait import STONES
     from tests.systems.passive_walk import walk
+    from validate.terrain import stepping_stones
 
     x_star, T = stable
     x_minus = np.array(model.flow()(T, x_star, 0)).ravel()
     step = 2 * model.leg_length * np.sin((x_minus[1] - x_minus[0]) / 2)
     spec = mujoco.MjSpec.from_file(str(MJCF))
-    stepping_stones(spec, model.slope, step, 50)
+    stepping_stones(spec, model.slope, step, 50, STONES)
     m = spec.compile()
     d = mujoco.MjData(m)
     q, v = (np.array(ca.DM(a)).ravel() for a in model.floating(ca.DM(x_star)))

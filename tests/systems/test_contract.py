@@ -1,7 +1,8 @@
 """The system contract (DESIGN.md, "System"), checked over every registered system: each task
 preset builds and plans (with a few iterations: the pipeline, not the optimum), each plan
-re-loads bit for bit, the twin map round-trips the plan's states through MuJoCo's qpos/qvel,
-and each shipped scenario loads and checks against the twin."""
+re-loads bit for bit, the twin map round-trips the plan's states through MuJoCo's qpos/qvel and
+its controls through the actuators' ctrl, and each shipped scenario loads and checks against
+the twin."""
 
 import mujoco
 import numpy as np
@@ -77,6 +78,25 @@ def test_the_twin_map_round_trips_states(name, task):
         tmap.set_state(d, twin.joints_of_state(x))
         back = twin.state_of_joints(tmap.state_values(d.qpos, d.qvel), 0)
         np.testing.assert_allclose(back, x, atol=1e-12)
+
+
+@pytest.mark.parametrize(("name", "task"), PRESETS)
+@pytest.mark.parametrize("cycle", [0, 1])
+def test_the_twin_map_round_trips_controls(name, task, cycle):
+    """Random controls through per-actuator ctrl and back, in both labels of a walker's
+    cycles."""
+    system = REGISTRY[name]
+    config = system.load_config(task)
+    guess = next(iter(system.build(config).guess.values()))
+    twin = system.twin(getattr(config.transcription, "rotation", "quat"))
+    rng = np.random.default_rng(cycle)
+    for _ in range(5):
+        u = rng.normal(size=guess.controls.shape[1])
+        ctrl = twin.actuators_of_control(u, cycle)
+        if not ctrl:  # a system without actuators has nothing to read back
+            continue
+        np.testing.assert_allclose(twin.control_of_actuators(ctrl, cycle), u, rtol=1e-13,
+                                   atol=1e-13)
 
 
 @pytest.mark.parametrize(("name", "scenario"), SCENARIOS)

@@ -213,3 +213,21 @@ def test_bad_scenario_file_and_missing_plan_exit_2(swing_up_plan, tmp_path):
     r = twinplan("validate", str(tmp_path / "nowhere"), "--out", str(tmp_path / "out"))
     assert r.returncode == 2 and "no such plan file" in r.stderr
     assert not (tmp_path / "out").exists() or not list((tmp_path / "out").rglob("*.json"))
+
+
+def test_noise_of_the_plan_on_a_plan_without_a_noise_model_exits_2(swing_up_plan, tmp_path):
+    scenario = tmp_path / "plan_noise.toml"
+    scenario.write_text('[[disturbance]]\nkind = "force_noise"\njoints = ["x"]\n'
+                        'intensity = "plan"\n')
+    r = twinplan("validate", str(swing_up_plan), "--scenario", str(scenario), "--out",
+                 str(tmp_path / "out"))
+    assert r.returncode == 2 and 'intensity: "plan", but the plan' in r.stderr
+    assert "has no noise model" in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert not (tmp_path / "out").exists()
+
+
+def test_noise_of_the_plan_for_a_task_without_a_robust_stage_exits_2_before_planning(tmp_path):
+    r = twinplan("run", "compass_gait", "--task", "passive", "--scenario", "noise", "--out",
+                 str(tmp_path / "out"))
+    assert r.returncode == 2 and "plans no noise model (it has no robust stage)" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "out").exists()

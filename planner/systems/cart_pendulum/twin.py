@@ -52,6 +52,10 @@ def twin(rotation: Literal["quat", "dcm"] = "quat") -> Twin:
         left, right = model.wheel_torques(float(u[0]), float(u[1]))
         return {"drive_left": left, "drive_right": right}
 
+    def control_of_actuators(ctrl, cycle=0):
+        left, right = ctrl["drive_left"], ctrl["drive_right"]
+        return np.array([(left + right) / r, b * (right - left) / r])
+
     def rod(X):
         """World direction of the rod at each state (T × 3)."""
         X = np.atleast_2d(X)
@@ -87,6 +91,6 @@ def twin(rotation: Literal["quat", "dcm"] = "quat") -> Twin:
         Criterion("rms_rod_angle_error", 0.15, "rad"),
         Criterion("final_rod_angle_error", 0.8, "rad"),
     )
-    return Twin(joints_of_state, state_of_joints, actuators_of_control,
+    return Twin(joints_of_state, state_of_joints, actuators_of_control, control_of_actuators,
                 bodies=("chassis", "wheel_left", "wheel_right", "pendulum"), errors=errors,
                 criteria=criteria)

@@ -11,19 +11,12 @@ from planner.systems.compass_gait.problem import (
     robustness,
     stages,
 )
-from planner.systems.compass_gait.twin import (
-    gait_metrics,
-    heel_strikes,
-    monte_carlo,
-    step_chord,
-    stepping_stones,
-    twin,
-)
+from planner.systems.compass_gait.twin import STONES, monte_carlo, step_chord, twin
 
 SYSTEM = register(System(
     name=NAME, summary="planar compass-gait biped, passive and actuated gaits (thesis ch. 7)",
     config_class=Config, build=build_problem, mjcf=MJCF, stages=stages, twin=twin))
 
-__all__ = ["CONVENTION", "MJCF", "NAME", "STATE_NAMES", "SYSTEM", "Config", "Model", "Task",
-           "build_problem", "chance_functions", "gait_metrics", "heel_strikes", "monte_carlo",
-           "robustness", "stages", "step_chord", "stepping_stones", "twin"]
+__all__ = ["CONVENTION", "MJCF", "NAME", "STATE_NAMES", "STONES", "SYSTEM", "Config", "Model",
+           "Task", "build_problem", "chance_functions", "monte_carlo", "robustness", "stages",
+           "step_chord", "twin"]

@@ -1,0 +1,116 @@
+"""A walker's metrics in its twin, for any system whose twin declares a ``Gait``: steps walked,
+falls, the state at every heel strike against the plan's pre-impact state, the step period,
+and the plan's chance constraints evaluated on the twin's states.
+
+The replay restarts the plan at each heel strike (``Trace.touchdowns``: (step, foot) of every
+touchdown after more than ``airborne_s`` in the air). Cycle c of a gait stands on foot c mod n
+and swings foot c + 1 mod n of the twin's n ``reset_geoms``, so a strike by foot f ends a
+cycle in the labels of cycle f − 1 and starts one in the labels of cycle f: the states and
+controls are read back into the plan's coordinates through the twin map's inverses in those
+labels (``Twin.state_of_joints``, ``Twin.control_of_actuators``).
+
+A state's first half is read as its configuration and its second half as the rates
+(``max_heel_strike_angle_error``, ``max_heel_strike_rate_error``)."""
+
+from __future__ import annotations
+
+import mujoco
+import numpy as np
+
+from validate.conventions import TwinMap
+
+METRIC_NAMES = ("missing_steps", "max_heel_strike_angle_error", "max_heel_strike_rate_error",
+                "step_period_error")
+
+
+class _Reader:
+    """The twin's states and applied controls, step by step, in a plan's labels."""
+
+    def __init__(self, plan, trace, m: mujoco.MjModel, twin):
+        joints = twin.joints_of_state(plan.states[0]).keys()
+        actuators = twin.actuators_of_control(plan.controls[0], 0).keys()
+        self.map = TwinMap(m, joints, actuators)
+        self.twin, self.trace = twin, trace
+
+    def state(self, k: int, labels: int) -> np.ndarray:
+        values = self.map.state_values(self.trace.qpos[k], self.trace.qvel[k])
+        return np.asarray(self.twin.state_of_joints(values, labels), dtype=float)
+
+    def control(self, k: int, labels: int) -> np.ndarray:
+        applied = {name: self.trace.ctrl[k, i] for name, i in self.map.actuators.items()}
+        return np.atleast_1d(np.asarray(self.twin.control_of_actuators(applied, labels),
+                                        dtype=float))
+
+
+def height_above_ground(points: np.ndarray, slope: float) -> np.ndarray:
+    """Heights of world points (…, 3) above a ground through the origin falling towards +x at
+    ``slope`` (rad)."""
+    return points[..., 0] * np.sin(slope) + points[..., 2] * np.cos(slope)
+
+
+def metrics(plan, trace, m: mujoco.MjModel, twin) -> dict:
+    """Steps walked, fall, per-step heel-strike state error against the plan's pre-impact
+    state, the step-period error, and the chance constraints in the twin."""
+    gait = twin.gait
+    n_feet = len(gait.reset_geoms)
+    cycles = max(round(trace.plan_steps / (trace.steps_per_interval * len(plan.controls))), 1)
+    strikes = list(trace.touchdowns)
+    reader = _Reader(plan, trace, m, twin)
+    x_minus = plan.states[-1]
+    states = [reader.state(k, (foot - 1) % n_feet) for k, foot in strikes]
+    times = [trace.t[k] for k, _ in strikes]
+    errors = np.abs(np.array(states).reshape(-1, len(x_minus)) - x_minus)
+    half = len(x_minus) // 2
+    height = height_above_ground(trace.xpos[:, twin.bodies.index(gait.trunk), :],
+                                 gait.slope(plan))
+    fallen = np.flatnonzero(height < gait.fall_height)
+    return {
+        **_chance_in_twin(plan, trace, reader, strikes, gait),
+        "steps_planned": cycles, "steps_walked": len(strikes),
+        "missing_steps": max(cycles - len(strikes), 0),
+        "fell_at_s": float(trace.t[fallen[0]]) if len(fallen) else None,
+        "max_heel_strike_angle_error": float(errors[:, :half].max()) if len(errors) else
+        float("inf"),
+        "max_heel_strike_rate_error": float(errors[:, half:].max()) if len(errors) else
+        float("inf"),
+        "step_period_error": float(abs(np.mean(np.diff(times)) - plan.horizon))
+        if len(times) > 1 else float("inf"),
+        "heel_strike_times_s": [float(t) for t in times],
+        # per strike |state − planned pre-impact state|, in the plan's state order
+        "heel_strike_errors": errors.tolist(),
+        "heel_strike_states": [x.tolist() for x in states],  # the pre-impact states themselves
+    }
+
+
+def _chance_in_twin(plan, trace, reader: _Reader, strikes, gait) -> dict:
+    """The plan's chance constraints evaluated on the twin's states: in every step the twin
+    walked, at the constraint's nodes timed from that step's own heel strike, in that step's
+    labels, with the controls the twin applied. Counts per node (samples, violations). A step
+    that ends (the next heel strike) before a node of a constraint in ``gait.ends_step``
+    violates it there: the swing foot met the ground that early, which in the twin ends the
+    step instead of showing a foot below the ground."""
+    nodes = plan.extra.get("chance_constraints")
+    if not nodes or gait.chance is None:
+        return {}
+    fns = gait.chance(plan)
+    h = plan.horizon / len(plan.controls)
+    starts = [(0, 0)] + [(k, foot) for k, foot in strikes]  # (step, labels) of each step
+    ends = [k for k, _ in strikes] + [len(trace.t) - 1]
+    out = {name: {"nodes": list(ns), "samples": [0] * len(ns), "violations": [0] * len(ns)}
+           for name, ns in nodes.items()}
+    dt = trace.timestep
+    for (k0, labels), k1 in zip(starts, ends, strict=True):
+        for name, ns in nodes.items():
+            for i, n in enumerate(ns):
+                k = k0 + round(n * h / dt)
+                if k >= len(trace.ctrl) or (k >= k1 and k1 == len(trace.t) - 1):
+                    continue  # past the end of the replay
+                if k >= k1:  # the step ended first: the swing foot reached the ground early
+                    if name in gait.ends_step:
+                        out[name]["samples"][i] += 1
+                        out[name]["violations"][i] += 1
+                    continue
+                x, u = reader.state(k, labels), reader.control(k, labels)
+                out[name]["samples"][i] += 1
+                out[name]["violations"][i] += int(float(fns[name](x, u)) < 0)
+    return {"chance_in_twin": out}
