@@ -243,7 +243,52 @@ class Dynamics:
                     block = links[j].S.T @ ca.horzcat(*F)
                     M[dof[j], dof[i]] = block
                     M[dof[i], dof[j]] = block.T
-        return M + ca.diag(self._joint_vector("armature"))
+        M = M + ca.diag(self._joint_vector("armature"))
+        for t in self.spec.tendons:
+            if t.armature:  # as MuJoCo adds it: within M's tree sparsity only (measured)
+                c = np.array(self._tendon_coefs(t)).ravel()
+                M = M + ca.DM(t.armature * np.outer(c, c) * self._tree_pattern)
+        return M
+
+    @cached_property
+    def _tree_pattern(self) -> np.ndarray:
+        """1 where two dofs are on one path from the root (one's body an ancestor of, or, the
+        other's), else 0: where a tree's mass matrix can be non-zero."""
+        owner = [i for i, b in enumerate(self.spec.bodies) for j in b.joints for _ in
+                 range(j.nv)]
+
+        def path(i):
+            out = set()
+            while i >= 0:
+                out.add(i)
+                i = self.spec.bodies[i].parent
+            return out
+
+        paths = [path(b) for b in owner]
+        return np.array([[float(a in paths[j] or b in paths[i]) for j, b in enumerate(owner)]
+                         for i, a in enumerate(owner)]).reshape(self.nv, self.nv)
+
+    def _tendon_coefs(self, t) -> ca.DM:
+        """c with L = offset + cᵀ q and L̇ = cᵀ v of a fixed tendon (hinges and slides only:
+        their q and v have the same indices)."""
+        c = np.zeros(self.nv)
+        for name, coef in zip(t.joints, t.coefs, strict=True):
+            c[self.slices[name][1]] += coef
+        return ca.DM(c)
+
+    def _tendon_length(self, t):
+        c = self._tendon_coefs(t)
+        q = ca.vertcat(*[self.q[self.slices[j.name][0]] if j.kind in ("hinge", "slide")
+                         else SX.zeros(j.nv) for j in self.spec.joints]) \
+            if self.spec.joints else SX.zeros(0)
+        return t.offset + ca.dot(c, q), c
+
+    def _tendon_stretch(self, t):
+        """How far the tendon is outside its spring's dead band (lo, hi): L − hi above it,
+        L − lo below it, zero inside."""
+        L, _ = self._tendon_length(t)
+        lo, hi = t.spring
+        return ca.fmax(L - hi, 0) + ca.fmin(L - lo, 0)
 
     @cached_property
     def mass_matrix(self) -> ca.Function:
@@ -276,12 +321,17 @@ class Dynamics:
                     if s:
                         f = f - s * dq ** (k + 2)
             out[sv] = f
+        for t in self.spec.tendons:
+            _, c = self._tendon_length(t)
+            f = -t.stiffness * self._tendon_stretch(t) - t.damping * ca.dot(c, self.v)
+            out = out + c * f
         return out
 
     @cached_property
     def passive_forces(self) -> ca.Function:
-        """Joint damping and hinge/slide springs, linear and polynomial (``Joint``; MuJoCo's
-        qfrc_passive without tendons, gravity compensation and fluid forces)."""
+        """Joint damping and hinge/slide springs, linear and polynomial (``Joint``), and fixed
+        tendons' springs and dampers (``Tendon``); MuJoCo's qfrc_passive without gravity
+        compensation and fluid forces."""
         return self._fn("passive_forces", ("q", "v"), {"passive": self._passive})
 
     @cached_property
@@ -296,17 +346,23 @@ class Dynamics:
 
     @cached_property
     def kinetic_energy(self) -> ca.Function:
-        """T = Σ ½ V_bᵀ M_b V_b (seed eq. 2.49), plus ½ armature v²."""
+        """T = Σ ½ V_bᵀ M_b V_b (seed eq. 2.49), plus ½ armature v² of the joints and the
+        tendons' armature as it enters the mass matrix."""
         twists = self._body_twists(self.q, self.v)
         T = 0
         for i, V in twists.items():
             T = T + 0.5 * ca.dot(V, spatial.inertia_times(_body_inertia(self.spec.bodies[i]), V))
         T = T + 0.5 * ca.dot(self._joint_vector("armature") * self.v, self.v)
+        for t in self.spec.tendons:  # ½ vᵀ (armature c cᵀ, as it enters M) v
+            c = np.array(self._tendon_coefs(t)).ravel()
+            A = ca.DM(t.armature * np.outer(c, c) * self._tree_pattern)
+            T = T + 0.5 * ca.dot(self.v, A @ self.v)
         return self._fn("kinetic_energy", ("q", "v"), {"T": T})
 
     @cached_property
     def potential_energy(self) -> ca.Function:
-        """U = −Σ m gᵀ p_com, plus the joint springs ½ k Δ² + Σ_k s_k Δ^(k+3)/(k+3)."""
+        """U = −Σ m gᵀ p_com, plus the joint springs ½ k Δ² + Σ_k s_k Δ^(k+3)/(k+3) and the
+        tendon springs ½ k (stretch outside the dead band)²."""
         U = 0
         for i, (R, p) in self._body_poses(self.q).items():
             b = self.spec.bodies[i]
@@ -318,6 +374,8 @@ class Dynamics:
                 U = U + 0.5 * j.stiffness * ca.sumsqr(dq)
                 for k, s in enumerate(j.stiffness_poly):
                     U = U + s * ca.sum1(dq ** (k + 3)) / (k + 3)
+        for t in self.spec.tendons:
+            U = U + 0.5 * t.stiffness * self._tendon_stretch(t) ** 2
         return self._fn("potential_energy", ("q",), {"U": U})
 
     @cached_property

@@ -24,7 +24,7 @@ import numpy as np
 
 from planner.errors import ModelError
 from planner.lie import quat
-from planner.multibody.tree import Body, Joint, Site, TreeSpec
+from planner.multibody.tree import Body, Joint, Site, Tendon, TreeSpec
 
 KINDS = {
     int(mujoco.mjtJoint.mjJNT_HINGE): "hinge",
@@ -36,7 +36,8 @@ NDOF = {"free": 6, "ball": 3, "slide": 1, "hinge": 1}
 
 # Every field of MjModel, by exact name or by prefix (the longest match wins), under its role.
 # Actuators' forces are actuation, but their armature, damping and transmission are read;
-# tendons, equality constraints, flexes and plugins are refused when present or moving.
+# fixed tendons are read (springs, dampers, armature); spatial tendons, equality constraints,
+# flexes and plugins are refused when present or moving.
 FIELDS_BY_ROLE: dict[str, tuple[str, ...]] = {
     # the tree reads it (or its effect: flags, sizes, addresses)
     "read": (
@@ -47,13 +48,15 @@ FIELDS_BY_ROLE: dict[str, tuple[str, ...]] = {
         "jnt_axis", "jnt_bodyid", "jnt_dofadr", "jnt_limited", "jnt_pos", "jnt_qposadr",
         "jnt_range", "jnt_stiffness", "jnt_stiffnesspoly", "jnt_type", "nbody", "njnt", "nmocap",
         "nq", "nsite", "ntendon", "nu", "nv", "nwrap", "opt", "qpos0", "qpos_spring",
-        "site_bodyid", "site_pos", "site_quat", "wrap_"
+        "site_bodyid", "site_pos", "site_quat", "tendon_adr", "tendon_armature",
+        "tendon_damping", "tendon_lengthspring", "tendon_num", "tendon_stiffness", "wrap_"
     ),
     # a non-default value is refused, naming the element
     "refused": (
         "body_gravcomp", "body_plugin", "eq_", "flex", "flg_gravcomp", "jnt_actgravcomp",
         "jnt_springyield", "neq", "nflex", "ngravcomp", "nplastic", "nplugin", "npluginattr",
-        "npluginstate", "plugin", "ten_", "tendon_"
+        "npluginstate", "plugin", "tendon_dampingpoly", "tendon_springyield",
+        "tendon_stiffnesspoly"
     ),
     # enters only the constraint solver, contacts or collision
     "constraint": (
@@ -63,11 +66,14 @@ FIELDS_BY_ROLE: dict[str, tuple[str, ...]] = {
         "nbvhdynamic", "nbvhstatic", "nconmax", "nefm0L", "nefm0dof", "nefmCvert", "nemax",
         "nexclude", "ngeom", "nhfield", "nhfielddata", "njmax", "nmesh", "nmeshdegmax",
         "nmeshface", "nmeshgraph", "nmeshnormal", "nmeshpoly", "nmeshpolymap", "nmeshpolyvert",
-        "nmeshtexcoord", "nmeshvert", "noct", "npair", "npolygonmax", "oct_", "pair_"
+        "nmeshtexcoord", "nmeshvert", "noct", "npair", "npolygonmax", "oct_", "pair_",
+        "tendon_frictionloss", "tendon_limited", "tendon_margin", "tendon_range", "tendon_solimp",
+        "tendon_solref"
     ),
     # actuator forces (the tree's generalized forces are inputs) and their dynamics
     "actuation": (
-        "actuator_", "jnt_actfrclimited", "jnt_actfrcrange", "na", "nactuator", "nhistory", "nout"
+        "actuator_", "jnt_actfrclimited", "jnt_actfrcrange", "na", "nactuator", "nhistory", "nout",
+        "tendon_actfrc", "tendon_actuatorid"
     ),
     # computed by the compiler from fields that are read
     "derived": (
@@ -75,7 +81,8 @@ FIELDS_BY_ROLE: dict[str, tuple[str, ...]] = {
         "body_subtreemass", "body_treeid", "body_weldid", "dof_M0", "dof_Madr", "dof_bodyid",
         "dof_invweight0", "dof_jntid", "dof_length", "dof_parentid", "dof_simplenum", "dof_treeid",
         "jnt_actuatorid", "jnt_plasticadr", "mapD2M", "mapM2D", "mapM2M", "nB", "nC", "nD", "nJfe",
-        "nJmom", "nJten", "nM", "ntree", "tree_"
+        "nJmom", "nJten", "nM", "ntree", "ten_J_", "tendon_invweight0", "tendon_length0",
+        "tendon_plasticadr", "tendon_treeid", "tendon_treenum", "tendon_type", "tree_"
     ),
     # drawing, names, sensors, keyframes, sizes of things the tree does not have
     "other": (
@@ -85,7 +92,8 @@ FIELDS_BY_ROLE: dict[str, tuple[str, ...]] = {
         "nnumericdata", "npaths", "nsensor", "nsensordata", "nskin", "nskinbone", "nskinbonevert",
         "nskinface", "nskintexvert", "nskinvert", "ntex", "ntexdata", "ntext", "ntextdata",
         "ntuple", "ntupledata", "numeric_", "nuser", "nuserdata", "paths", "sensor_", "signature",
-        "site_", "skin_", "stat", "tex_", "text_", "tuple_", "vis"
+        "site_", "skin_", "stat", "tendon_group", "tendon_matid", "tendon_rgba", "tendon_user",
+        "tendon_width", "tex_", "text_", "tuple_", "vis"
     ),
 }
 FIELDS: dict[str, str] = {f: role for role, names in FIELDS_BY_ROLE.items() for f in names}
@@ -146,6 +154,38 @@ def _tendon_moves(m: mujoco.MjModel, t: int, welded_joints: set[int], moves) -> 
     return False
 
 
+def _fixed(m: mujoco.MjModel, t: int) -> bool:
+    """Whether a tendon is fixed: every wrap a hinge or slide joint."""
+    return all(int(m.wrap_type[w]) == mujoco.mjtWrap.mjWRAP_JOINT and
+               KINDS.get(int(m.jnt_type[m.wrap_objid[w]])) in ("hinge", "slide")
+               for w in range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t]))
+
+
+def _tendons(m: mujoco.MjModel, welded_joints: set[int], springs: bool,
+             dampers: bool) -> tuple[Tendon, ...]:
+    """The moving fixed tendons, their welded joints folded into the length's offset."""
+    out = []
+    for t in range(m.ntendon):
+        if not _fixed(m, t):
+            continue  # a spatial tendon that does not move (refused otherwise)
+        joints, coefs, offset = [], [], 0.0
+        for w in range(m.tendon_adr[t], m.tendon_adr[t] + m.tendon_num[t]):
+            j, c = int(m.wrap_objid[w]), float(m.wrap_prm[w])
+            if j in welded_joints:
+                offset += c * float(m.qpos0[m.jnt_qposadr[j]])
+            else:
+                joints.append(_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint"))
+                coefs.append(c)
+        if joints:
+            out.append(Tendon(
+                _name(m, mujoco.mjtObj.mjOBJ_TENDON, t, "tendon"), tuple(joints), tuple(coefs),
+                offset, float(m.tendon_stiffness[t]) if springs else 0.0,
+                float(m.tendon_damping[t]) if dampers else 0.0,
+                (float(m.tendon_lengthspring[t, 0]), float(m.tendon_lengthspring[t, 1])),
+                float(m.tendon_armature[t])))
+    return tuple(out)
+
+
 def _refusals(m: mujoco.MjModel, welded: set[int]) -> list[str]:
     """Every reason the tree cannot represent the model, each naming its elements."""
     obj = mujoco.mjtObj
@@ -153,10 +193,17 @@ def _refusals(m: mujoco.MjModel, welded: set[int]) -> list[str]:
     welded_joints = {j for b in welded for j in range(m.body_jntadr[b],
                                                       m.body_jntadr[b] + m.body_jntnum[b])}
     moves = _moving_bodies(m, welded)
-    tendons = [_name(m, obj.mjOBJ_TENDON, t, "tendon") for t in range(m.ntendon)
-               if _tendon_moves(m, t, welded_joints, moves)]
-    if tendons:
-        out.append(f"tendons {_listed(tendons)} (the tree has no tendons)")
+    moving = [t for t in range(m.ntendon) if _tendon_moves(m, t, welded_joints, moves)]
+    spatial = [_name(m, obj.mjOBJ_TENDON, t, "tendon") for t in moving
+               if not _fixed(m, t)]
+    if spatial:
+        out.append(f"spatial tendons {_listed(spatial)} (the tree reads fixed tendons only)")
+    nonlinear = [_name(m, obj.mjOBJ_TENDON, t, "tendon") for t in moving
+                 if np.any(m.tendon_stiffnesspoly[t]) or np.any(m.tendon_dampingpoly[t])
+                 or m.tendon_springyield[t]]
+    if nonlinear:
+        out.append(f"polynomial or yielding springs and dampers on tendons "
+                   f"{_listed(nonlinear)}")
     if m.neq:
         names = [_name(m, obj.mjOBJ_EQUALITY, i, "equality") for i in range(m.neq)]
         out.append(f"equality constraints {_listed(names)} (the tree has no equality "
@@ -261,4 +308,8 @@ def tree_from_model(m: mujoco.MjModel, weld: Iterable[str] = (), source: str = "
                   for s in range(m.nsite) if m.site_bodyid[s] > 0)
     gravity = np.zeros(3) if _flag(m, mujoco.mjtDisableBit.mjDSBL_GRAVITY) else \
         m.opt.gravity.copy()
-    return TreeSpec(bodies=tuple(bodies), sites=sites, gravity=gravity, name=Path(source).stem)
+    welded_joints = {j for b in welded for j in range(m.body_jntadr[b],
+                                                      m.body_jntadr[b] + m.body_jntnum[b])}
+    return TreeSpec(bodies=tuple(bodies), sites=sites,
+                    tendons=_tendons(m, welded_joints, springs, dampers), gravity=gravity,
+                    name=Path(source).stem)

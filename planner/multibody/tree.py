@@ -90,11 +90,33 @@ class Site:
 
 
 @dataclass(frozen=True)
+class Tendon:
+    """A fixed tendon: its length is L = offset + Σ coefs[i] q[joints[i]] over hinge and slide
+    joints (MuJoCo's ``<fixed>``; ``offset`` collects the joints welded away, at their reference
+    values). A spring pulls it into ``spring`` = (lo, hi) with force −stiffness · (the distance
+    outside that dead band), a damper adds −damping · L̇; the force acts on the joints as
+    coefs · f. ``armature`` is the inertia of the tendon's length: it adds armature · c cᵀ to the
+    mass matrix where the tree's mass matrix can be non-zero (as MuJoCo does: two joints on
+    sibling branches get no coupling term)."""
+
+    name: str
+    joints: tuple[str, ...]
+    coefs: tuple[float, ...]
+    offset: float = 0.0
+    stiffness: float = 0.0
+    damping: float = 0.0
+    spring: tuple[float, float] = (0.0, 0.0)
+    armature: float = 0.0
+
+
+@dataclass(frozen=True)
 class TreeSpec:
-    """Bodies in topological order (every parent before its children), sites and gravity."""
+    """Bodies in topological order (every parent before its children), sites, fixed tendons
+    and gravity."""
 
     bodies: tuple[Body, ...]
     sites: tuple[Site, ...] = ()
+    tendons: tuple[Tendon, ...] = ()
     gravity: np.ndarray = field(default_factory=lambda: np.array([0.0, 0.0, -9.81]))
     name: str = "tree"
 

@@ -249,21 +249,62 @@ def test_every_reason_is_given_and_equality_is_spelt_right(tmp_path):
 
 GRIPPER = """<mujoco><worldbody><body name="arm" pos="0 0 1"><joint name="shoulder"
   type="hinge"/><geom size="0.05" mass="1"/>
-  <body name="finger_l" pos="0.1 0 0"><joint name="fl" type="slide"/><geom size="0.02"/></body>
-  <body name="finger_r" pos="-0.1 0 0"><joint name="fr" type="slide"/><geom size="0.02"/></body>
+  <body name="finger_l" pos="0.1 0 0"><joint name="fl" type="slide"/><geom size="0.02"/>
+  <site name="l"/></body>
+  <body name="finger_r" pos="-0.1 0 0"><joint name="fr" type="slide"/><geom size="0.02"/>
+  <site name="r"/></body>
   </body></worldbody>
-  <tendon><fixed name="couple" stiffness="10"><joint joint="fl" coef="1"/>
-  <joint joint="fr" coef="-1"/></fixed></tendon></mujoco>"""
+  <tendon>{tendon}</tendon></mujoco>"""
+CUBIC = ('<fixed name="couple" stiffness="10 1"><joint joint="fl" coef="1"/>'
+         '<joint joint="fr" coef="-1"/></fixed>')
+SPATIAL = '<spatial name="couple" stiffness="10"><site site="l"/><site site="r"/></spatial>'
+FIXED = ('<fixed name="couple" stiffness="10" damping="0.5" springlength="0.02" '
+         'armature="0.3"><joint joint="fl" coef="1"/><joint joint="fr" coef="-1"/></fixed>')
 
 
 def test_weld_applies_before_the_tendon_check(tmp_path):
-    path = _model(GRIPPER, tmp_path)
-    with pytest.raises(ModelError, match="tendons 'couple'"):
+    path = _model(GRIPPER.format(tendon=CUBIC), tmp_path)
+    refused = "polynomial or yielding springs and dampers on tendons 'couple'"
+    with pytest.raises(ModelError, match=refused):
         load_mjcf(path)
     tree = load_mjcf(path, weld=("finger_l", "finger_r"))  # the tendon no longer moves
-    assert [j.name for j in tree.spec.joints] == ["shoulder"]
-    with pytest.raises(ModelError, match="tendons 'couple'"):
+    assert [j.name for j in tree.spec.joints] == ["shoulder"] and not tree.spec.tendons
+    with pytest.raises(ModelError, match=refused):
         load_mjcf(path, weld=("finger_l",))  # it still moves with the other finger
+
+
+def test_a_spatial_tendon_is_refused_by_name(tmp_path):
+    with pytest.raises(ModelError, match="spatial tendons 'couple' .the tree reads fixed"):
+        load_mjcf(_model(GRIPPER.format(tendon=SPATIAL), tmp_path))
+
+
+@pytest.mark.parametrize("weld", [(), ("finger_l",)])
+def test_a_fixed_tendons_spring_damper_and_armature_match_mujoco(tmp_path, weld):
+    """Its stiffness, damping and armature on the joints it couples, with a welded joint's
+    share folded into the length (at its reference value)."""
+    path = _model(GRIPPER.format(tendon=FIXED), tmp_path)
+    m = mujoco.MjModel.from_xml_path(str(path))
+    if weld:  # the welded finger sits at its reference: compare with MuJoCo holding it there
+        m.jnt_range[m.joint("fl").id] = 0.0
+    tree = load_mjcf(path, weld=weld)
+    assert len(tree.spec.tendons) == 1 and tree.spec.tendons[0].armature == 0.3
+    rng = np.random.default_rng(7)
+    d = mujoco.MjData(m)
+    names = [j.name for j in tree.spec.joints]
+    for _ in range(5):
+        d.qpos[:] = rng.normal(size=m.nq) * 0.3
+        d.qvel[:] = rng.normal(size=m.nv)
+        if weld:
+            d.qpos[m.joint("fl").id], d.qvel[m.joint("fl").id] = 0.0, 0.0
+        mujoco.mj_forward(m, d)
+        M = np.zeros((m.nv, m.nv))
+        mujoco.mj_fullM(m, d, M)
+        keep = [m.joint(n).id for n in names]  # hinge and slide: dof index = joint index
+        q, v = d.qpos[keep], d.qvel[keep]
+        np.testing.assert_allclose(tree.mass_matrix(q), M[np.ix_(keep, keep)], atol=1e-12)
+        np.testing.assert_allclose(np.array(tree.dynamics.passive_forces(q, v)).ravel(),
+                                   d.qfrc_passive[keep], atol=1e-12)
+    assert not np.allclose(d.qfrc_passive, 0)  # the tendon pulls
 
 
 def test_actuator_armature_and_damping_enter_the_tree(tmp_path):
