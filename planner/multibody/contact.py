@@ -5,7 +5,11 @@ A contact at a site holds the site still along ``axes`` (world unit vectors, one
 planar point foot the ground's tangent and normal). Its Jacobian is those rows of the site's
 linear-velocity Jacobian, J = A J_site(q), so the contact velocity is J v.
 
-Two ways to a tree's dynamics with its contacts holding:
+A rolling contact (a round foot of radius r on a ground of normal n) holds still the foot's
+material point at the bottom, not its centre: v = v_centre + ω × (−r n), so its Jacobian is
+A (J_centre + r [n]ₓ J_ω), J_ω the site body's angular-velocity Jacobian.
+
+Three ways to a tree's dynamics with its contacts holding:
 
 - **reduced**: the constrained configurations as a chart q = χ(r) of independent coordinates
   (a pinned foot makes the hip a function of the leg angles). With q̇ = v on the tree (hinges and
@@ -16,6 +20,12 @@ Two ways to a tree's dynamics with its contacts holding:
 
   both derivatives by CasADi's AD of the chart. A velocity basis that is not a chart's
   (rolling wheels: G(q) with Ġ ṙ given) uses ``reduced_accelerations`` directly.
+- **constrained** (all coordinates kept, the contacts as constraints on the accelerations):
+
+      M a + b − passive = τ + Jᵀ λ,   J a + J̇ v = 0,
+      λ = −(J M⁻¹ Jᵀ)⁻¹ (J M⁻¹ (τ + passive − b) + J̇ v),   a = M⁻¹ (τ + passive − b + Jᵀ λ),
+
+  with J̇ v = ∂(J(q) v)/∂q · q̇ by AD; a multi-phase problem keeps one state for every phase.
 - **the contact forces** that hold: with v̇ known, Jᵀ λ = M v̇ + b − τ, so
   λ = (J Jᵀ)⁻¹ J (M v̇ + b − τ) (exact where the contact holds, J of full row rank).
 
@@ -49,6 +59,39 @@ def contact_jacobian(dyn: Dynamics, site: str, axes) -> ca.Function:
         raise ModelError(f"the Jacobian of site {site!r} depends on the velocities")
     return ca.Function(f"J_{site}", [dyn.q], [ca.substitute(J, dyn.v, ca.DM.zeros(dyn.nv))],
                        ["q"], ["J"])
+
+
+def rolling_contact_jacobian(dyn: Dynamics, site: str, radius: float, axes,
+                             normal=(0.0, 0.0, 1.0)) -> ca.Function:
+    """q → J (len(axes) × nv): the velocity, along ``axes``, of the material point at the
+    bottom of a ball of ``radius`` centred on ``site`` resting on a ground of ``normal``."""
+    A = ca.DM(np.atleast_2d(np.asarray(axes, dtype=float)))
+    if A.shape[1] != 3:
+        raise ValueError(f"contact axes must be 3-vectors, got shape {A.shape}")
+    J6 = dyn.site(site)(dyn.q, dyn.v)[4]
+    n = np.asarray(normal, dtype=float)
+    n_hat = ca.DM([[0, -n[2], n[1]], [n[2], 0, -n[0]], [-n[1], n[0], 0]])
+    J = ca.densify(A @ (J6[0:3, :] + radius * n_hat @ J6[3:6, :]))
+    return ca.Function(f"J_roll_{site}", [dyn.q], [ca.substitute(J, dyn.v, ca.DM.zeros(dyn.nv))],
+                       ["q"], ["J"])
+
+
+def contact_drift(dyn: Dynamics, jacobian: ca.Function) -> ca.Function:
+    """(q, v) → J̇ v = ∂(J(q) v)/∂q · q̇: the contact acceleration at a = 0."""
+    Jv = jacobian(dyn.q) @ dyn.v
+    return ca.Function(f"{jacobian.name()}_drift", [dyn.q, dyn.v],
+                       [ca.jacobian(Jv, dyn.q) @ dyn.qdot(dyn.q, dyn.v)], ["q", "v"],
+                       ["Jdot_v"])
+
+
+def constrained_accelerations(dyn: Dynamics, J, Jdot_v, q, v, tau):
+    """(a, λ): the tree's accelerations under generalized forces τ with the contacts of
+    Jacobian J held (J a + J̇ v = 0), and the contact forces along their axes."""
+    M = dyn.mass_matrix(q)
+    h = tau + dyn.passive_forces(q, v) - dyn.bias_forces(q, v)
+    Minv_h, Minv_Jt = ca.solve(M, h), ca.solve(M, J.T)
+    lam = -ca.solve(J @ Minv_Jt, J @ Minv_h + Jdot_v)
+    return Minv_h + Minv_Jt @ lam, lam
 
 
 def _solve(A, B, factor: Factor):

@@ -30,7 +30,8 @@ def saltation(phase: Phase, x, u, z=None, p=None):
             "p": ca.DM(0, 1) if p is None else p}
     if phase.guard is not None:
         fm = call(phase.ode, **args)
-        dg = ca.Function("dg", [xs], [ca.jacobian(phase.guard(xs), xs)])(x)
+        g = call(phase.guard, **{**args, "x": xs})
+        dg = ca.Function("dg", [xs], [ca.jacobian(g, xs)])(x)
         S = S - fm @ dg / (dg @ fm)
     if phase.jump is not None:
         S = ca.Function("dJ", [xs], [ca.jacobian(phase.jump(xs), xs)])(x) @ S

@@ -7,7 +7,7 @@ constant over its intervals), optional per-interval algebraic variables z (conta
 and the problem's NLP parameters p (task data or a relaxation weight: changing them changes
 neither the NLP's structure nor its compiled code); its dynamics ẋ = f(x, u, z, p), a running
 cost l(x, u, z, p), path constraints h(x, u, z, p), a fixed or free duration, and at its end an
-optional guard g(x) = 0 and jump x⁺ = Δ(x⁻) into the next phase. The phase functions are CasADi
+optional guard g(x, u, z, p) = 0 and jump x⁺ = Δ(x⁻) into the next phase. The phase functions are CasADi
 ``Function``s whose inputs are named from ``x``, ``u``, ``z``, ``p``: each takes the ones it
 names. A smooth problem is the one-phase case.
 
@@ -66,7 +66,9 @@ class Phase:
     u_lb: np.ndarray
     u_ub: np.ndarray
     duration_bounds: tuple[float, float] | None = None
-    guard: ca.Function | None = None  # x -> g, zero at the phase's end
+    # named inputs from x, u, z, p -> g, zero at the phase's end (its last state, under its last
+    # interval's inputs: a contact force that vanishes depends on the controls)
+    guard: ca.Function | None = None
     jump: ca.Function | None = None  # x⁻ -> x⁺ at the phase's end (identity if None)
     path: tuple[Constraint, ...] = ()
     algebraic: tuple[Algebraic, ...] = ()

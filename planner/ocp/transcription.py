@@ -131,15 +131,17 @@ def _inputs(U, Z, P, N: int):
     return ca.vertcat(U, Z, ca.repmat(P, 1, N))
 
 
-def _ends(problem: Problem, nlp: NLP, phases: list) -> None:
-    """Guards, jumps between phases, periodicity."""
+def _ends(problem: Problem, nlp: NLP, phases: list, P) -> None:
+    """Guards (at the phase's last state, under its last interval's inputs), jumps between
+    phases, periodicity."""
     previous = None
-    for p, X, *_ in phases:
+    for p, X, U, Z, *_ in phases:
         if previous is not None:
             nlp.constrain(f"{previous[0]}.jump", previous[1] - X[:, 0])
         x_end = X[:, -1]
         if p.guard is not None:
-            nlp.constrain(f"{p.name}.guard", p.guard(x_end))
+            nlp.constrain(f"{p.name}.guard", call(p.guard, x=x_end, u=U[:, -1], z=Z[:, -1],
+                                                  p=P))
         previous = (p.name, p.jump(x_end) if p.jump is not None else x_end)
     if problem.periodic:
         keep = [k for k in range(problem.nx) if k not in set(problem.periodic_skip)]
@@ -168,7 +170,7 @@ def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1
         Xf, Q = step.map(N)(X[:, :N], V, T / N)
         nlp.constrain(f"{p.name}.dyn_gap", Xf - X[:, 1:])
         nlp.minimize(ca.sum2(Q))
-    _ends(problem, nlp, phases)
+    _ends(problem, nlp, phases, P)
     return Transcription(problem, f"multiple_shooting/{method}", nlp, integrator=method,
                          substeps=n_sub)
 
@@ -198,5 +200,5 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre") 
         nlp.constrain(f"{p.name}.collocation", ca.horzcat(*defects))
         nlp.constrain(f"{p.name}.continuity", ca.horzcat(*finals) - X[:, 1:])
         nlp.minimize(h * (L @ ca.repmat(ca.DM(B), N, 1)))
-    _ends(problem, nlp, phases)
+    _ends(problem, nlp, phases, P)
     return Transcription(problem, f"collocation/{scheme}{d}", nlp, d, scheme)

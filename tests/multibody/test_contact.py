@@ -9,10 +9,13 @@ import pytest
 from planner.multibody import load_mjcf
 from planner.multibody.contact import (
     Chart,
+    constrained_accelerations,
+    contact_drift,
     contact_forces,
     contact_jacobian,
     plastic_impact,
     reduced_accelerations,
+    rolling_contact_jacobian,
 )
 from tests.multibody.states import FIXTURES
 
@@ -126,3 +129,37 @@ def test_chart_refuses_a_tree_with_rotations():
     r = ca.SX.sym("r", 1)
     with pytest.raises(Exception, match="hinges and slides"):
         Chart(tree.dynamics, ca.Function("c", [r], [ca.vertcat(r, r, r, r)]))
+
+
+@pytest.mark.parametrize(("phi", "rate"), [(0.3, 0.7), (-0.9, 1.5)])
+def test_constrained_accelerations_equal_the_chart_dynamics(dyn, phi, rate):
+    """All coordinates kept and the foot held by J a + J̇ v = 0: the same accelerations and
+    contact forces as the dynamics reduced on the pinned foot's chart."""
+    chart = pinned(dyn)
+    r, dr = ca.DM([phi]), ca.DM([rate])
+    _, a_chart = chart.accelerations(r, dr, ca.DM.zeros(3))
+    q, v = chart.state(r, dr)
+    J = contact_jacobian(dyn, "foot", XZ)
+    a, lam = constrained_accelerations(dyn, J(q), contact_drift(dyn, J)(q, v), q, v,
+                                       ca.DM.zeros(3))
+    np.testing.assert_allclose(np.array(a), np.array(a_chart), atol=1e-11)
+    np.testing.assert_allclose(np.array(lam), np.array(contact_forces(dyn, J(q), q, v, a,
+                                                                       ca.DM.zeros(3))),
+                               atol=1e-10)
+
+
+def test_rolling_contact_jacobian_is_mujocos_jacobian_of_the_bottom_point(dyn):
+    """A foot of radius 0.05 at the site: the material point of the leg at the bottom of the
+    ball, as mj_jac gives it for that world point on the leg's body."""
+    m = mujoco.MjModel.from_xml_path(str(PATH))
+    d = mujoco.MjData(m)
+    radius = 0.05
+    J = rolling_contact_jacobian(dyn, "foot", radius, XZ)
+    rng = np.random.default_rng(5)
+    for _ in range(5):
+        d.qpos[:] = rng.normal(size=3)
+        mujoco.mj_forward(m, d)
+        bottom = d.site_xpos[m.site("foot").id] - [0, 0, radius]
+        jacp = np.zeros((3, m.nv))
+        mujoco.mj_jac(m, d, jacp, None, bottom, m.body("leg").id)
+        np.testing.assert_allclose(np.array(J(d.qpos)), jacp[[0, 2]], atol=1e-12)
