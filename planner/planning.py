@@ -128,21 +128,28 @@ def periodic_report(tr, result, config) -> dict:
 
 
 def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
-    """The plan artifact of a solve (one phase: the plan's nodes are that phase's); a
-    converged periodic problem carries its ``periodic`` report."""
+    """The plan artifact of a solve: the phases' intervals one after another, each phase's
+    nodes but its last, then the last phase's last node (so a node where one phase ends holds
+    the next phase's first state, after the jump; the states before each jump are in
+    ``extra.phase_ends``); a converged periodic problem carries its ``periodic`` report."""
     problem = tr.problem
-    if len(problem.phases) != 1:
-        raise ValueError(f"{problem.name}: a plan holds one phase's nodes, the problem has "
-                         f"{len(problem.phases)}")
     extra = dict(extra or {})
     if problem.periodic and result.status.converged and "periodic" not in extra:
         extra["periodic"] = periodic_report(tr, result, config)
-    seg = tr.unpack(result.x)[0]
-    phase = problem.phases[0]
+    segments = tr.unpack(result.x)
+    last = segments[-1]
+    t = np.concatenate([s.t[:-1] for s in segments] + [last.t[-1:]])
+    states = np.concatenate([s.states[:-1] for s in segments] + [last.states[-1:]])
+    controls = np.concatenate([s.controls for s in segments])
+    phases, start = [], 0
+    for phase in problem.phases:
+        phases.append(Phase(phase.name, start, start + phase.intervals, phase.contacts))
+        start += phase.intervals
+    if len(segments) > 1:
+        extra["phase_ends"] = {s.phase: s.states[-1].tolist() for s in segments[:-1]}
     return Plan(
-        system=system.name, task=config.task.kind, config=to_dict(config), t=seg.t,
-        states=seg.states, controls=seg.controls, state_names=problem.state_names,
-        control_names=problem.control_names,
-        phases=(Phase(phase.name, 0, phase.intervals, phase.contacts),),
+        system=system.name, task=config.task.kind, config=to_dict(config), t=t,
+        states=states, controls=controls, state_names=problem.state_names,
+        control_names=problem.control_names, phases=tuple(phases),
         solver=result.summary, versions=versions(result.ipopt_version),
         transcription=config.transcription.label, extra=extra)

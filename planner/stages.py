@@ -26,13 +26,17 @@ from planner.errors import ConfigError
 class Stage:
     """One solve of a staged task. ``continue_from`` names a task preset planned whole (all
     its stages) as this stage; ``robust`` (config, previous stage's node states) → the
-    ``Robust`` model this stage adds to the problem."""
+    ``Robust`` model this stage adds to the problem; ``warm`` (previous stage's segments) →
+    this stage's guess per phase, where the previous stage's solution is not one of this
+    stage's problem node for node (another model of the system: the rigid robot's gait
+    starting the series-elastic one)."""
 
     name: str
     config: object = None
     continue_from: str = ""
     robust: Callable | None = None
     keep: bool = False
+    warm: Callable | None = None
 
 
 def _log(log_path, name: str) -> Path | None:
@@ -46,13 +50,13 @@ def _log(log_path, name: str) -> Path | None:
 def run(system, stages: tuple[Stage, ...], log_path=None, warm_start=None,
         progress: bool = False):
     """Plan ``stages`` in order; the last is the task's. Returns the last stage's
-    ``Outcome`` (or the first failed one's), with the kept stages as companions."""
+    ``Outcome`` (or the first failed one's: a plan of that stage's configuration, its name in
+    ``extra.failed_stage``), with the kept stages as companions."""
     from planner.planning import Outcome, plan_of, solve_transcription, transcribe
 
     previous = None  # (stage, transcription, result) of the last solve
     continued = None
     kept = {}
-    final_config = stages[-1].config
     for i, stage in enumerate(stages):
         log = log_path if i == len(stages) - 1 else _log(log_path, stage.name)
         if stage.continue_from:
@@ -68,7 +72,10 @@ def run(system, stages: tuple[Stage, ...], log_path=None, warm_start=None,
         if stage.robust is None:
             tr = transcribe(config, system.build(config), warm_start if previous is None
                             else None)
-            if previous is not None:  # from the previous stage's solution, node for node
+            if previous is not None and stage.warm is not None:
+                for name, g in stage.warm(previous[1].unpack(previous[2].x)).items():
+                    tr.set_guess(name, g.states, g.controls, g.duration, g.algebraic)
+            elif previous is not None:  # from the previous stage's solution, node for node
                 for seg in previous[1].unpack(previous[2].x):
                     tr.set_guess(seg.phase, seg.states, seg.controls, seg.duration,
                                  seg.algebraic)
@@ -79,10 +86,10 @@ def run(system, stages: tuple[Stage, ...], log_path=None, warm_start=None,
             if continued is not None:
                 extra["robust"]["continued_from"] = continued
             kept = {name: _with_robust_view(plan, extra, name) for name, plan in kept.items()}
-        if not result.status.converged:
-            if previous is not None:
+        if not result.status.converged:  # the failed stage's own plan, of its own model
+            if len(stages) > 1:
                 extra["failed_stage"] = stage.name
-            return Outcome(plan_of(system, final_config, tr, result, extra), result, kept)
+            return Outcome(plan_of(system, config, tr, result, extra), result, kept)
         if stage.keep:
             kept[stage.name] = plan_of(system, config, tr, result, extra)
         previous = (stage, tr, result)

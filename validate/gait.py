@@ -9,8 +9,9 @@ cycle in the labels of cycle f − 1 and starts one in the labels of cycle f: th
 controls are read back into the plan's coordinates through the twin map's inverses in those
 labels (``Twin.state_of_joints``, ``Twin.control_of_actuators``).
 
-A state's first half is read as its configuration and its second half as the rates
-(``max_heel_strike_angle_error``, ``max_heel_strike_rate_error``)."""
+The configuration and rate errors (``max_heel_strike_angle_error``,
+``max_heel_strike_rate_error``) are over the gait's ``positions`` and ``rates`` of the state
+(default: its first and second half)."""
 
 from __future__ import annotations
 
@@ -53,7 +54,7 @@ def metrics(plan, trace, m: mujoco.MjModel, twin) -> dict:
     state, the step-period error, and the chance constraints in the twin."""
     gait = twin.gait
     n_feet = len(gait.reset_geoms)
-    cycles = max(round(trace.plan_steps / (trace.steps_per_interval * len(plan.controls))), 1)
+    cycles = max(round(trace.plan_steps / int(trace.node_steps[-1])), 1)
     strikes = list(trace.touchdowns)
     reader = _Reader(plan, trace, m, twin)
     x_minus = plan.states[-1]
@@ -61,6 +62,8 @@ def metrics(plan, trace, m: mujoco.MjModel, twin) -> dict:
     times = [trace.t[k] for k, _ in strikes]
     errors = np.abs(np.array(states).reshape(-1, len(x_minus)) - x_minus)
     half = len(x_minus) // 2
+    positions = list(gait.positions(plan)) if gait.positions else list(range(half))
+    rates = list(gait.rates(plan)) if gait.rates else list(range(half, len(x_minus)))
     height = height_above_ground(trace.xpos[:, twin.bodies.index(gait.trunk), :],
                                  gait.slope(plan))
     fallen = np.flatnonzero(height < gait.fall_height)
@@ -69,9 +72,9 @@ def metrics(plan, trace, m: mujoco.MjModel, twin) -> dict:
         "steps_planned": cycles, "steps_walked": len(strikes),
         "missing_steps": max(cycles - len(strikes), 0),
         "fell_at_s": float(trace.t[fallen[0]]) if len(fallen) else None,
-        "max_heel_strike_angle_error": float(errors[:, :half].max()) if len(errors) else
+        "max_heel_strike_angle_error": float(errors[:, positions].max()) if len(errors) else
         float("inf"),
-        "max_heel_strike_rate_error": float(errors[:, half:].max()) if len(errors) else
+        "max_heel_strike_rate_error": float(errors[:, rates].max()) if len(errors) else
         float("inf"),
         "step_period_error": float(abs(np.mean(np.diff(times)) - plan.horizon))
         if len(times) > 1 else float("inf"),
@@ -93,16 +96,14 @@ def _chance_in_twin(plan, trace, reader: _Reader, strikes, gait) -> dict:
     if not nodes or gait.chance is None:
         return {}
     fns = gait.chance(plan)
-    h = plan.horizon / len(plan.controls)
     starts = [(0, 0)] + [(k, foot) for k, foot in strikes]  # (step, labels) of each step
     ends = [k for k, _ in strikes] + [len(trace.t) - 1]
     out = {name: {"nodes": list(ns), "samples": [0] * len(ns), "violations": [0] * len(ns)}
            for name, ns in nodes.items()}
-    dt = trace.timestep
     for (k0, labels), k1 in zip(starts, ends, strict=True):
         for name, ns in nodes.items():
             for i, n in enumerate(ns):
-                k = k0 + round(n * h / dt)
+                k = k0 + int(trace.node_steps[n])
                 if k >= len(trace.ctrl) or (k >= k1 and k1 == len(trace.t) - 1):
                     continue  # past the end of the replay
                 if k >= k1:  # the step ended first: the swing foot reached the ground early

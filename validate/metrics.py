@@ -27,7 +27,7 @@ class Verdict:
 
 def on_plan_grid(trace, n_nodes: int) -> np.ndarray:
     """The replay's state indices at the plan nodes it reached."""
-    idx = np.arange(n_nodes) * trace.steps_per_interval
+    idx = trace.node_steps[:n_nodes]
     return idx[idx < len(trace.t)]
 
 

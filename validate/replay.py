@@ -39,7 +39,7 @@ import mujoco
 import numpy as np
 from mujoco import rollout
 
-from planner.errors import ConfigError, ModelError
+from planner.errors import ModelError
 from validate import terrain
 from validate.conventions import TwinMap, contact_force_world
 from validate.disturbances import Disturbances
@@ -92,12 +92,14 @@ class Trace:
     events: list = field(default_factory=list)  # (t, level, text)
     disturbance_report: dict = field(default_factory=dict)
     timestep: float = 0.0
-    steps_per_interval: int = 0
+    steps_per_interval: int = 0  # of the plan's first interval
     plan_steps: int = 0  # steps covering the plan's horizon (times cycles)
     cycle: np.ndarray | None = None  # (K+1,) the plan cycle each state belongs to
     # (step, i) of every touchdown of the twin's phase-reset geom i after more than airborne_s
     # in the air (a walker's heel strikes), in step order
     touchdowns: list = field(default_factory=list)
+    # (N + 1,) the step of each plan node from a cycle's start
+    node_steps: np.ndarray = field(default_factory=lambda: np.zeros(0, dtype=np.int64))
 
     @property
     def steps(self) -> int:
@@ -122,6 +124,27 @@ class CompiledTwin:
     map: TwinMap
     spec_changes: list
     sensors: Sensors
+
+
+def plan_timestep(plan, nominal: float) -> float:
+    """The replay's timestep: on a uniform grid the largest ≤ ``nominal`` that divides the
+    plan's interval (every node on a step); on a grid of unequal intervals (phases of
+    different durations) ``nominal``, each node on its nearest step."""
+    h = float(plan.t[1] - plan.t[0])
+    if np.allclose(np.diff(plan.t), h, rtol=1e-9, atol=1e-12):
+        return timestep_for(h, nominal)[0]
+    return nominal
+
+
+def node_steps(plan, dt: float) -> np.ndarray:
+    """The step of each plan node from the plan's start (N + 1), the nearest to its time."""
+    return np.round((plan.t - plan.t[0]) / dt).astype(np.int64)
+
+
+def interval_of(steps, nodes: np.ndarray) -> np.ndarray:
+    """The plan interval each step (from a cycle's start) falls in, the last one past its
+    end."""
+    return np.minimum(np.searchsorted(nodes, steps, side="right") - 1, len(nodes) - 2)
 
 
 def timestep_for(interval: float, nominal: float) -> tuple[float, int]:
@@ -158,14 +181,11 @@ def _compile(system, plan, disturbances: Disturbances, cycles: int) -> CompiledT
         spec = mujoco.MjSpec.from_file(str(system.mjcf))
     except (ValueError, mujoco.FatalError) as e:
         raise ModelError(f"{system.mjcf}: {' '.join(str(e).split())}") from None
-    changes = disturbances.edit(spec)
+    changes = twin.edit(spec, plan) if twin.edit is not None else []
+    changes = changes + disturbances.edit(spec)
     if twin.gait is not None:  # e.g. stepping stones
         changes = changes + terrain.add(spec, plan, cycles, twin.gait)
-    h = float(plan.t[1] - plan.t[0])
-    if not np.allclose(np.diff(plan.t), h, rtol=1e-9, atol=1e-12):
-        raise ConfigError("the plan's time grid is not uniform; replay needs equal intervals")
-    dt, _ = timestep_for(h, spec.option.timestep)
-    spec.option.timestep = dt
+    spec.option.timestep = plan_timestep(plan, spec.option.timestep)
     spec.option.disableflags |= mujoco.mjtDisableBit.mjDSBL_AUTORESET
     geoms = _add_sensors(spec, twin.bodies)
     try:
@@ -230,9 +250,11 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     initial = disturbances.perturb_initial(m, d, tmap)
     mujoco.mj_forward(m, d)
     dt = m.opt.timestep
-    spi = round(float(plan.t[1] - plan.t[0]) / dt)
+    nodes = node_steps(plan, dt)
+    spi = int(nodes[1])
     N = len(plan.controls)
-    plan_steps = spi * N * cycles
+    cycle_steps = int(nodes[-1])
+    plan_steps = cycle_steps * cycles
     K = plan_steps + round(run_on / dt)
     disturbances.prepare(m, tmap, K)
     restarts = cycles > 1 and len(sens.resets) > 0
@@ -241,8 +263,10 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     ctrl_cmd = np.zeros((K, m.nu))
     u_plan = np.full((K, plan.controls.shape[1]), np.nan)
     if not restarts:  # the plan's clock: every command known up front
-        ctrl_cmd[:plan_steps] = np.repeat(commands.reshape(cycles * N, m.nu), spi, axis=0)
-        u_plan[:plan_steps] = np.repeat(np.tile(plan.controls, (cycles, 1)), spi, axis=0)
+        rows = np.tile(interval_of(np.arange(cycle_steps), nodes), cycles)
+        cyc = np.repeat(np.arange(cycles), cycle_steps)
+        ctrl_cmd[:plan_steps] = commands[cyc, rows]
+        u_plan[:plan_steps] = plan.controls[rows]
     inputs = _Inputs(m, disturbances, K)
     nstate = mujoco.mj_stateSize(m, FULL)
     states = np.empty((K + 1, nstate))
@@ -254,14 +278,13 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     touchdowns: list[tuple[int, int]] = []
     status, divergence = "completed", None
     cycle, k_start, k = 0, 0, 0
-    cycle_steps = spi * N
     tail = max(int(CHUNK_FRACTION * cycle_steps), 1)
     while k < K:
         driven = restarts and cycle < cycles  # this chunk's controls follow the heel strikes
         if driven:
             left = cycle_steps - (k - k_start)
             n = left - tail if left > 2 * tail else tail
-            rows = np.minimum(np.arange(k - k_start, k - k_start + n) // spi, N - 1)
+            rows = interval_of(np.arange(k - k_start, k - k_start + n), nodes)
             ctrl_cmd[k:k + n] = commands[cycle, rows][:K - k]
             u_plan[k:k + n] = plan.controls[rows][:K - k]
         else:
@@ -336,6 +359,7 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
         xfrc={body_names[b]: disturbances.xfrc[b][:n_steps] for b in xfrc_bodies},
         qfrc=disturbances.qfrc[:n_steps], status=status, divergence=divergence,
         events=sorted(events), timestep=dt, steps_per_interval=spi, plan_steps=plan_steps,
+        node_steps=nodes,
         cycle=cycle_of[:n_states], touchdowns=[(s, i) for s, i in touchdowns if s < n_steps],
         disturbance_report={"parameters": tw.spec_changes, "initial": initial,
                             "pushes": disturbances.pushes})

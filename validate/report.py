@@ -251,7 +251,7 @@ def figure(path, plan, trace_t, X_sim, twin, metrics: dict | None = None, cycles
                                  if cycles > 1 else ""), fontsize=9)
         ax.tick_params(labelsize=7)
     ax = flat[len(shown)]
-    idx = np.arange(len(plan.t)) * round((plan.t[1] - plan.t[0]) / (trace_t[1] - trace_t[0]))
+    idx = np.round((plan.t - plan.t[0]) / (trace_t[1] - trace_t[0])).astype(np.int64)
     idx = idx[idx < len(X_sim)]
     for name, (fn, _, unit) in twin.errors.items():
         ax.semilogy(plan.t[:len(idx)], np.maximum(fn(plan.states[:len(idx)], X_sim[idx]), 1e-9),

@@ -6,10 +6,10 @@ NLP; ``solve.py`` solves that. A phase has states x (the problem's), controls u 
 constant over its intervals), optional per-interval algebraic variables z (contact forces, say)
 and the problem's NLP parameters p (task data or a relaxation weight: changing them changes
 neither the NLP's structure nor its compiled code); its dynamics ẋ = f(x, u, z, p), a running
-cost l(x, u, z, p), path constraints h(x, u, z, p), a fixed or free duration, and at its end an
-optional guard g(x, u, z, p) = 0 and jump x⁺ = Δ(x⁻) into the next phase. The phase functions are CasADi
-``Function``s whose inputs are named from ``x``, ``u``, ``z``, ``p``: each takes the ones it
-names. A smooth problem is the one-phase case.
+cost l(x, u, z, p), path constraints h(x, u, z, p), a fixed or free duration, and at its end
+an optional guard g(x, u, z, p) = 0 and jump x⁺ = Δ(x⁻) into the next phase. The phase
+functions are CasADi ``Function``s whose inputs are named from ``x``, ``u``, ``z``, ``p``: each
+takes the ones it names. A smooth problem is the one-phase case.
 
 Boundary conditions are named constraint functions of (``x``, ``T``[, ``p``]): the first state
 and the total time, or the last state and the total time. On rotations they must be

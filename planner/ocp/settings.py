@@ -46,7 +46,9 @@ class TranscriptionConfig:
 @dataclass(frozen=True)
 class SolverConfig:
     """IPOPT settings. ``strict`` rejects a solve that met only the acceptable tolerances;
-    ``time_limit`` is wall-clock seconds; ``compiled`` JIT-compiles the NLP's functions."""
+    ``time_limit`` is wall-clock seconds; ``compiled`` JIT-compiles the NLP's functions;
+    ``mu_init`` is IPOPT's first barrier parameter (0 for IPOPT's default, 0.1): small for a
+    solve started at a point that is already nearly optimal."""
 
     tol: float = 1e-8
     acceptable_tol: float = 1e-6
@@ -55,6 +57,7 @@ class SolverConfig:
     compiled: bool = False
     mu_strategy: Literal["monotone", "adaptive"] = "adaptive"
     strict: bool = False
+    mu_init: float = 0.0
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -62,9 +65,11 @@ class SolverConfig:
         require(self.acceptable_tol >= self.tol, f"{w}acceptable_tol", "must be at least tol")
         require(self.max_iter >= 1, f"{w}max_iter", f"need at least 1, got {self.max_iter}")
         require(self.time_limit > 0, f"{w}time_limit", f"must be positive, got {self.time_limit}")
+        require(self.mu_init >= 0, f"{w}mu_init", f"must be non-negative, got {self.mu_init}")
 
     @property
     def options(self) -> SolverOptions:
         return SolverOptions(tol=self.tol, acceptable_tol=self.acceptable_tol,
                              max_iter=self.max_iter, time_limit=self.time_limit,
-                             compiled=self.compiled, mu_strategy=self.mu_strategy)
+                             compiled=self.compiled, mu_strategy=self.mu_strategy,
+                             mu_init=self.mu_init or None)

@@ -77,6 +77,7 @@ class SolverOptions:
     compiled: bool = False  # compile the NLP's functions to native code first
     linear_solver: str = "mumps"
     mu_strategy: str = "adaptive"  # IPOPT's barrier update; "adaptive" halves iterations here
+    mu_init: float | None = None  # IPOPT's first barrier parameter (its default 0.1 if None)
 
 
 @dataclass(frozen=True)
@@ -184,6 +185,7 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
         "ipopt.max_wall_time": options.time_limit,
         "ipopt.linear_solver": options.linear_solver,
         "ipopt.mu_strategy": options.mu_strategy,
+        **({"ipopt.mu_init": options.mu_init} if options.mu_init is not None else {}),
     }
     if log_path is not None:
         log_path = Path(log_path)

@@ -12,7 +12,7 @@ from pathlib import Path
 from planner.config import apply_overrides, build, load_toml
 from planner.errors import ConfigError
 
-MODULES = ("cart_pendulum", "compass_gait")
+MODULES = ("cart_pendulum", "compass_gait", "biped")
 HOME = Path(__file__).parent
 
 
@@ -50,6 +50,9 @@ class Gait:
     swings foot c + 1 mod n) touches down after more than ``airborne_s`` in the air — a heel
     strike — not on the plan's clock. The ground falls downhill towards +x at ``slope(plan)``
     (rad); a walker whose ``trunk`` body is less than ``fall_height`` above it has fallen.
+    ``positions(plan)`` and ``rates(plan)``: the state's indices that a heel strike's
+    configuration and rate errors are taken over (default: the first and the second half of
+    the state; a coordinate that grows step by step, a distance walked, is left out).
     ``stride(plan)``: the distance between successive footholds along the ground (m), where
     ``stones`` are laid. ``chance(plan)``: the plan's chance constraints as functions h(x, u) ≥
     0, by name, to evaluate on the twin's states; those in ``ends_step`` are violated at a node
@@ -63,6 +66,8 @@ class Gait:
     fall_height: float
     airborne_s: float = 0.2
     slope: Callable = _level
+    positions: Callable | None = None
+    rates: Callable | None = None
     stride: Callable | None = None
     stones: Stones | None = None
     chance: Callable | None = None
@@ -90,6 +95,9 @@ class Twin:
     errors: dict  # name -> (fn(X_plan, X_sim) -> (T,), tolerance, unit)
     criteria: tuple[Criterion, ...]
     gait: Gait | None = None
+    # (MjSpec, plan) -> what it changed: the twin edited for this plan's own configuration
+    # (another actuation of the robot, say), before disturbances and terrain
+    edit: Callable | None = None
 
     @property
     def reset_geoms(self) -> tuple[str, ...]:

@@ -10,7 +10,7 @@ import pytest
 
 from planner import systems
 from planner.ocp.plan import Plan
-from planner.ocp.problem import Build
+from planner.ocp.problem import Build, call
 from planner.planning import plan_task
 from validate import scenario as scenario_mod
 from validate.conventions import TwinMap
@@ -45,7 +45,11 @@ def test_every_preset_builds_a_problem_with_a_guess_per_phase(name, task):
         assert g.states.shape == (phase.intervals + 1, problem.nx)
         assert g.controls.shape == (phase.intervals, problem.nu)
         assert np.all(np.isfinite(g.states)) and np.all(np.isfinite(g.controls))
-        assert np.all(np.isfinite(phase.ode(g.states[0], g.controls[0]).full()))
+        z = g.algebraic[0] if g.algebraic is not None else np.zeros(phase.nz)
+        params = np.concatenate([np.atleast_1d(q.value) for q in problem.parameters]) \
+            if problem.parameters else np.zeros(0)
+        xdot = call(phase.ode, x=g.states[0], u=g.controls[0], z=z, p=params)
+        assert np.all(np.isfinite(np.array(xdot)))
 
 
 @pytest.mark.parametrize(("name", "task"), PRESETS)

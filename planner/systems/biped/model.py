@@ -51,16 +51,23 @@ SPEED_MAX = {"hip": 7.84, "knee": 7.01}  # rad/s
 C_LIM = 0.0707
 
 
-def rigid_spec(path: Path = MJCF) -> mujoco.MjSpec:
-    """The twin's rigid robot: the rotors and spring tendons removed, each motor driving its
-    joint directly with its reflected inertia added to the joint's armature."""
-    spec = mujoco.MjSpec.from_file(str(path))
+def make_rigid(spec: mujoco.MjSpec) -> list[dict]:
+    """Edit the twin's spec into the rigid robot: the rotors and spring tendons removed, each
+    motor driving its joint directly with its reflected inertia added to the joint's armature.
+    Returns what was changed, for the report."""
     for joint in JOINTS:
         motor = spec.joint(f"motor_{joint}")
         spec.joint(joint).armature += motor.armature
         spec.actuator(joint).target = joint  # before the rotor goes, which takes its actuators
         spec.delete(spec.tendon(f"spring_{joint}"))
         spec.delete(spec.body(f"rotor_{joint}"))
+    return [{"actuation": "rigid", "motors_on": list(JOINTS)}]
+
+
+def rigid_spec(path: Path = MJCF) -> mujoco.MjSpec:
+    """The twin's rigid robot (``make_rigid`` of its MJCF)."""
+    spec = mujoco.MjSpec.from_file(str(path))
+    make_rigid(spec)
     return spec
 
 
@@ -177,14 +184,14 @@ class Model:
         w_max = np.array([SPEED_MAX[j.split("_")[0]] for j in JOINTS])
         return u ** 2 * ca.DM(w_max ** 2 / P_MAX)
 
-    def dynamics(self, stance: tuple[str, ...]) -> ca.Function:
-        """(x, u, z) → ẋ with the feet in ``stance`` held; Ė = the cost's power bound z (the
-        slack that is ≥ the counted power at every node)."""
+    def dynamics(self, stance: tuple[str, ...], nz: int = 1) -> ca.Function:
+        """(x, u, z) → ẋ with the feet in ``stance`` held; Ė = Σ z, the cost's power bounds
+        (slacks that are ≥ the counted powers)."""
         x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", 4)
-        z = ca.SX.sym("z", 1)
+        z = ca.SX.sym("z", nz)
         q, v, _ = self.split(x)
         a, _ = self._accelerations(q, v, u, stance)
-        xdot = ca.vertcat(v, a, z)
+        xdot = ca.vertcat(v, a, ca.sum1(z))
         name = "_".join(stance) or "flight"
         return ca.Function(f"biped_{name}", [x, u, z], [ca.cse(xdot)], ["x", "u", "z"], ["xdot"])
 
