@@ -213,8 +213,20 @@ def build_problem(config: Config) -> Build:
                   phase("flight", (), (a, b), N, height_b, model.touchdown(b, (), swap=True)))
     names = list(model.state_names)
     ix, iE = names.index("x"), names.index("energy")
-    start = Constraint("start", ca.Function("start", [x, T], [ca.vertcat(x[ix], x[iE])],
-                                            ["x", "T"], ["c"]), np.zeros(2), np.zeros(2))
+    down = (a, b) if task.kind == "walk" and task.double_stance else (a,)  # at the start
+    q0, v0, _ = model.split(x)
+    held = [model.foot_height(q0, leg) for leg in down] + \
+        [model._feet[leg][0](q0) @ v0 for leg in down]
+    start = Constraint("start", ca.Function("start", [x, T], [ca.vertcat(x[ix], x[iE], *held)],
+                                            ["x", "T"], ["c"]),
+                       np.zeros(2 + 3 * len(down)), np.zeros(2 + 3 * len(down)))
+    # the feet down at the start are held there by the constraints above, so periodicity of
+    # the coordinates they determine would repeat them (and, the contacts held only to the
+    # integrator's accuracy along the cycle, make the constraints nearly dependent: IPOPT's
+    # multipliers grow without bound): the trunk's height and rates, and with both feet down
+    # the trailing knee and leg b's rates
+    dependent = ["z", "dx", "dz"] + (["knee_b", "dhip_b", "dknee_b"] if len(down) == 2 else [])
+    skip = (ix, iE, *(names.index(n) for n in dependent))
     covered = Constraint("mean_speed", ca.Function("d", [x, T, speed], [x[ix] - speed * T],
                                                    ["x", "T", "p"], ["c"]),
                          np.zeros(1), np.zeros(1))
@@ -223,7 +235,7 @@ def build_problem(config: Config) -> Build:
     lb, ub = _bounds(model)
     problem = Problem(f"{NAME}/{task.kind}", model.state_names, model.control_names, phases,
                       lb, ub, initial=(start,), final=(covered,), terminal_cost=cot,
-                      periodic=True, periodic_skip=(ix, iE),
+                      periodic=True, periodic_skip=skip,
                       parameters=(Parameter("speed", np.array([task.speed])),),
                       convention=CONVENTION)
     return Build(problem, _guess(model, task, phases, slack.size))
