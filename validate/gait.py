@@ -55,7 +55,11 @@ def metrics(plan, trace, m: mujoco.MjModel, twin) -> dict:
     gait = twin.gait
     n_feet = len(gait.reset_geoms)
     cycles = max(round(trace.plan_steps / int(trace.node_steps[-1])), 1)
-    strikes = list(trace.touchdowns)
+    height = height_above_ground(trace.xpos[:, twin.bodies.index(gait.trunk), :],
+                                 gait.slope(plan))
+    fallen = np.flatnonzero(height < gait.fall_height)
+    # a walker on the ground makes no more steps: touchdowns after its fall are not strikes
+    strikes = [(k, f) for k, f in trace.touchdowns if not len(fallen) or k < fallen[0]]
     reader = _Reader(plan, trace, m, twin)
     x_minus = plan.states[-1]
     states = [reader.state(k, (foot - 1) % n_feet) for k, foot in strikes]
@@ -64,9 +68,6 @@ def metrics(plan, trace, m: mujoco.MjModel, twin) -> dict:
     half = len(x_minus) // 2
     positions = list(gait.positions(plan)) if gait.positions else list(range(half))
     rates = list(gait.rates(plan)) if gait.rates else list(range(half, len(x_minus)))
-    height = height_above_ground(trace.xpos[:, twin.bodies.index(gait.trunk), :],
-                                 gait.slope(plan))
-    fallen = np.flatnonzero(height < gait.fall_height)
     return {
         **_chance_in_twin(plan, trace, reader, strikes, gait),
         "steps_planned": cycles, "steps_walked": len(strikes),
