@@ -83,13 +83,10 @@ def spectral_radius(multipliers: list[dict]) -> float:
 def report(problem: Problem, segments, convention: str, params=None, method: Method = "rk4",
            n_sub: int = 1) -> dict:
     """A periodic plan's report (DESIGN.md ``periodic``): period, fixed point (the first
-    state), Floquet multipliers and spectral radius. A coordinate of ``periodic_skip`` that
-    feeds back into nothing (its column of the monodromy is its unit vector: a distance
-    walked, an energy spent) is left out: it would only add a multiplier 1."""
+    state), Floquet multipliers and spectral radius, of the coordinates but the problem's
+    ``neutral`` ones (each would only add a multiplier 1)."""
     M = monodromy(problem, segments, params, method, n_sub)
-    eye = np.eye(problem.nx)
-    neutral = {i for i in problem.periodic_skip if np.allclose(M[:, i], eye[:, i], atol=1e-9)}
-    keep = [i for i in range(problem.nx) if i not in neutral]
+    keep = [i for i in range(problem.nx) if i not in set(problem.neutral)]
     multipliers = floquet(M[np.ix_(keep, keep)])
     return {"period_s": float(sum(s.duration for s in segments)),
             "fixed_point": segments[0].states[0].tolist(),

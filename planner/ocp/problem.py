@@ -108,6 +108,9 @@ class Problem:
     time_weight: float = 0.0  # on the total time
     periodic: bool = False
     periodic_skip: tuple[int, ...] = ()
+    # coordinates a periodic orbit is neutral in by construction (a distance walked, an energy
+    # spent: they feed back into nothing), left out of its Floquet multipliers
+    neutral: tuple[int, ...] = ()
     parameters: tuple[Parameter, ...] = ()
     x_scale: np.ndarray | None = field(default=None)
     convention: str = ""  # what the states mean, for reports (a periodic orbit's fixed point)

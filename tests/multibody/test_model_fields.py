@@ -274,7 +274,7 @@ def test_weld_applies_before_the_tendon_check(tmp_path):
 
 
 def test_a_spatial_tendon_is_refused_by_name(tmp_path):
-    with pytest.raises(ModelError, match="spatial tendons 'couple' .the tree reads fixed"):
+    with pytest.raises(ModelError, match=r"spatial tendons 'couple' \(the tree reads fixed"):
         load_mjcf(_model(GRIPPER.format(tendon=SPATIAL), tmp_path))
 
 

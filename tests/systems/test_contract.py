@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from planner import systems
+from planner.config import to_dict
 from planner.ocp.plan import Plan
 from planner.ocp.problem import Build, call
 from planner.planning import plan_task
@@ -55,9 +56,14 @@ def test_every_preset_builds_a_problem_with_a_guess_per_phase(name, task):
 @pytest.mark.parametrize(("name", "task"), PRESETS)
 def test_every_preset_plans_and_its_plan_reloads_bit_for_bit(name, task, tmp_path):
     system = REGISTRY[name]
-    outcome = plan_task(system, system.load_config(task, FAST))
+    config = system.load_config(task, FAST)
+    outcome = plan_task(system, config)
     plan = outcome.plan
-    assert plan.system == name and plan.task == system.load_config(task).task.kind
+    failed = plan.extra.get("failed_stage")  # a staged task stopped early: that stage's plan
+    if failed:
+        config = next(s.config for s in system.stages(config) if s.name == failed)
+    assert plan.system == name and plan.task == config.task.kind
+    assert plan.config == to_dict(config)
     again = Plan.load(plan.save(tmp_path / "plan.json"))
     assert again.hash == plan.hash
     np.testing.assert_array_equal(again.states, plan.states)
@@ -110,9 +116,11 @@ def test_every_shipped_scenario_checks_against_its_twin(name, scenario, plans, t
     check_campaign(system, sc, None, 2)
     path = plans[name]
     if any(k == "force_noise" and s.intensity == "plan" for k, s in sc.disturbances):
-        # the noise a robust plan was designed for: a plan of a preset that has one
+        # the noise a robust plan was designed for: a robust plan, planned to convergence
+        # (only a converged robust stage carries the noise model its covariance assumed)
         task = next(t for t in system.tasks()
                     if any(getattr(system.load_config(t).task, "noise_intensity", ())))
-        path = plan_task(system, system.load_config(task, FAST)).plan.save(
-            tmp_path / "noisy.json")
+        outcome = plan_task(system, system.load_config(task))
+        assert outcome.result.status.converged
+        path = outcome.plan.save(tmp_path / "noisy.json")
     check_plan_for(system, Plan.load(path), path, sc)

@@ -235,7 +235,7 @@ def build_problem(config: Config) -> Build:
     lb, ub = _bounds(model)
     problem = Problem(f"{NAME}/{task.kind}", model.state_names, model.control_names, phases,
                       lb, ub, initial=(start,), final=(covered,), terminal_cost=cot,
-                      periodic=True, periodic_skip=skip,
+                      periodic=True, periodic_skip=skip, neutral=(ix, iE),
                       parameters=(Parameter("speed", np.array([task.speed])),),
                       convention=CONVENTION)
     return Build(problem, _guess(model, task, phases, slack.size))
