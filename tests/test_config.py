@@ -54,7 +54,7 @@ def test_bad_values_name_the_key(case):
 def test_unknown_task_and_system_list_the_known_ones():
     with pytest.raises(ConfigError, match="known: large_rotation, swing_up"):
         SYSTEM.load_config("fly")
-    with pytest.raises(ConfigError, match="known: cart_pendulum"):
+    with pytest.raises(ConfigError, match="known: biped, cart_pendulum, compass_gait"):
         systems.get("unicorn")
 
 
