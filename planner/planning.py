@@ -131,12 +131,17 @@ def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
     """The plan artifact of a solve: the phases' intervals one after another, each phase's
     nodes but its last, then the last phase's last node (so a node where one phase ends holds
     the next phase's first state, after the jump; the states before each jump are in
-    ``extra.phase_ends``); a converged periodic problem carries its ``periodic`` report."""
+    ``extra.phase_ends``); a converged periodic problem carries its ``periodic`` report, a
+    converged problem with an energy account its ``energy_ledger``."""
     problem = tr.problem
     extra = dict(extra or {})
     if problem.periodic and result.status.converged and "periodic" not in extra:
         extra["periodic"] = periodic_report(tr, result, config)
     segments = tr.unpack(result.x)
+    if problem.energy is not None and result.status.converged:
+        from planner.ocp.ledger import ledger
+
+        extra["energy_ledger"] = ledger(problem, segments, tr.nlp.p0)
     last = segments[-1]
     t = np.concatenate([s.t[:-1] for s in segments] + [last.t[-1:]])
     states = np.concatenate([s.states[:-1] for s in segments] + [last.states[-1:]])

@@ -360,13 +360,10 @@ class Dynamics:
         return self._fn("kinetic_energy", ("q", "v"), {"T": T})
 
     @cached_property
-    def potential_energy(self) -> ca.Function:
-        """U = −Σ m gᵀ p_com, plus the joint springs ½ k Δ² + Σ_k s_k Δ^(k+3)/(k+3) and the
-        tendon springs ½ k (stretch outside the dead band)²."""
-        U = 0
-        for i, (R, p) in self._body_poses(self.q).items():
-            b = self.spec.bodies[i]
-            U = U - b.mass * ca.dot(ca.DM(self.spec.gravity), R @ ca.DM(b.com) + p)
+    def _elastic(self) -> SX:
+        """The springs' energy: joints ½ k Δ² + Σ_k s_k Δ^(k+3)/(k+3), tendons ½ k (stretch
+        outside the dead band)²."""
+        U = SX(0)
         for j in self.spec.joints:
             if j.stiffness or any(j.stiffness_poly):
                 sq, _ = self.slices[j.name]
@@ -376,7 +373,29 @@ class Dynamics:
                     U = U + s * ca.sum1(dq ** (k + 3)) / (k + 3)
         for t in self.spec.tendons:
             U = U + 0.5 * t.stiffness * self._tendon_stretch(t) ** 2
+        return U
+
+    @cached_property
+    def potential_energy(self) -> ca.Function:
+        """U = −Σ m gᵀ p_com plus the springs' energy (``elastic_energy``)."""
+        U = self._elastic
+        for i, (R, p) in self._body_poses(self.q).items():
+            b = self.spec.bodies[i]
+            U = U - b.mass * ca.dot(ca.DM(self.spec.gravity), R @ ca.DM(b.com) + p)
         return self._fn("potential_energy", ("q",), {"U": U})
+
+    @cached_property
+    def elastic_energy(self) -> ca.Function:
+        """The energy stored in the joints' and fixed tendons' springs."""
+        return self._fn("elastic_energy", ("q",), {"U": self._elastic})
+
+    @cached_property
+    def damping_power(self) -> ca.Function:
+        """The power the dampers dissipate, −vᵀ (passive(q, v) − passive(q, 0)): the passive
+        force less its springs' part (≥ 0 for non-negative damping)."""
+        springs = ca.substitute(self._passive, self.v, SX.zeros(self.nv))
+        return self._fn("damping_power", ("q", "v"),
+                        {"D": -ca.dot(self.v, self._passive - springs)})
 
     @cached_property
     def _qdot(self) -> SX:

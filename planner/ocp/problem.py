@@ -40,6 +40,9 @@ class Constraint:
     fn: ca.Function
     lb: np.ndarray
     ub: np.ndarray
+    # a path constraint held at both ends of each interval under the interval's inputs (its
+    # last node too), not only at its first node
+    both_ends: bool = False
 
 
 @dataclass(frozen=True)
@@ -92,6 +95,24 @@ class Parameter:
 
 
 @dataclass(frozen=True)
+class EnergyAccount:
+    """What a problem's energy ledger (``planner.ocp.ledger``) counts: the mechanical energy
+    H(x) (kinetic plus potential, springs included) and the springs' part of it; each
+    actuator's mechanical power (x, u) and, optionally, its electrical losses (x, u); the
+    power the dampers dissipate (x); the forward position (x) and the weight m g that the
+    cost of transport divides by."""
+
+    mechanical: ca.Function
+    elastic: ca.Function
+    power: ca.Function
+    dissipation: ca.Function
+    distance: ca.Function
+    weight: float
+    losses: ca.Function | None = None
+    contact_power: dict[str, ca.Function] = field(default_factory=dict)
+
+
+@dataclass(frozen=True)
 class Problem:
     """A sequence of phases sharing states, controls and parameters."""
 
@@ -114,6 +135,7 @@ class Problem:
     parameters: tuple[Parameter, ...] = ()
     x_scale: np.ndarray | None = field(default=None)
     convention: str = ""  # what the states mean, for reports (a periodic orbit's fixed point)
+    energy: EnergyAccount | None = None  # for the plan's energy ledger
 
     @property
     def nx(self) -> int:

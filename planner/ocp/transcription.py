@@ -152,8 +152,10 @@ def _path(problem: Problem, nlp: NLP, p: Phase, X, V) -> None:
     N = p.intervals
     for c in p.path:
         fn = with_inputs(c.fn, p, problem, c.name)
-        nlp.constrain(f"{p.name}.{c.name}", fn.map(N)(X[:, :N], V), np.asarray(c.lb)[:, None],
-                      np.asarray(c.ub)[:, None])
+        lb, ub = np.asarray(c.lb)[:, None], np.asarray(c.ub)[:, None]
+        nlp.constrain(f"{p.name}.{c.name}", fn.map(N)(X[:, :N], V), lb, ub)
+        if c.both_ends:
+            nlp.constrain(f"{p.name}.{c.name}_end", fn.map(N)(X[:, 1:], V), lb, ub)
 
 
 def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1,

@@ -35,7 +35,16 @@ import casadi as ca
 import numpy as np
 
 from planner.config import require
-from planner.ocp.problem import Algebraic, Build, Constraint, Guess, Parameter, Phase, Problem
+from planner.ocp.problem import (
+    Algebraic,
+    Build,
+    Constraint,
+    EnergyAccount,
+    Guess,
+    Parameter,
+    Phase,
+    Problem,
+)
 from planner.ocp.settings import SolverConfig, TranscriptionConfig
 from planner.systems.biped.model import JOINTS, LEGS, NAME, P_MAX, Model
 
@@ -122,7 +131,7 @@ def _slack(model: Model, cost: str):
     fn = ca.Function("power_bound", [x, u, z], [bound], ["x", "u", "z"], ["slack"])
     n = z.shape[0]
     return (Algebraic("power", n, 0.0, np.inf, 1.0),
-            Constraint("power_bound", fn, np.zeros(n), np.full(n, np.inf)))
+            Constraint("power_bound", fn, np.zeros(n), np.full(n, np.inf), both_ends=True))
 
 
 def _phase_constraints(model: Model, stance: tuple[str, ...], swinging: tuple[str, ...]):
@@ -238,8 +247,40 @@ def build_problem(config: Config) -> Build:
                       lb, ub, initial=(start,), final=(covered,), terminal_cost=cot,
                       periodic=True, periodic_skip=skip, neutral=(ix, iE),
                       parameters=(Parameter("speed", np.array([task.speed])),),
-                      convention=CONVENTION)
+                      convention=CONVENTION, energy=_account(model, phases))
     return Build(problem, _guess(model, task, phases, slack.size))
+
+
+def _account(model: Model, phases) -> EnergyAccount:
+    """The energy ledger's terms: the tree's energy and its springs' part, the motors' power and
+    copper losses, the spring dampers' dissipation, the trunk's x, the held feet's power."""
+    x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u", 4)
+    q, v, _ = model.split(x)
+    dyn = model.tree.dynamics
+    kinetic, potential = model.energy()(x)
+
+    def fn(name, expr, controls=False):
+        return ca.Function(name, [x, u] if controls else [x], [expr],
+                           ["x", "u"] if controls else ["x"], [name])
+
+    return EnergyAccount(
+        mechanical=fn("H", kinetic + potential),
+        elastic=fn("U_springs", dyn.elastic_energy(q)),
+        power=fn("P", model.power(v, u), controls=True),
+        dissipation=fn("D", dyn.damping_power(q, v)),
+        distance=fn("d", x[list(model.state_names).index("x")]),
+        weight=model.mass * model.gravity,
+        losses=fn("copper", model.copper_losses(u), controls=True),
+        contact_power={p.name: fn("contact_power", _held_power(model, p.contacts, x, u),
+                                  controls=True) for p in phases if p.contacts})
+
+
+def _held_power(model: Model, contacts, x, u):
+    """λᵀ J v of the feet a phase holds."""
+    stance = tuple(c.removeprefix("foot_") for c in contacts)
+    q, v, _ = model.split(x)
+    J, _ = model._held(q, v, stance)
+    return ca.dot(model.contact_forces(stance)(x, u), J @ v)
 
 
 def _standing(model: Model, hip_a: float, hip_b: float, knee_a: float, knee_b: float):
@@ -259,7 +300,9 @@ def _standing(model: Model, hip_a: float, hip_b: float, knee_a: float, knee_b: f
 
 def _guess(model: Model, task: Task, phases, nz: int) -> dict:
     """From standing on foot a with the legs apart (a in front) to the legs swapped, walked at
-    the task's speed: naive, no gait known."""
+    the task's speed: naive, no gait known. A run's guess (``_run_guess``) flies."""
+    if task.kind == "run":
+        return _run_guess(model, task, phases, nz)
     step = task.guess_step_length
     spread = float(np.arcsin(min(step / 2 / 0.44, 0.9)))  # hip angle of half a step
     q0 = _standing(model, spread, -spread, -0.3, -0.3)
@@ -276,6 +319,52 @@ def _guess(model: Model, task: Task, phases, nz: int) -> dict:
         out[p.name] = Guess(X, np.zeros((p.intervals, 4)), p.duration,
                             np.full((p.intervals, nz), 1.0))
         t0 += p.duration
+    return out
+
+
+# chosen: the share of a running half-cycle on the ground in the naive guess (duty factor
+# 0.6 of the step, a jog), and how far the knees flex in it (rad): the stance knee yields by
+# 0.25 mid-stance, the swing knee folds by 0.8 so that its foot clears the floor
+RUN_STANCE_SHARE, STANCE_YIELD, SWING_FOLD = 0.6, 0.25, 0.8
+
+
+def _run_guess(model: Model, task: Task, phases, nz: int) -> dict:
+    """A jog: the hips scissor at constant rate over the half-cycle (leg a from ahead to
+    behind), the stance knee yields and the swing knee folds; the trunk advances at the
+    guess's speed, foot a on the floor in stance, a ballistic arc in flight down to foot b's
+    touchdown. Rates by differences of the positions."""
+    T, step = task.guess_step_time, task.guess_step_length
+    t_lo = RUN_STANCE_SHARE * T
+    spread = float(np.arcsin(min(step / 2 / 0.44, 0.9)))
+    names = list(model.joint_names)
+    ix, iz = names.index("x"), names.index("z")
+
+    def pose(t):
+        s = t / T
+        knee_a = -0.3 - (STANCE_YIELD * np.sin(np.pi * t / t_lo) if t <= t_lo else
+                         SWING_FOLD * np.sin(np.pi * (t - t_lo) / (T - t_lo)) / 2)
+        knee_b = -0.3 - SWING_FOLD * np.sin(np.pi * s)
+        return _standing(model, spread * (1 - 2 * s), -spread * (1 - 2 * s), knee_a, knee_b)
+
+    def landing_height():  # the trunk's z with foot b on the floor at the end
+        q = pose(T)
+        q[iz] = 0.0
+        return -float(model.foot_height(ca.DM(q), "b"))
+
+    z_lo, z_td = float(pose(t_lo)[iz]), landing_height()
+    out = {}
+    for p, (t0, t1) in zip(phases, ((0.0, t_lo), (t_lo, T)), strict=True):
+        t = np.linspace(t0, t1, p.intervals + 1)
+        Q = np.array([pose(ti) for ti in t])
+        Q[:, ix] = step * t / T
+        if p.name == "flight":
+            s = (t - t_lo) / (T - t_lo)
+            apex = model.gravity * (T - t_lo) ** 2 / 8
+            Q[:, iz] = (1 - s) * z_lo + s * z_td + 4 * apex * s * (1 - s)
+        V = np.gradient(Q, t, axis=0, edge_order=2)
+        X = np.hstack([Q, V, np.zeros((len(t), 1))])
+        out[p.name] = Guess(X, np.zeros((p.intervals, 4)), t1 - t0,
+                            np.full((p.intervals, nz), 1.0))
     return out
 
 
