@@ -34,6 +34,24 @@ def resample(plan: Plan, intervals: int) -> tuple[np.ndarray, np.ndarray]:
     return X, plan.controls[np.maximum(idx, 0)]
 
 
+def segments_of(plan: Plan):
+    """A plan's phases as solution segments again (``plan_of`` undone): each phase's nodes,
+    ending with its state before the jump (``extra.phase_ends``), its controls and duration;
+    no algebraic variables (they are not saved)."""
+    from planner.ocp.transcription import Segment
+
+    ends = plan.extra.get("phase_ends", {})
+    out = []
+    for i, ph in enumerate(plan.phases):
+        X = plan.states[ph.start:ph.stop + 1].copy()
+        if i < len(plan.phases) - 1:
+            X[-1] = ends[ph.name]
+        out.append(Segment(ph.name, plan.t[ph.start:ph.stop + 1], X,
+                           plan.controls[ph.start:ph.stop], np.zeros((ph.stop - ph.start, 0)),
+                           float(plan.t[ph.stop] - plan.t[ph.start])))
+    return out
+
+
 def resimulate(plan: Plan, ode: ca.Function, layout, substeps: int = 100) -> np.ndarray:
     """The plan's nodes re-integrated from its first state under its own piecewise-constant
     controls, with ``substeps`` RKMK4 steps per interval (N + 1 × nx)."""

@@ -202,6 +202,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     from validate.rundir import RunDir
 
     system = systems.get(args.system)
+    if system.sweep is not None:
+        return _sweep_study(system, args)
     if args.tasks < 1:
         raise ConfigError(f"--tasks {args.tasks}: need at least 1")
     if not system.study_task:
@@ -227,6 +229,65 @@ def cmd_study(args: argparse.Namespace) -> int:
     run.publish("study.png")
     run.write_manifest(command="study", tasks=args.tasks, seed=args.seed,
                        overrides=list(args.set), exit_code=0)
+    print(md, end="")
+    print(f"{run.path}: study.json, study.md, study.png")
+    return 0
+
+
+def _sweep_study(system, args: argparse.Namespace) -> int:
+    """A system's sweep (the biped's cost of transport against speed): a table, findings, a
+    figure and every converged point's plan."""
+    import json
+    import os
+    import time
+    from dataclasses import replace
+
+    from planner import sweep_report
+    from planner.sweep import run_sweep
+    from validate.rundir import RunDir
+
+    sweep = system.sweep
+    if args.grid:
+        try:
+            values = tuple(float(v) for v in args.grid.split(","))
+        except ValueError:
+            raise ConfigError(f"--grid {args.grid!r}: expected comma-separated numbers") \
+                from None
+        sweep = replace(sweep, values=values)
+    if args.curve:
+        known = {c.name: c for c in sweep.curves}
+        unknown = [c for c in args.curve if c not in known]
+        if unknown:
+            raise ConfigError(f"--curve {unknown[0]!r}: unknown (known: {', '.join(known)})")
+        sweep = replace(sweep, curves=tuple(known[c] for c in args.curve))
+    for c in sweep.curves:  # bad overrides fail before any work
+        system.load_config(c.task, [*c.overrides, *sweep.settings, *args.set,
+                                    f"{sweep.key}={sweep.values[0]}"])
+    run = RunDir(args.out, system.name, args.run_id)
+    t0 = time.perf_counter()
+    points = run_sweep(system.name, sweep, args.jobs or os.cpu_count(), tuple(args.set))
+    wall = time.perf_counter() - t0
+    rows = [row for row, _ in points]
+    for row, plan in points:
+        if plan is not None:
+            name = f"plan.{row['curve'].replace('/', '-')}-{row['value']:.2f}.json"
+            plan.save(run.file(name))
+            run.record(name)
+    found = sweep_report.findings(rows, sweep.curves, sweep.unit)
+    md = (f"{system.name} sweep of {sweep.key} over {len(sweep.values)} values, "
+          f"{len(sweep.curves)} curves: {wall:.0f} s on {args.jobs or os.cpu_count()} "
+          f"processes.\n\n" + sweep_report.table(rows, sweep.key, sweep.unit) + "\n" +
+          "".join(f"- {f}\n" for f in found))
+    run.write_text("study.json", json.dumps({"key": sweep.key, "values": list(sweep.values),
+                                             "curves": [c.name for c in sweep.curves],
+                                             "wall_s": wall, "findings": found,
+                                             "points": rows}, indent=2))
+    run.write_text("study.md", md)
+    sweep_report.figure(rows, sweep.curves, sweep.key, sweep.unit, run.partial("study.png"))
+    run.publish("study.png")
+    run.write_manifest(command="study", grid=list(sweep.values),
+                       curves=[c.name for c in sweep.curves], overrides=list(args.set),
+                       exit_code=0)
     print(md, end="")
     print(f"{run.path}: study.json, study.md, study.png")
     return 0
@@ -258,12 +319,16 @@ def build_parser() -> argparse.ArgumentParser:
                    help="treat a solve to the acceptable tolerances only as a failure")
     p.set_defaults(func=cmd_plan)
 
-    p = sub.add_parser("study", help="a study of random tasks: representations x integrators "
-                       "(the chapter-4 study of cart_pendulum)")
+    p = sub.add_parser("study", help="a system's study: random tasks x representations and "
+                       "integrators (cart_pendulum, chapter 4), or cost of transport against "
+                       "speed (biped, chapter 6)")
     p.add_argument("system")
     p.add_argument("--tasks", type=int, default=20, help="number of random tasks")
     p.add_argument("--seed", type=int, default=0, help="root seed of the tasks")
     p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
+    p.add_argument("--grid", help="a sweep's values, comma-separated (default: the system's)")
+    p.add_argument("--curve", action="append", default=[],
+                   help="a sweep's curve to run, e.g. walk/rigid (default: all)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     p.add_argument("--out", default="logs")
     p.add_argument("--run-id")
@@ -300,6 +365,9 @@ def build_parser() -> argparse.ArgumentParser:
                        "without redoing its finished draws")
     p.add_argument("run", metavar="RUN_DIR")
     p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
+    p.add_argument("--grid", help="a sweep's values, comma-separated (default: the system's)")
+    p.add_argument("--curve", action="append", default=[],
+                   help="a sweep's curve to run, e.g. walk/rigid (default: all)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask cluster instead")
     p.set_defaults(func=cmd_resume)
 

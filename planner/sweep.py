@@ -1,0 +1,149 @@
+"""A sweep of one task parameter over a grid, by continuation (the thesis's chapter-6 study:
+cost of transport against speed, walking and running, rigid and series-elastic).
+
+A system declares its sweep (``System.sweep``): the key swept, its grid and the curves, each a
+task preset with overrides (a gait and an actuation). A curve is solved first at its start
+value from the naive guess (the task's whole staged pipeline), then outwards on both sides,
+each point from its converged neighbour's gait, node for node (the task's last stage alone).
+A point whose warm-started solve fails is retried from the naive guess; two failed points in a
+row end that side of the curve (the points beyond are reported as not attempted). Curves run
+on a process pool (IPOPT's MUMPS is not thread-safe), a curve's points in order in one worker.
+
+Each converged point is read from its plan's energy ledger (``planner.ocp.ledger``): the cost
+of transport by positive motor work and by positive electrical work, step length and time,
+peak motor power, the springs' share of the energy put into the motion, and the ledger's
+residual; and from its solve: IPOPT's iterations and time, and the Floquet spectral radius.
+"""
+
+from __future__ import annotations
+
+import concurrent.futures as cf
+import time
+from dataclasses import dataclass
+
+import numpy as np
+
+LEDGER_FIELDS = ("cot_positive_work", "cot_electrical", "distance", "period", "peak_power",
+                 "spring_share", "positive_work", "negative_work", "damping_losses",
+                 "impact_losses", "residual")
+FAILURES_TO_STOP = 2
+
+
+@dataclass(frozen=True)
+class Curve:
+    """One curve of a sweep, a ``gait`` of an ``actuation``: ``task`` preset with
+    ``overrides``, first solved at the grid value nearest ``start``."""
+
+    gait: str
+    actuation: str
+    task: str
+    overrides: tuple[str, ...]
+    start: float
+
+    @property
+    def name(self) -> str:
+        return f"{self.gait}/{self.actuation}"
+
+
+@dataclass(frozen=True)
+class Sweep:
+    key: str  # a configuration key, e.g. task.speed
+    values: tuple[float, ...]
+    curves: tuple[Curve, ...]
+    unit: str = ""
+    settings: tuple[str, ...] = ()  # overrides of every solve (time limits)
+
+
+def order(values, start: float) -> tuple[int, list[int], list[int]]:
+    """The start index and the indices above and below it, outwards."""
+    i0 = int(np.argmin(np.abs(np.asarray(values) - start)))
+    return i0, list(range(i0 + 1, len(values))), list(range(i0 - 1, -1, -1))
+
+
+def _row(curve: Curve, value: float, outcome, started: str, wall: float) -> dict:
+    r = outcome.result
+    row = {"curve": curve.name, "value": value, "status": r.status.value,
+           "converged": bool(r.status.converged), "started_from": started,
+           "iterations": r.iterations, "solve_wall_s": r.wall_s, "wall_s": wall,
+           "cost": r.cost}
+    extra = outcome.plan.extra
+    books = extra.get("energy_ledger") or {}
+    for k in LEDGER_FIELDS:
+        row[k] = books.get(k)
+    row["residual_relative"] = (abs(books["residual"]) / books["positive_work"]
+                                if books.get("positive_work") else None)
+    row["spectral_radius"] = (extra.get("periodic") or {}).get("spectral_radius")
+    return row
+
+
+def _solve_from(system, config, segments):
+    """The task's last stage alone, started from a neighbouring gait's segments."""
+    from planner.planning import Outcome, plan_of, solve_transcription, transcribe
+
+    stage_config = system.stages(config)[-1].config if system.stages else config
+    tr = transcribe(stage_config, system.build(stage_config))
+    for seg in segments:
+        tr.set_guess(seg.phase, seg.states, seg.controls, seg.duration)
+    result = solve_transcription(tr, stage_config)
+    return Outcome(plan_of(system, stage_config, tr, result), result)
+
+
+def run_curve(args: tuple) -> list[dict]:
+    """Every point of one curve, in continuation order; runs in a worker process. Returns the
+    rows, each with its plan where it converged."""
+    from planner import systems
+    from planner.planning import plan_task, segments_of
+
+    system_name, sweep, curve, extra = args
+    system = systems.get(system_name)
+    values = sweep.values
+
+    def config_at(v):
+        return system.load_config(curve.task, [*curve.overrides, *sweep.settings, *extra,
+                                                f"{sweep.key}={v}"])
+
+    def attempt(v, neighbour):
+        tries = ([("neighbour", lambda: _solve_from(system, config_at(v), neighbour))]
+                 if neighbour is not None else []) + \
+            [("naive", lambda: plan_task(system, config_at(v)))]
+        for started, solve in tries:
+            t0 = time.perf_counter()
+            outcome = solve()
+            row = _row(curve, v, outcome, started, time.perf_counter() - t0)
+            if outcome.result.status.converged:
+                return row, outcome.plan
+        return row, None
+
+    rows = []
+    i0, above, below = order(values, curve.start)
+    first, plan0 = attempt(values[i0], None)
+    rows.append((first, plan0))
+    for side in (above, below):
+        neighbour = segments_of(plan0) if plan0 is not None else None
+        failed = 0
+        for i in side:
+            if failed >= FAILURES_TO_STOP:
+                rows.append(({"curve": curve.name, "value": values[i],
+                              "status": "not_attempted", "converged": False}, None))
+                continue
+            row, plan = attempt(values[i], neighbour)
+            rows.append((row, plan))
+            if plan is not None:
+                neighbour, failed = segments_of(plan), 0
+            else:
+                failed += 1
+    return rows
+
+
+def run_sweep(system_name: str, sweep: Sweep, jobs: int, extra: tuple[str, ...] = (),
+              progress=None) -> list[tuple[dict, object]]:
+    """Every curve of ``sweep`` on ``jobs`` processes; rows sorted by curve and value."""
+    work = [(system_name, sweep, c, extra) for c in sweep.curves]
+    out = []
+    with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
+        for i, rows in enumerate(pool.map(run_curve, work), 1):
+            out.extend(rows)
+            if progress:
+                progress(i, len(work))
+    names = [c.name for c in sweep.curves]
+    return sorted(out, key=lambda r: (names.index(r[0]["curve"]), r[0]["value"]))

@@ -1,0 +1,123 @@
+"""What a gait sweep (``planner.sweep``) found: its table, its findings and its figure.
+
+Findings, from the rows alone: for each actuation, the speed where walking and running cost the
+same (the cost-of-transport curves crossing between two grid points where both gaits exist,
+interpolated linearly); for each gait, the speeds where series-elastic actuation spends less
+than rigid and where it spends more.
+"""
+
+from __future__ import annotations
+
+import itertools
+
+import numpy as np
+
+MEASURE = "cot_positive_work"
+
+
+def _fmt(v, fmt: str) -> str:
+    return "–" if v is None or (isinstance(v, float) and not np.isfinite(v)) else format(v, fmt)
+
+
+def table(rows: list[dict], key: str, unit: str) -> str:
+    head = (f"| curve | {key} [{unit}] | status | from | CoT (positive work) | CoT (electrical) "
+            "| step [m] | half-cycle [s] | peak power [W] | spring share | spectral radius | "
+            "ledger residual / work | IPOPT its | solve [s] |")
+    lines = [head, "|" + "---|" * (head.count("|") - 1)]
+    for r in rows:
+        if not r["converged"]:
+            lines.append(f"| {r['curve']} | {r['value']:.2f} | {r['status']} | "
+                         f"{r.get('started_from', '–')} |" + " – |" * 8 +
+                         f" {_fmt(r.get('iterations'), 'd')} | {_fmt(r.get('wall_s'), '.0f')} |")
+            continue
+        lines.append(
+            f"| {r['curve']} | {r['value']:.2f} | {r['status']} | {r['started_from']} | "
+            f"{r['cot_positive_work']:.4f} | {r['cot_electrical']:.4f} | "
+            f"{r['distance']:.3f} | {r['period']:.3f} | {r['peak_power']:.1f} | "
+            f"{r['spring_share']:.2f} | {_fmt(r['spectral_radius'], '.2f')} | "
+            f"{_fmt(r['residual_relative'], '.1e')} | {r['iterations']} | {r['wall_s']:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def _curve(rows, name):
+    ok = [r for r in rows if r["curve"] == name and r["converged"]]
+    return {r["value"]: r[MEASURE] for r in ok}
+
+
+def crossing(a: dict, b: dict) -> float | None:
+    """The value where curve a − curve b changes sign between neighbouring common points
+    (linear interpolation), or None."""
+    common = sorted(set(a) & set(b))
+    for v0, v1 in itertools.pairwise(common):
+        d0, d1 = a[v0] - b[v0], a[v1] - b[v1]
+        if d0 == 0:
+            return v0
+        if d0 * d1 < 0:
+            return v0 + (v1 - v0) * d0 / (d0 - d1)
+    return None
+
+
+def findings(rows: list[dict], curves, unit: str) -> list[str]:
+    out = []
+    gaits = list(dict.fromkeys(c.gait for c in curves))
+    actuations = list(dict.fromkeys(c.actuation for c in curves))
+    for act in actuations:
+        if len(gaits) < 2:
+            break
+        a, b = _curve(rows, f"{gaits[0]}/{act}"), _curve(rows, f"{gaits[1]}/{act}")
+        common = sorted(set(a) & set(b))
+        v = crossing(a, b)
+        if v is not None:
+            out.append(f"{act}: {gaits[0]} and {gaits[1]} cost the same at {v:.2f} {unit}.")
+        elif common:
+            cheaper = gaits[0] if a[common[0]] < b[common[0]] else gaits[1]
+            out.append(f"{act}: {cheaper} is the cheaper gait at every speed where both exist "
+                       f"({common[0]:.2f}–{common[-1]:.2f} {unit}); the curves do not cross.")
+        else:
+            out.append(f"{act}: no speed where both {gaits[0]} and {gaits[1]} were found.")
+    if len(actuations) >= 2:
+        for g in gaits:
+            s, r = _curve(rows, f"{g}/{actuations[0]}"), _curve(rows, f"{g}/{actuations[1]}")
+            common = sorted(set(s) & set(r))
+            less = [v for v in common if s[v] < r[v]]
+            more = [v for v in common if s[v] >= r[v]]
+            out.append(f"{g}: {actuations[0]} spends less than {actuations[1]} at "
+                       f"{_speeds(less, unit)}, more at {_speeds(more, unit)}.")
+    return out
+
+
+def _speeds(values, unit: str) -> str:
+    return ", ".join(f"{v:.1f}" for v in values) + f" {unit}" if values else "no speed"
+
+
+def figure(rows: list[dict], curves, key: str, unit: str, path) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(12, 4.4))
+    styles = {"sea": "-", "rigid": "--"}
+    colours = {}
+    for ax, (measure, title) in zip(axes, ((MEASURE, "cost of transport, positive motor work"),
+                                           ("cot_electrical",
+                                            "cost of transport, positive electrical work")),
+                                    strict=True):
+        for c in curves:
+            mine = [r for r in rows if r["curve"] == c.name]
+            ok = [r for r in mine if r["converged"]]
+            colour = colours.setdefault(c.gait, f"C{len(colours)}")
+            ax.plot([r["value"] for r in ok], [r[measure] for r in ok], styles.get(
+                c.actuation, ":"), marker="o", color=colour, label=c.name)
+            bad = [r["value"] for r in mine if not r["converged"]]
+            ax.plot(bad, [0.0] * len(bad), "x", color=colour, markersize=9,
+                    label=f"{c.name}: not found" if bad else None)
+        ax.set_xlabel(f"{key} [{unit}]")
+        ax.set_ylabel("CoT")
+        ax.set_title(title, fontsize=10)
+        ax.set_ylim(bottom=-0.01)
+        ax.grid(alpha=0.3)
+    axes[0].legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110, format="png")
+    plt.close(fig)

@@ -1,0 +1,68 @@
+"""The gait sweep (``twinplan study biped``): continuation order, the findings read from the
+rows, and a small sweep run whole: files written, each converged point's ledger closed and its
+plan saved, the second point continued from the first."""
+
+import json
+import subprocess
+import sys
+
+import pytest
+
+from planner.ocp.plan import Plan
+from planner.sweep import Curve, order
+from planner.sweep_report import crossing, findings
+
+COARSE = ["--set", "transcription.intervals=8", "--set", "transcription.substeps=2"]
+
+
+def test_a_curve_is_continued_outwards_from_its_start():
+    values = (0.2, 0.4, 0.6, 0.8, 1.0)
+    assert order(values, 0.55) == (2, [3, 4], [1, 0])
+    assert order(values, 0.0) == (0, [1, 2, 3, 4], [])
+
+
+def test_crossing_is_interpolated_between_common_points():
+    walk = {0.4: 0.1, 0.6: 0.2, 0.8: 0.4}
+    run = {0.6: 0.3, 0.8: 0.3, 1.0: 0.2}
+    assert crossing(walk, run) == pytest.approx(0.6 + 0.2 * 0.1 / 0.2)
+    assert crossing({0.4: 0.1, 0.6: 0.2}, {0.4: 0.3, 0.6: 0.4}) is None
+
+
+def _row(curve, v, cot):
+    return {"curve": curve, "value": v, "converged": cot is not None,
+            "cot_positive_work": cot}
+
+
+def test_findings_name_the_crossing_and_where_elasticity_saves():
+    curves = [Curve("walk", "sea", "walk", (), 0.5), Curve("run", "sea", "run", (), 1.0),
+              Curve("walk", "rigid", "walk", (), 0.5), Curve("run", "rigid", "run", (), 1.0)]
+    rows = [_row("walk/sea", 0.5, 0.1), _row("walk/sea", 1.0, 0.5),
+            _row("run/sea", 0.5, 0.3), _row("run/sea", 1.0, 0.3),
+            _row("walk/rigid", 0.5, 0.2), _row("walk/rigid", 1.0, 0.4),
+            _row("run/rigid", 0.5, None), _row("run/rigid", 1.0, 0.6)]
+    text = findings(rows, curves, "m/s")
+    assert text[0] == "sea: walk and run cost the same at 0.75 m/s."
+    assert text[1].startswith("rigid: walk is the cheaper gait at every speed where both")
+    assert text[2] == "walk: sea spends less than rigid at 0.5 m/s, more at 1.0 m/s."
+    assert text[3] == "run: sea spends less than rigid at 1.0 m/s, more at no speed."
+
+
+def test_a_small_sweep_closes_every_ledger_and_continues(tmp_path):
+    r = subprocess.run([sys.executable, "-m", "validate.cli", "study", "biped", "--grid",
+                        "0.5,0.6", "--curve", "walk/rigid", "--jobs", "1", "--out",
+                        str(tmp_path), "--run-id", "s", *COARSE],
+                       capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    run = tmp_path / "biped" / "s"
+    doc = json.loads((run / "study.json").read_text())
+    points = doc["points"]
+    assert [(p["value"], p["started_from"]) for p in points] == [(0.5, "naive"),
+                                                                 (0.6, "neighbour")]
+    assert all(p["converged"] for p in points)
+    for p in points:
+        assert abs(p["residual"]) <= 1e-6 * p["positive_work"]
+        plan = Plan.load(run / f"plan.walk-rigid-{p['value']:.2f}.json")
+        assert plan.extra["energy_ledger"]["cot_positive_work"] == p["cot_positive_work"]
+        assert plan.states[-1][0] == pytest.approx(p["value"] * p["period"], rel=1e-6)
+    assert (run / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+    assert "| walk/rigid | 0.60 | success | neighbour |" in (run / "study.md").read_text()
