@@ -54,5 +54,32 @@ def contact_events(trace, m: mujoco.MjModel, debounce_s: float = DEBOUNCE_S) -> 
     return sorted(out)
 
 
+def phase_events(plan, trace) -> list:
+    """(t, "INFO", text) where each of a multi-phase plan's phases begins in each cycle the
+    twin ran, on the replay's own clock (a gait's cycle restarts at the twin's touchdown,
+    ``Trace.cycle``): the planned schedule beside the contact events."""
+    if len(plan.phases) < 2 or trace.cycle is None or not len(trace.node_steps):
+        return []
+    cyc = np.asarray(trace.cycle)
+    out = []
+    for s in np.flatnonzero(np.diff(np.r_[-1, cyc]) != 0):
+        for ph in plan.phases:
+            k = s + int(trace.node_steps[ph.start])
+            if k < len(cyc) and cyc[k] == cyc[s]:
+                out.append((float(trace.t[k]), "INFO", f"plan: {ph.name} phase begins "
+                            f"(cycle {int(cyc[s])})"))
+    return out
+
+
+def normal_force_on(trace, geom: int) -> np.ndarray:
+    """(K,) the normal (world z) force the contacts of ``geom`` bear at each step, as the
+    support it receives."""
+    step_of = np.repeat(np.arange(len(trace.contact_counts)), trace.contact_counts)
+    g = trace.contact_geoms
+    sign = np.where(g[:, 1] == geom, 1.0, np.where(g[:, 0] == geom, -1.0, 0.0))
+    return np.bincount(step_of, weights=sign * trace.contact_force[:, 2],
+                       minlength=len(trace.contact_counts))
+
+
 def _geom(m: mujoco.MjModel, g: int) -> str:
     return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom {g}"

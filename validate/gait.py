@@ -70,6 +70,9 @@ def metrics(plan, trace, m: mujoco.MjModel, twin) -> dict:
     rates = list(gait.rates(plan)) if gait.rates else list(range(half, len(x_minus)))
     return {
         **_chance_in_twin(plan, trace, reader, strikes, gait),
+        **_growth(plan, errors, positions + rates),
+        **_cost_of_transport(plan, trace, m, twin, strikes),
+        **_schedule(plan, trace, m, gait, strikes),
         "steps_planned": cycles, "steps_walked": len(strikes),
         "missing_steps": max(cycles - len(strikes), 0),
         "fell_at_s": float(trace.t[fallen[0]]) if len(fallen) else None,
@@ -84,6 +87,90 @@ def metrics(plan, trace, m: mujoco.MjModel, twin) -> dict:
         "heel_strike_errors": errors.tolist(),
         "heel_strike_states": [x.tolist() for x in states],  # the pre-impact states themselves
     }
+
+
+def _growth(plan, errors: np.ndarray, idx: list[int]) -> dict:
+    """How fast the heel-strike error grew in the twin, against the Floquet multipliers: the
+    mean factor per step from the first strike's error norm to the last's, and the steps the
+    spectral radius ρ would take for that growth (1 + ln(e_last / e_first) / ln ρ)."""
+    rho = (plan.extra.get("periodic") or {}).get("spectral_radius")
+    norms = np.linalg.norm(errors[:, idx], axis=1) if len(errors) else np.zeros(0)
+    out = {"spectral_radius": rho, "heel_strike_error_growth": None,
+           "floquet_steps_for_growth": None}
+    if len(norms) >= 2 and norms[0] > 0:
+        out["heel_strike_error_growth"] = float((norms[-1] / norms[0]) ** (1 / (len(norms) - 1)))
+        if rho is not None and rho > 1 and norms[-1] > norms[0]:
+            out["floquet_steps_for_growth"] = float(1 + np.log(norms[-1] / norms[0]) /
+                                                    np.log(rho))
+    return out
+
+
+def _touching(trace, m: mujoco.MjModel, geoms) -> np.ndarray:
+    """(K, n) whether each of ``geoms`` touches anything at each step."""
+    ids = [m.geom(g).id for g in geoms]
+    step_of = np.repeat(np.arange(len(trace.contact_counts)), trace.contact_counts)
+    out = np.zeros((len(trace.contact_counts), len(ids)), dtype=bool)
+    for i, g in enumerate(ids):
+        hit = (trace.contact_geoms[:, 0] == g) | (trace.contact_geoms[:, 1] == g)
+        out[step_of[hit], i] = True
+    return out
+
+
+def _schedule(plan, trace, m: mujoco.MjModel, gait, strikes) -> dict:
+    """The plan's phase schedule against the twin's contacts: for each phase of a
+    multi-phase plan, when it begins after the cycle's heel strike as planned, and in the
+    twin, the first step of each cycle where exactly the phase's feet touch (the plan's
+    feet in the cycle's labels: foot i of the plan is reset geom i + c of cycle c); the
+    median over the cycles where that happens, and in how many it did."""
+    if len(plan.phases) < 2 or not strikes:
+        return {}
+    feet = list(gait.reset_geoms)
+    n = len(feet)
+    touching = _touching(trace, m, feet)
+    bounds = [(0, 0), *strikes]
+    ends = [k for k, _ in strikes] + [len(touching)]
+    out = {}
+    for ph in plan.phases:
+        planned = float(plan.t[ph.start] - plan.t[0])
+        offsets = []
+        for (k0, labels), k1 in zip(bounds, ends, strict=True):
+            want = np.zeros(n, dtype=bool)
+            for c in ph.contacts:
+                if c in feet:
+                    want[(feet.index(c) + labels) % n] = True
+            match = np.flatnonzero((touching[k0:k1] == want).all(axis=1))
+            if len(match):
+                offsets.append(float(trace.t[k0 + match[0]] - trace.t[k0]))
+        out[ph.name] = {"planned_start_s": planned, "cycles": len(bounds),
+                        "cycles_seen": len(offsets),
+                        "median_start_s": float(np.median(offsets)) if offsets else None}
+    return {"phase_schedule": out}
+
+
+def _cost_of_transport(plan, trace, m: mujoco.MjModel, twin, strikes) -> dict:
+    """The cost of transport the twin spends over the whole steps it walked (from the start to
+    its last heel strike): the actuators' positive work, Σ max(force × velocity, 0) dt as
+    MuJoCo computes them, over the weight times the trunk's forward travel; beside the plan's
+    own (its energy ledger's), where it has one."""
+    planned = (plan.extra.get("energy_ledger") or {}).get("cot_positive_work")
+    out = {"planned_cot": planned, "twin_cot": None}
+    if not strikes or m.nu == 0:
+        return out
+    last = strikes[-1][0]
+    d = mujoco.MjData(m)
+    work = 0.0
+    for k in range(last):
+        d.qpos[:], d.qvel[:], d.ctrl[:] = trace.qpos[k], trace.qvel[k], trace.ctrl[k]
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        mujoco.mj_fwdActuation(m, d)
+        work += float(np.maximum(d.actuator_force * d.actuator_velocity, 0).sum()) * \
+            (trace.t[k + 1] - trace.t[k])
+    trunk = trace.xpos[:, twin.bodies.index(twin.gait.trunk), 0]
+    travel = float(trunk[last] - trunk[0])
+    weight = float(m.body_mass.sum() * np.linalg.norm(m.opt.gravity))
+    out["twin_cot"] = work / (weight * travel) if travel > 0 else None
+    return out
 
 
 def _chance_in_twin(plan, trace, reader: _Reader, strikes, gait) -> dict:

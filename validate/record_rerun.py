@@ -3,7 +3,10 @@
 Entities: ``world/plan/<body>`` (the planned motion, drawn as a translucent ghost) and
 ``world/sim/<body>`` (the twin), their geometry logged once in body coordinates; contact-force
 arrows at ``world/sim/contacts``; ``plots/<quantity>/{plan,sim}`` for every state, control and
-the total contact normal force; an ``events`` text log (disturbances, contact changes,
+the total contact normal force, ``plots/contact_force/<geom>/sim`` for each foot of a gait;
+for each spring tendon, ``plots/springs/<tendon>/{plan,sim}`` its deflection and
+``plots/coupled/<tendon>/<joint>`` the angles of the joints it couples (a motor against its
+link); an ``events`` text log (disturbances, contact changes, the plan's phases per cycle,
 divergence). Timeline ``sim_time``. Everything is sent with ``send_columns`` after the replay,
 with an embedded blueprint, and the stream is disconnected so the file is complete; it is
 written as ``view.rrd.partial`` and renamed.
@@ -26,6 +29,7 @@ import rerun.blueprint as rrb
 
 from planner import interrupt
 from planner.errors import OutputError
+from validate.contacts import normal_force_on
 from validate.conventions import xyzw
 
 PLAN_COLOR = [80, 160, 255, 90]
@@ -75,9 +79,47 @@ def _scalars(rec, entity: str, t, values) -> None:
                      columns=rr.Scalars.columns(scalars=values[keep]))
 
 
-def blueprint(state_names, control_names) -> rrb.Blueprint:
+def springs(m: mujoco.MjModel) -> list[tuple[str, int, list[int]]]:
+    """(name, id, joint ids) of each tendon with a spring; joint ids where it is fixed."""
+    out = []
+    for t in range(m.ntendon):
+        if m.tendon_stiffness[t] > 0:
+            adr, num = m.tendon_adr[t], m.tendon_num[t]
+            joints = [int(m.wrap_objid[adr + i]) for i in range(num)
+                      if m.wrap_type[adr + i] == mujoco.mjtWrap.mjWRAP_JOINT]
+            out.append((mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_TENDON, t) or f"tendon {t}",
+                        t, joints))
+    return out
+
+
+def deflections(m: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
+    """(rows, n springs) each spring tendon's stretch outside its dead band at each qpos."""
+    d = mujoco.MjData(m)
+    ids = [t for _, t, _ in springs(m)]
+    lo, hi = m.tendon_lengthspring[ids, 0], m.tendon_lengthspring[ids, 1]
+    out = np.zeros((len(qpos), len(ids)))
+    for k, q in enumerate(qpos):
+        d.qpos[:] = q
+        mujoco.mj_kinematics(m, d)
+        mujoco.mj_tendon(m, d)
+        L = d.ten_length[ids]
+        out[k] = np.maximum(L - hi, 0) + np.minimum(L - lo, 0)
+    return out
+
+
+def blueprint(state_names, control_names, feet=(), spring_names=(),
+              coupled=()) -> rrb.Blueprint:
     plots = [rrb.TimeSeriesView(name=n, origin=f"/plots/{n}") for n in state_names]
     controls = [rrb.TimeSeriesView(name=n, origin=f"/plots/{n}") for n in control_names]
+    forces = [rrb.TimeSeriesView(name=f"{g} normal force", origin=f"/plots/contact_force/{g}")
+              for g in feet]
+    tabs = []
+    if spring_names:
+        tabs.append(rrb.Grid(*[rrb.TimeSeriesView(name=f"{n} deflection",
+                                                  origin=f"/plots/springs/{n}")
+                               for n in spring_names],
+                             *[rrb.TimeSeriesView(name=f"{n}: joints", origin=f"/plots/coupled/{n}")
+                               for n in coupled], name="springs"))
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
@@ -88,14 +130,15 @@ def blueprint(state_names, control_names) -> rrb.Blueprint:
                 rrb.Grid(*plots, name="states"),
                 rrb.Grid(*controls, rrb.TimeSeriesView(name="contact force",
                                                        origin="/plots/contact_normal_force"),
-                         name="controls and contacts")),
+                         *forces, name="controls and contacts"), *tabs),
             column_shares=[3, 2]),
         rrb.TimePanel(state="collapsed"), collapse_panels=True)
 
 
 def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, trace,
-          X_sim: np.ndarray, events: list, run_name: str) -> Path:
-    """Write the recording to ``path`` (via ``.partial``)."""
+          X_sim: np.ndarray, events: list, run_name: str, feet=()) -> Path:
+    """Write the recording to ``path`` (via ``.partial``); ``feet``: the geoms whose normal
+    forces are plotted one by one."""
     path = Path(path)
     partial = path.with_name(path.name + ".partial")
     # The SDK reports a logging mistake (and an exception raised inside its calls, such as a
@@ -103,7 +146,8 @@ def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", rr.error_utils.RerunWarning)
         try:
-            _log_all(partial, m, body_ids, plan, plan_view, trace, X_sim, events, run_name)
+            _log_all(partial, m, body_ids, plan, plan_view, trace, X_sim, events, run_name,
+                     feet)
         except RuntimeError as e:  # the SDK's file writer failed (a full disk, a lost file)
             raise OutputError(f"{partial}: cannot write the Rerun recording "
                               f"({' '.join(str(e).split())}{_disk_hint(partial)})") from None
@@ -118,6 +162,26 @@ def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, 
     return path
 
 
+def _log_springs(rec, m, spring, plan, plan_view, trace, every) -> None:
+    """Each spring's deflection, planned and simulated, and the joints it couples (sim)."""
+    for who, t, qpos in (("plan", plan.t, plan_view["qpos"]),
+                         ("sim", trace.t[every], trace.qpos[every])):
+        D = deflections(m, qpos)
+        for i, (name, _, _) in enumerate(spring):
+            color = PLAN_COLOR[:3] if who == "plan" else SIM_COLOR[:3]
+            rec.log(f"plots/springs/{name}/{who}", rr.SeriesLines(colors=[color], names=[who]),
+                    static=True)
+            _scalars(rec, f"plots/springs/{name}/{who}", t, D[:, i])
+    for name, _, joints in spring:
+        for i, j in enumerate(joints):
+            jname = mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_JOINT, j)
+            rec.log(f"plots/coupled/{name}/{jname}", rr.SeriesLines(
+                colors=[[230, 120, 40] if i == 0 else [60, 60, 60]], names=[jname]),
+                static=True)
+            _scalars(rec, f"plots/coupled/{name}/{jname}", trace.t[every],
+                     trace.qpos[every, m.jnt_qposadr[j]])
+
+
 def _disk_hint(path: Path) -> str:
     """"; no space left on device" when the file's filesystem is full."""
     try:
@@ -128,8 +192,11 @@ def _disk_hint(path: Path) -> str:
 
 
 def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,
-             run_name) -> None:
-    bp = blueprint(plan.state_names, plan.control_names)
+             run_name, feet) -> None:
+    spring = springs(m)
+    coupled = [n for n, _, joints in spring if joints]
+    bp = blueprint(plan.state_names, plan.control_names, feet, [n for n, _, _ in spring],
+                   coupled)
     with interrupt.deferred():  # a stream half built by a signal breaks in its destructor
         rec = rr.RecordingStream("twinplan", recording_id=run_name)
     try:
@@ -174,6 +241,13 @@ def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,
             _scalars(rec, f"plots/{name}/sim", steps_t, trace.u_plan[steps, i])
         normal = np.bincount(step_of, weights=trace.contact_force[:, 2], minlength=K)
         _scalars(rec, "plots/contact_normal_force/sim", steps_t, normal[steps])
+        for g in feet:
+            rec.log(f"plots/contact_force/{g}/sim", rr.SeriesLines(colors=[SIM_COLOR[:3]],
+                                                                   names=["sim"]), static=True)
+            _scalars(rec, f"plots/contact_force/{g}/sim", steps_t,
+                     normal_force_on(trace, m.geom(g).id)[steps])
+        if spring:
+            _log_springs(rec, m, spring, plan, plan_view, trace, every)
         if events:
             times, levels, texts = zip(*events, strict=True)
             rec.send_columns("events", indexes=[rr.TimeColumn("sim_time", duration=times)],

@@ -110,6 +110,26 @@ def report_md(report: dict, first, summary: dict, figure: str | None) -> str:
                   f"steps, {fell}; heel strikes within {_fmt(g['max_heel_strike_angle_error'])} "
                   f"rad and {_fmt(g['max_heel_strike_rate_error'])} rad/s of the plan's "
                   f"pre-impact state; step period {_fmt(g['step_period_error'])} s off.", ""]
+        if g.get("heel_strike_error_growth") is not None:
+            pred = g.get("floquet_steps_for_growth")
+            lines += [f"Open loop the heel-strike error grew ×{g['heel_strike_error_growth']:.3g} "
+                      f"per step over {g['steps_walked']} strikes"
+                      + (f" (the Floquet spectral radius predicts ×{g['spectral_radius']:.3g} "
+                         f"per step: that growth in {pred:.1f} steps)" if pred is not None
+                         else "") + ".", ""]
+        if g.get("phase_schedule"):
+            lines += ["| phase | planned start after the strike [s] | in the twin (median) [s] "
+                      "| cycles where its contacts occur |", "|---|---|---|---|"]
+            for name, ph in g["phase_schedule"].items():
+                lines.append(f"| {name} | {ph['planned_start_s']:.4f} | "
+                             f"{_fmt(ph['median_start_s'])} | {ph['cycles_seen']} of "
+                             f"{ph['cycles']} |")
+            lines.append("")
+        if g.get("twin_cot") is not None:
+            planned = g.get("planned_cot")
+            lines += [f"Cost of transport (positive actuator work) in the twin over the steps "
+                      f"walked: {g['twin_cot']:.4g}"
+                      + (f", planned {planned:.4g}" if planned is not None else "") + ".", ""]
     if single:
         r = first
         lines += ["| criterion | value | limit | passed |", "|---|---|---|---|"]

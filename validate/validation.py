@@ -23,7 +23,7 @@ from planner.ocp.plan import Plan
 from validate import metrics as metrics_mod
 from validate import record_mcap, record_rerun
 from validate import report as report_mod
-from validate.contacts import contact_events
+from validate.contacts import contact_events, phase_events
 from validate.disturbances import Disturbances
 from validate.replay import plan_states_of, replay
 
@@ -109,7 +109,7 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
                           {}, None, trace.disturbance_report)
     X_sim = plan_states_of(trace, system, plan, tw.map)
     body_names = list(tw.map.bodies)
-    events = sorted(trace.events + contact_events(trace, tw.m))
+    events = sorted(trace.events + contact_events(trace, tw.m) + phase_events(plan, trace))
     trace.events = events
     meta = dict(metadata)
     meta["draw"] = {"index": index, "seed": seed, "timestep_s": trace.timestep,
@@ -124,7 +124,8 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
     files[mcap_name] = mcap_path
     if rrd_name:  # the first draw also gets the viewer recording and the report's figure
         files[rrd_name] = record_rerun.write(out_dir / rrd_name, tw.m, tw.map.bodies, plan, pv,
-                                             trace, X_sim, events, f"{mcap_name}")
+                                             trace, X_sim, events, f"{mcap_name}",
+                                             twin.gait.reset_geoms if twin.gait else ())
         png = out_dir / "report.png"
         report_mod.figure(png.with_name("report.png.partial"), plan, trace.t, X_sim, twin,
                           metrics, scenario.settings.cycles)

@@ -43,6 +43,11 @@ class Constraint:
     # a path constraint held at both ends of each interval under the interval's inputs (its
     # last node too), not only at its first node
     both_ends: bool = False
+    # held from this node of the phase on: 1 leaves out the phase's first node, where the
+    # constraint would repeat what the previous phase imposed (a foot just lifted off is at
+    # the ground there to the integrator's accuracy: bounding its height again makes the
+    # constraints nearly dependent)
+    first_node: int = 0
 
 
 @dataclass(frozen=True)

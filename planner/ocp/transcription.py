@@ -153,7 +153,8 @@ def _path(problem: Problem, nlp: NLP, p: Phase, X, V) -> None:
     for c in p.path:
         fn = with_inputs(c.fn, p, problem, c.name)
         lb, ub = np.asarray(c.lb)[:, None], np.asarray(c.ub)[:, None]
-        nlp.constrain(f"{p.name}.{c.name}", fn.map(N)(X[:, :N], V), lb, ub)
+        k = c.first_node
+        nlp.constrain(f"{p.name}.{c.name}", fn.map(N - k)(X[:, k:N], V[:, k:]), lb, ub)
         if c.both_ends:
             nlp.constrain(f"{p.name}.{c.name}_end", fn.map(N)(X[:, 1:], V), lb, ub)
 

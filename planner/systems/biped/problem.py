@@ -134,9 +134,11 @@ def _slack(model: Model, cost: str):
             Constraint("power_bound", fn, np.zeros(n), np.full(n, np.inf), both_ends=True))
 
 
-def _phase_constraints(model: Model, stance: tuple[str, ...], swinging: tuple[str, ...]):
+def _phase_constraints(model: Model, stance: tuple[str, ...], swinging: tuple[str, ...],
+                       lifted: tuple[str, ...] = ()):
     """Contact forces (normal ≥ 0, in the friction cone) of the stance feet, clearance of
-    the swinging ones, the motors' peak power."""
+    the swinging ones (of those just ``lifted`` off, held in the phase before, from the
+    phase's second node on), the motors' peak power."""
     x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u", 4)
     q, v, _ = model.split(x)
     out = []
@@ -150,10 +152,13 @@ def _phase_constraints(model: Model, stance: tuple[str, ...], swinging: tuple[st
         out.append(Constraint("contact_forces", ca.Function("cf", [x, u], [ca.vertcat(*rows)],
                                                             ["x", "u"], ["c"]),
                               np.zeros(len(rows)), np.full(len(rows), np.inf)))
-    if swinging:
-        h = ca.vertcat(*[model.foot_height(q, leg) for leg in swinging])
-        out.append(Constraint("clearance", ca.Function("h", [x], [h], ["x"], ["h"]),
-                              np.zeros(len(swinging)), np.full(len(swinging), np.inf)))
+    for first, feet in ((0, [f for f in swinging if f not in lifted]),
+                        (1, [f for f in swinging if f in lifted])):
+        if feet:
+            h = ca.vertcat(*[model.foot_height(q, leg) for leg in feet])
+            out.append(Constraint("clearance" + ("_lifted" if first else ""),
+                                  ca.Function("h", [x], [h], ["x"], ["h"]), np.zeros(len(feet)),
+                                  np.full(len(feet), np.inf), first_node=first))
     P = model.power(v, u)
     out.append(Constraint("peak_power", ca.Function("p", [x, u], [P], ["x", "u"], ["P"]),
                           np.full(4, -P_MAX), np.full(4, P_MAX)))
@@ -196,11 +201,11 @@ def build_problem(config: Config) -> Build:
     N = ts.intervals
     bounds = tuple(task.phase_time_bounds)
 
-    def phase(name, stance, swinging, intervals, guard, jump):
+    def phase(name, stance, swinging, intervals, guard, jump, lifted=()):
         return Phase(name, model.dynamics(stance, slack.size), intervals,
                      task.guess_step_time * intervals / N, running, -u_max, u_max,
                      duration_bounds=bounds, guard=guard, jump=jump,
-                     path=(power_bound, *_phase_constraints(model, stance, swinging)),
+                     path=(power_bound, *_phase_constraints(model, stance, swinging, lifted)),
                      algebraic=(slack,), contacts=tuple(f"foot_{leg}" for leg in stance))
 
     height_b = ca.Function("touchdown", [x], [model.foot_height(model.split(x)[0], "b")],
@@ -215,12 +220,14 @@ def build_problem(config: Config) -> Build:
     if task.kind == "walk" and task.double_stance:
         phases = (phase("double", (a, b), (), max(N // 2, 2), lift_off((a, b), b), None),
                   phase("single", (a,), (b,), N, height_b,
-                        model.touchdown(b, (a,), swap=True)))
-    elif task.kind == "walk":
-        phases = (phase("single", (a,), (b,), N, height_b, model.touchdown(b, (), swap=True)),)
+                        model.touchdown(b, (a,), swap=True), lifted=(b,)))
+    elif task.kind == "walk":  # foot b was a, in stance until the touchdown
+        phases = (phase("single", (a,), (b,), N, height_b, model.touchdown(b, (), swap=True),
+                        lifted=(b,)),)
     else:
         phases = (phase("stance", (a,), (b,), N, lift_off((a,), a), None),
-                  phase("flight", (), (a, b), N, height_b, model.touchdown(b, (), swap=True)))
+                  phase("flight", (), (a, b), N, height_b, model.touchdown(b, (), swap=True),
+                        lifted=(a,)))
     names = list(model.state_names)
     ix, iE = names.index("x"), names.index("energy")
     down = (a, b) if task.kind == "walk" and task.double_stance else (a,)  # at the start
