@@ -24,8 +24,9 @@ from dataclasses import dataclass
 import numpy as np
 
 LEDGER_FIELDS = ("cot_positive_work", "cot_electrical", "distance", "period", "peak_power",
-                 "spring_share", "positive_work", "negative_work", "damping_losses",
-                 "impact_losses", "residual")
+                 "spring_share", "positive_work", "negative_work", "electrical_work",
+                 "damping_losses", "impact_losses", "contact_work", "discretisation",
+                 "residual")
 FAILURES_TO_STOP = 2
 
 
@@ -76,7 +77,7 @@ def _row(curve: Curve, value: float, outcome, started: str, wall: float) -> dict
     return row
 
 
-def _solve_from(system, config, segments):
+def solve_from(system, config, segments):
     """The task's last stage alone, started from a neighbouring gait's segments."""
     from planner.planning import Outcome, plan_of, solve_transcription, transcribe
 
@@ -103,7 +104,7 @@ def run_curve(args: tuple) -> list[dict]:
                                                 f"{sweep.key}={v}"])
 
     def attempt(v, neighbour):
-        tries = ([("neighbour", lambda: _solve_from(system, config_at(v), neighbour))]
+        tries = ([("neighbour", lambda: solve_from(system, config_at(v), neighbour))]
                  if neighbour is not None else []) + \
             [("naive", lambda: plan_task(system, config_at(v)))]
         for started, solve in tries:

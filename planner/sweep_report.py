@@ -22,12 +22,12 @@ def _fmt(v, fmt: str) -> str:
 def table(rows: list[dict], key: str, unit: str) -> str:
     head = (f"| curve | {key} [{unit}] | status | from | CoT (positive work) | CoT (electrical) "
             "| step [m] | half-cycle [s] | peak power [W] | spring share | spectral radius | "
-            "ledger residual / work | IPOPT its | solve [s] |")
+            "discretisation / work | ledger residual / work | IPOPT its | solve [s] |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         if not r["converged"]:
             lines.append(f"| {r['curve']} | {r['value']:.2f} | {r['status']} | "
-                         f"{r.get('started_from', '–')} |" + " – |" * 8 +
+                         f"{r.get('started_from', '–')} |" + " – |" * 9 +
                          f" {_fmt(r.get('iterations'), 'd')} | {_fmt(r.get('wall_s'), '.0f')} |")
             continue
         lines.append(
@@ -35,7 +35,25 @@ def table(rows: list[dict], key: str, unit: str) -> str:
             f"{r['cot_positive_work']:.4f} | {r['cot_electrical']:.4f} | "
             f"{r['distance']:.3f} | {r['period']:.3f} | {r['peak_power']:.1f} | "
             f"{r['spring_share']:.2f} | {_fmt(r['spectral_radius'], '.2f')} | "
+            f"{r['discretisation'] / r['positive_work']:+.3f} | "
             f"{_fmt(r['residual_relative'], '.1e')} | {r['iterations']} | {r['wall_s']:.0f} |")
+    return "\n".join(lines) + "\n"
+
+
+def compact(rows: list[dict], curves, key: str, unit: str) -> str:
+    """Cost of transport (positive motor work; electrical in brackets) per value and curve,
+    "–" where the gait was not found."""
+    values = sorted({r["value"] for r in rows})
+    by = {(r["curve"], r["value"]): r for r in rows}
+    lines = [f"| {key} [{unit}] | " + " | ".join(c.name for c in curves) + " |",
+             "|" + "---|" * (len(curves) + 1)]
+    for v in values:
+        cells = []
+        for c in curves:
+            r = by.get((c.name, v))
+            cells.append(f"{r['cot_positive_work']:.3f} ({r['cot_electrical']:.3f})"
+                         if r is not None and r["converged"] else "–")
+        lines.append(f"| {v:.1f} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n"
 
 

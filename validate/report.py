@@ -25,6 +25,8 @@ def _head(system: str, plan, exit_code: int) -> dict:
             "plan": plan_section(plan)}
     if "periodic" in plan.extra:
         head["periodic"] = plan.extra["periodic"]
+    if "energy_ledger" in plan.extra:
+        head["energy_ledger"] = plan.extra["energy_ledger"]
     if "robust" in plan.extra:  # the robust gait beside its nominal optimum
         rob = plan.extra["robust"]
         head["robust"] = {k: rob[k] for k in ROBUST_KEYS if k in rob}
@@ -83,6 +85,24 @@ def failed_plan_md(report: dict) -> str:
         "Files: " + ", ".join(f"`{f}`" for f in report["files"]), ""])
 
 
+def ledger_md(b: dict) -> list[str]:
+    """The plan's energy ledger over its period (``planner.ocp.ledger``)."""
+    rows = [("positive motor work", b["positive_work"]), ("negative motor work",
+                                                          b["negative_work"]),
+            ("positive electrical work", b["electrical_work"]),
+            ("of which copper losses", b["electrical_losses"]),
+            ("damping losses", b["damping_losses"]), ("impact losses", b["impact_losses"]),
+            ("work of held contacts (integrator drift)", b["contact_work"]),
+            ("discretisation (the transcription's integrator)", b["discretisation"]),
+            ("stored energy, end − start", b["stored_change"]),
+            ("taken in by the springs", b["springs_intake"]), ("residual", b["residual"])]
+    return [f"Energy ledger of the planned period ({b['period']:.4g} s, {b['distance']:.4g} m): "
+            f"cost of transport {b['cot_positive_work']:.4g} by positive motor work, "
+            f"{b['cot_electrical']:.4g} by positive electrical work; peak motor power "
+            f"{b['peak_power']:.4g} W.", "", "| term | J |", "|---|---|",
+            *[f"| {name} | {value:.6g} |" for name, value in rows], ""]
+
+
 def report_md(report: dict, first, summary: dict, figure: str | None) -> str:
     v = report["validation"]
     lines = [f"# Validation of {report['system']} / {report['task']}", "",
@@ -100,6 +120,8 @@ def report_md(report: dict, first, summary: dict, figure: str | None) -> str:
                   f"{[round(x, 5) for x in o['fixed_point']]} ({o['convention']}); Floquet "
                   f"multipliers {mults}; spectral radius {o['spectral_radius']:.4g} "
                   f"({'stable' if o['spectral_radius'] < 1 else 'unstable'} open loop).", ""]
+    if "energy_ledger" in report:
+        lines += ledger_md(report["energy_ledger"])
     if "robust" in report:
         lines += robust_md(report["robust"])
     single = report["validation"]["draws"] == 1
