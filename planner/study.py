@@ -11,7 +11,6 @@ drift (‖q‖² − 1 or ‖RᵀR − I‖) along the successful solutions.
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import json
 from dataclasses import dataclass
 
@@ -19,6 +18,7 @@ import casadi as ca
 import numpy as np
 
 from planner.integrators import invariant_defect
+from planner.pool import solve_all
 
 COLUMNS = (
     ("quat", "rk4"), ("quat", "baumgarte"), ("quat", "rkmk4"),
@@ -96,12 +96,7 @@ def run_study(system_name: str, n_tasks: int, seed: int, jobs: int, task: str,
     """Solve every (task, column) pair on ``jobs`` processes."""
     work = [(system_name, task, s, rot, m, extra) for s in task_seeds(seed, n_tasks)
             for rot, m in COLUMNS]
-    rows = []
-    with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
-        for i, row in enumerate(pool.map(solve_one, work), 1):
-            rows.append(row)
-            if progress:
-                progress(i, len(work))
+    rows = solve_all(solve_one, work, jobs, progress)
     return StudyResult(rows, summarize(rows))
 
 

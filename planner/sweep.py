@@ -17,11 +17,12 @@ residual; and from its solve: IPOPT's iterations and time, and the Floquet spect
 
 from __future__ import annotations
 
-import concurrent.futures as cf
 import time
 from dataclasses import dataclass
 
 import numpy as np
+
+from planner.pool import solve_all
 
 LEDGER_FIELDS = ("cot_positive_work", "cot_electrical", "distance", "period", "peak_power",
                  "spring_share", "positive_work", "negative_work", "electrical_work",
@@ -140,11 +141,6 @@ def run_sweep(system_name: str, sweep: Sweep, jobs: int, extra: tuple[str, ...] 
               progress=None) -> list[tuple[dict, object]]:
     """Every curve of ``sweep`` on ``jobs`` processes; rows sorted by curve and value."""
     work = [(system_name, sweep, c, extra) for c in sweep.curves]
-    out = []
-    with cf.ProcessPoolExecutor(max_workers=jobs) as pool:
-        for i, rows in enumerate(pool.map(run_curve, work), 1):
-            out.extend(rows)
-            if progress:
-                progress(i, len(work))
+    out = [row for rows in solve_all(run_curve, work, jobs, progress) for row in rows]
     names = [c.name for c in sweep.curves]
     return sorted(out, key=lambda r: (names.index(r[0]["curve"]), r[0]["value"]))

@@ -58,12 +58,18 @@ def test_weld_by_name_matches_model_without_the_joint():
     assert_parity(load_mjcf(path, weld=("upper",)), m, 7)
 
 
-@pytest.mark.parametrize("fixture", ["hinge_chain_3d", "branching_tree", "passive_joints"])
+@pytest.mark.parametrize("fixture", ["hinge_chain_3d", "branching_tree", "passive_joints",
+                                     "every_field"])
 @pytest.mark.parametrize("rotation", ["quat", "dcm"])
-def test_energies_match_mujoco(fixture, rotation):
+@pytest.mark.parametrize("gravity", [True, False])
+def test_energies_match_mujoco(fixture, rotation, gravity):
+    """Kinetic and potential energy, and the dampers' power (−qvel · qfrc_damper); without
+    gravity MuJoCo's potential energy is the springs' alone (``elastic_energy``)."""
     path = FIXTURES / f"{fixture}.xml"
     m = unconstrained(mujoco.MjModel.from_xml_path(str(path)))
     m.opt.enableflags |= mujoco.mjtEnableBit.mjENBL_ENERGY
+    if not gravity:
+        m.opt.gravity[:] = 0.0
     d = mujoco.MjData(m)
     tree = load_mjcf(path, rotation=rotation)
     dyn = tree.dynamics
@@ -73,8 +79,13 @@ def test_energies_match_mujoco(fixture, rotation):
         d.qpos[:], d.qvel[:] = q, v
         mujoco.mj_forward(m, d)
         qi = tree.to_internal(q)
-        assert_rel(float(dyn.potential_energy(qi)), d.energy[0])
+        # the tree keeps the file's gravity: without it MuJoCo's potential is the springs'
+        U = dyn.potential_energy(qi) if gravity else dyn.elastic_energy(qi)
+        assert_rel(float(U), d.energy[0])
         assert_rel(float(dyn.kinetic_energy(qi, v)), d.energy[1])
+        assert_rel(float(dyn.damping_power(qi, v)), -d.qvel @ d.qfrc_damper)
+        if fixture in ("passive_joints", "every_field"):  # they have springs and dampers
+            assert -d.qvel @ d.qfrc_damper > 0 and float(dyn.elastic_energy(qi)) > 0
 
 
 @pytest.mark.parametrize(("fixture", "site"), [("ball_pendulum", "tip"), ("free_body", "corner"),
