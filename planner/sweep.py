@@ -7,7 +7,8 @@ value from the naive guess (the task's whole staged pipeline), then outwards on 
 each point from its converged neighbour's gait, node for node (the task's last stage alone).
 A point whose warm-started solve fails is retried from the naive guess; two failed points in a
 row end that side of the curve (the points beyond are reported as not attempted). Curves run
-on a process pool (IPOPT's MUMPS is not thread-safe), a curve's points in order in one worker.
+on a process pool (IPOPT's MUMPS is not thread-safe), a curve's points in order in one worker;
+each solve prints a line on stderr as it ends.
 
 Each converged point is read from its plan's energy ledger (``planner.ocp.ledger``): the cost
 of transport by positive motor work and by positive electrical work, step length and time,
@@ -17,6 +18,7 @@ residual; and from its solve: IPOPT's iterations and time, and the Floquet spect
 
 from __future__ import annotations
 
+import sys
 import time
 from dataclasses import dataclass
 
@@ -112,6 +114,9 @@ def run_curve(args: tuple) -> list[dict]:
             t0 = time.perf_counter()
             outcome = solve()
             row = _row(curve, v, outcome, started, time.perf_counter() - t0)
+            print(f"  {curve.name} {sweep.key}={v} from the {started} guess: {row['status']}, "
+                  f"{row['iterations']} iterations, {row['wall_s']:.0f} s", file=sys.stderr,
+                  flush=True)
             if outcome.result.status.converged:
                 return row, outcome.plan
         return row, None
