@@ -40,6 +40,15 @@ def table(rows: list[dict], key: str, unit: str) -> str:
     return "\n".join(lines) + "\n"
 
 
+def markdown(doc: dict, curves) -> str:
+    """``study.md`` of a sweep's ``study.json``: what ran and how long, the table, the
+    findings."""
+    return (f"{doc['system']} sweep of {doc['key']} over {len(doc['values'])} values, "
+            f"{len(doc['curves'])} curves: {doc['wall_s']:.0f} s on {doc['jobs']} processes.\n\n"
+            + table(doc["points"], doc["key"], doc["unit"]) + "\n"
+            + "".join(f"- {f}\n" for f in doc["findings"]))
+
+
 def compact(rows: list[dict], curves, key: str, unit: str) -> str:
     """Cost of transport (positive motor work; electrical in brackets) per value and curve,
     "–" where the gait was not found."""

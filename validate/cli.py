@@ -273,15 +273,13 @@ def _sweep_study(system, args: argparse.Namespace) -> int:
             name = f"plan.{row['curve'].replace('/', '-')}-{row['value']:.2f}.json"
             plan.save(run.file(name))
             run.record(name)
-    found = sweep_report.findings(rows, sweep.curves, sweep.unit)
-    md = (f"{system.name} sweep of {sweep.key} over {len(sweep.values)} values, "
-          f"{len(sweep.curves)} curves: {wall:.0f} s on {args.jobs or os.cpu_count()} "
-          f"processes.\n\n" + sweep_report.table(rows, sweep.key, sweep.unit) + "\n" +
-          "".join(f"- {f}\n" for f in found))
-    run.write_text("study.json", json.dumps({"key": sweep.key, "values": list(sweep.values),
-                                             "curves": [c.name for c in sweep.curves],
-                                             "wall_s": wall, "findings": found,
-                                             "points": rows}, indent=2))
+    jobs = args.jobs or os.cpu_count()
+    doc = {"system": system.name, "key": sweep.key, "unit": sweep.unit,
+           "values": list(sweep.values), "curves": [c.name for c in sweep.curves],
+           "jobs": jobs, "wall_s": wall,
+           "findings": sweep_report.findings(rows, sweep.curves, sweep.unit), "points": rows}
+    md = sweep_report.markdown(doc, sweep.curves)
+    run.write_text("study.json", json.dumps(doc, indent=2))
     run.write_text("study.md", md)
     sweep_report.figure(rows, sweep.curves, sweep.key, sweep.unit, run.partial("study.png"))
     run.publish("study.png")
