@@ -1,9 +1,9 @@
 """What a gait sweep (``planner.sweep``) found: its table, its findings and its figure.
 
-Findings, from the rows alone: for each actuation, the speed where walking and running cost the
-same (the cost-of-transport curves crossing between two grid points where both gaits exist,
-interpolated linearly); for each gait, the speeds where series-elastic actuation spends less
-than rigid and where it spends more.
+Findings, from the rows alone (the physical ones, ``physical``): for each actuation, the speed
+where walking and running cost the same (the cost-of-transport curves crossing between two
+grid points where both gaits exist, interpolated linearly); for each gait, the speeds where
+series-elastic actuation spends less than rigid and where it spends more.
 """
 
 from __future__ import annotations
@@ -13,6 +13,16 @@ import itertools
 import numpy as np
 
 MEASURE = "cot_positive_work"
+# chosen: a plan whose transcription's integrator supplies more than 1% of its positive motor
+# work (``discretisation`` in its ledger) is a gait of the discretised model, not of the robot;
+# it is shown, marked, and left out of the findings
+DISCRETISATION_LIMIT = 0.01
+
+
+def physical(r: dict) -> bool:
+    """A converged point whose energy the robot, not its integrator, supplies."""
+    return bool(r["converged"]) and abs(r["discretisation"]) <= \
+        DISCRETISATION_LIMIT * r["positive_work"]
 
 
 def _fmt(v, fmt: str) -> str:
@@ -31,10 +41,11 @@ def table(rows: list[dict], key: str, unit: str) -> str:
                          f" {_fmt(r.get('iterations'), 'd')} | {_fmt(r.get('wall_s'), '.0f')} |")
             continue
         lines.append(
-            f"| {r['curve']} | {r['value']:.2f} | {r['status']} | {r['started_from']} | "
+            f"| {r['curve']} | {r['value']:.2f} | {r['status']}{'' if physical(r) else ' †'} | "
+            f"{r['started_from']} | "
             f"{r['cot_positive_work']:.4f} | {r['cot_electrical']:.4f} | "
             f"{r['distance']:.3f} | {r['period']:.3f} | {r['peak_power']:.1f} | "
-            f"{r['spring_share']:.2f} | {_fmt(r['spectral_radius'], '.2f')} | "
+            f"{r['spring_share']:.2f} | {_fmt(r['spectral_radius'], '.3g')} | "
             f"{r['discretisation'] / r['positive_work']:+.3f} | "
             f"{_fmt(r['residual_relative'], '.1e')} | {r['iterations']} | {r['wall_s']:.0f} |")
     return "\n".join(lines) + "\n"
@@ -45,8 +56,8 @@ def markdown(doc: dict, curves) -> str:
     findings."""
     return (f"{doc['system']} sweep of {doc['key']} over {len(doc['values'])} values, "
             f"{len(doc['curves'])} curves: {doc['wall_s']:.0f} s on {doc['jobs']} processes.\n\n"
-            + table(doc["points"], doc["key"], doc["unit"]) + "\n"
-            + "".join(f"- {f}\n" for f in doc["findings"]))
+            + table(doc["points"], doc["key"], doc["unit"]) + FOOTNOTE + "\n"
+            + "".join(f"- {f}\n" for f in findings(doc["points"], curves, doc["unit"])))
 
 
 def compact(rows: list[dict], curves, key: str, unit: str) -> str:
@@ -60,14 +71,21 @@ def compact(rows: list[dict], curves, key: str, unit: str) -> str:
         cells = []
         for c in curves:
             r = by.get((c.name, v))
-            cells.append(f"{r['cot_positive_work']:.3f} ({r['cot_electrical']:.3f})"
-                         if r is not None and r["converged"] else "–")
+            cells.append("–" if r is None or not r["converged"] else
+                         f"{r['cot_positive_work']:.3f} ({r['cot_electrical']:.3f})"
+                         + ("" if physical(r) else " †"))
         lines.append(f"| {v:.1f} | " + " | ".join(cells) + " |")
-    return "\n".join(lines) + "\n"
+    return "\n".join(lines) + "\n" + FOOTNOTE
+
+
+FOOTNOTE = (f"\n† the transcription's integrator supplied more than "
+            f"{DISCRETISATION_LIMIT:.0%} of the positive motor work (the ledger's "
+            "discretisation term): a gait of the discretised model, not of the robot; left out "
+            "of the findings.\n")
 
 
 def _curve(rows, name):
-    ok = [r for r in rows if r["curve"] == name and r["converged"]]
+    ok = [r for r in rows if r["curve"] == name and physical(r)]
     return {r["value"]: r[MEASURE] for r in ok}
 
 
@@ -108,6 +126,10 @@ def findings(rows: list[dict], curves, unit: str) -> list[str]:
             common = sorted(set(s) & set(r))
             less = [v for v in common if s[v] < r[v]]
             more = [v for v in common if s[v] >= r[v]]
+            if not common:
+                out.append(f"{g}: no speed where both {actuations[0]} and {actuations[1]} "
+                           f"were found.")
+                continue
             out.append(f"{g}: {actuations[0]} spends less than {actuations[1]} at "
                        f"{_speeds(less, unit)}, more at {_speeds(more, unit)}.")
     return out
@@ -132,10 +154,14 @@ def figure(rows: list[dict], curves, key: str, unit: str, path) -> None:
                                     strict=True):
         for c in curves:
             mine = [r for r in rows if r["curve"] == c.name]
-            ok = [r for r in mine if r["converged"]]
+            ok = [r for r in mine if physical(r)]
             colour = colours.setdefault(c.gait, f"C{len(colours)}")
             ax.plot([r["value"] for r in ok], [r[measure] for r in ok], styles.get(
                 c.actuation, ":"), marker="o", color=colour, label=c.name)
+            odd = [r for r in mine if r["converged"] and not physical(r)]
+            ax.plot([r["value"] for r in odd], [r[measure] for r in odd], "o", mfc="none",
+                    color=colour, markersize=9,
+                    label=f"{c.name}: fed by its integrator †" if odd else None)
             bad = [r["value"] for r in mine if not r["converged"]]
             ax.plot(bad, [0.0] * len(bad), "x", color=colour, markersize=9,
                     label=f"{c.name}: not found" if bad else None)

@@ -28,9 +28,9 @@ def test_crossing_is_interpolated_between_common_points():
     assert crossing({0.4: 0.1, 0.6: 0.2}, {0.4: 0.3, 0.6: 0.4}) is None
 
 
-def _row(curve, v, cot):
+def _row(curve, v, cot, discretisation=0.0):
     return {"curve": curve, "value": v, "converged": cot is not None,
-            "cot_positive_work": cot}
+            "cot_positive_work": cot, "positive_work": 1.0, "discretisation": discretisation}
 
 
 def test_findings_name_the_crossing_and_where_elasticity_saves():
@@ -39,7 +39,9 @@ def test_findings_name_the_crossing_and_where_elasticity_saves():
     rows = [_row("walk/sea", 0.5, 0.1), _row("walk/sea", 1.0, 0.5),
             _row("run/sea", 0.5, 0.3), _row("run/sea", 1.0, 0.3),
             _row("walk/rigid", 0.5, 0.2), _row("walk/rigid", 1.0, 0.4),
-            _row("run/rigid", 0.5, None), _row("run/rigid", 1.0, 0.6)]
+            _row("run/rigid", 0.5, None), _row("run/rigid", 1.0, 0.6),
+            _row("walk/rigid", 1.5, 0.01, discretisation=0.5),  # fed by its integrator
+            _row("walk/sea", 1.5, 0.9)]
     text = findings(rows, curves, "m/s")
     assert text[0] == "sea: walk and run cost the same at 0.75 m/s."
     assert text[1].startswith("rigid: walk is the cheaper gait at every speed where both")

@@ -2,7 +2,8 @@
 balance.
 
 Each interval is re-integrated from its planned start state under its planned control by RK4
-on ``SUBSTEPS`` steps (fine enough that its own energy error is far below the figures), with
+on ``SUBSTEPS`` steps, or 4 or 16 times as many where that leaves its books open (so that the
+re-integration's own energy error is far below the figures), with
 the work and losses as quadratures along that path: each actuator's positive and negative
 mechanical work, the positive electrical work (mechanical power plus losses, where the
 account has losses), the losses themselves, the dampers' dissipation, and the energy the
@@ -34,6 +35,10 @@ import numpy as np
 from planner.ocp.problem import EnergyAccount, Phase, Problem, call
 
 SUBSTEPS = 256
+# an interval whose residual exceeds CLOSED × (its work and losses, at least 1 J) is
+# re-integrated with 4× the steps, at most REFINEMENTS times: a plan that rings fast (a stiff
+# spring the transcription's integrator barely resolves) needs them
+CLOSED, REFINEMENTS = 1e-10, 2
 QUADRATURES = 7  # W⁺, W⁻, D, electrical W⁺, losses, springs' intake, contact work
 
 
@@ -78,7 +83,7 @@ def ledger(problem: Problem, segments, p) -> dict:
     H = account.mechanical
     p = ca.DM(np.atleast_1d(np.asarray(p, dtype=float))) if problem.n_params else ca.DM(0, 1)
     quad = np.zeros(QUADRATURES)
-    residuals, discretisation, impacts, peak = [], 0.0, 0.0, 0.0
+    residuals, discretisation, impacts, peak, refined = [], 0.0, 0.0, 0.0, 0
     for seg in segments:
         phase = problem.phase(seg.phase)
         flow = _fine_flow(account, phase, problem.nx, problem.nu, problem.n_params, SUBSTEPS)
@@ -86,13 +91,23 @@ def ledger(problem: Problem, segments, p) -> dict:
         h = seg.duration / n
         Z = seg.algebraic if seg.algebraic is not None and seg.algebraic.size else \
             np.zeros((n, phase.nz))
+        finer = {}
         for k in range(n):
             xk, uk = seg.states[k], seg.controls[k]
-            x_end, q = flow(xk, uk, Z[k], p, h)
-            q = np.array(q).ravel()
+            h0 = float(call(H, x=xk))
+            for level in range(REFINEMENTS + 1):  # 4× the steps until the books close
+                if level and level not in finer:
+                    finer[level] = _fine_flow(account, phase, problem.nx, problem.nu,
+                                              problem.n_params, SUBSTEPS * 4 ** level)
+                x_end, q = (finer[level] if level else flow)(xk, uk, Z[k], p, h)
+                q = np.array(q).ravel()
+                h1 = float(call(H, x=x_end))
+                r = h1 - h0 - (q[0] - q[1] - q[2] + q[6])
+                if abs(r) <= CLOSED * max(abs(q[0]) + abs(q[1]) + abs(q[2]), 1.0):
+                    break
+            refined = max(refined, level)
             quad += q
-            h0, h1 = float(call(H, x=xk)), float(call(H, x=x_end))
-            residuals.append(h1 - h0 - (q[0] - q[1] - q[2] + q[6]))
+            residuals.append(r)
             discretisation += float(call(H, x=seg.states[k + 1])) - h1
             peak = max(peak, float(np.max(np.abs(np.array(call(account.power, x=xk, u=uk))))))
         if phase.jump is not None:
@@ -124,5 +139,5 @@ def ledger(problem: Problem, segments, p) -> dict:
         "residual_max_interval": float(np.max(np.abs(residuals))),
         "cot_positive_work": W_pos / (account.weight * distance) if distance else np.nan,
         "cot_electrical": W_el / (account.weight * distance) if distance else np.nan,
-        "substeps": SUBSTEPS,
+        "substeps": SUBSTEPS * 4 ** refined,  # the finest any interval needed
     }
