@@ -119,7 +119,8 @@ def findings(rows: list[dict], curves, unit: str) -> list[str]:
             out.append(f"{act}: {cheaper} is the cheaper gait at every speed where both exist "
                        f"({common[0]:.2f}–{common[-1]:.2f} {unit}); the curves do not cross.")
         else:
-            out.append(f"{act}: no speed where both {gaits[0]} and {gaits[1]} were found.")
+            out.append(f"{act}: no speed where both {gaits[0]} and {gaits[1]} were found "
+                       "(gaits fed by their integrator left out).")
     if len(actuations) >= 2:
         for g in gaits:
             s, r = _curve(rows, f"{g}/{actuations[0]}"), _curve(rows, f"{g}/{actuations[1]}")
@@ -128,7 +129,7 @@ def findings(rows: list[dict], curves, unit: str) -> list[str]:
             more = [v for v in common if s[v] >= r[v]]
             if not common:
                 out.append(f"{g}: no speed where both {actuations[0]} and {actuations[1]} "
-                           f"were found.")
+                           "were found (gaits fed by their integrator left out).")
                 continue
             out.append(f"{g}: {actuations[0]} spends less than {actuations[1]} at "
                        f"{_speeds(less, unit)}, more at {_speeds(more, unit)}.")

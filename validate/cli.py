@@ -55,7 +55,17 @@ def cmd_plan(args: argparse.Namespace) -> int:
     elif r.status.value == "acceptable":
         print(f"warning: {pr.plan_path}: solved only to the acceptable tolerances",
               file=sys.stderr)
+    _warn_integrator(pr)
     return pr.exit_code
+
+
+def _warn_integrator(pr) -> None:
+    from validate.report import integrator_warning
+
+    if not pr.exit_code:
+        w = integrator_warning(pr.outcome.plan.extra.get("energy_ledger"))
+        if w:
+            print(f"warning: {pr.plan_path}: {w}", file=sys.stderr)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -139,6 +149,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         print(f"error: {pr.plan_path}: plan failed: IPOPT {r.return_status}; not validated",
               file=sys.stderr)
         return pr.exit_code
+    _warn_integrator(pr)
     code = validate_into(run, system, pr.plan_path, scenario, args.seed, args.draws, args.jobs,
                          record=args.record, scheduler=args.scheduler)
     _spawn(args, run)

@@ -85,6 +85,18 @@ def failed_plan_md(report: dict) -> str:
         "Files: " + ", ".join(f"`{f}`" for f in report["files"]), ""])
 
 
+def integrator_warning(b: dict | None) -> str | None:
+    """A warning where the transcription's integrator supplied more than 1% of a plan's
+    positive motor work (``planner.sweep_report.DISCRETISATION_LIMIT``)."""
+    from planner.sweep_report import DISCRETISATION_LIMIT
+
+    if not b or abs(b["discretisation"]) <= DISCRETISATION_LIMIT * b["positive_work"]:
+        return None
+    return (f"the transcription's integrator supplied {b['discretisation']:.4g} J against "
+            f"{b['positive_work']:.4g} J of positive motor work: a gait of the discretised "
+            "model, not of the robot (raise transcription.substeps)")
+
+
 def ledger_md(b: dict) -> list[str]:
     """The plan's energy ledger over its period (``planner.ocp.ledger``)."""
     rows = [("positive motor work", b["positive_work"]), ("negative motor work",
@@ -100,7 +112,8 @@ def ledger_md(b: dict) -> list[str]:
             f"cost of transport {b['cot_positive_work']:.4g} by positive motor work, "
             f"{b['cot_electrical']:.4g} by positive electrical work; peak motor power "
             f"{b['peak_power']:.4g} W.", "", "| term | J |", "|---|---|",
-            *[f"| {name} | {value:.6g} |" for name, value in rows], ""]
+            *[f"| {name} | {value:.6g} |" for name, value in rows], ""] + \
+        ([f"**Warning**: {integrator_warning(b)}.", ""] if integrator_warning(b) else [])
 
 
 def report_md(report: dict, first, summary: dict, figure: str | None) -> str:

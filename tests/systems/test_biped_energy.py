@@ -72,3 +72,14 @@ def test_the_ledger_closes_on_a_converged_rigid_walk():
     # interval's two ends: above the power integrated along the interval (an interval where
     # the power peaks inside it could break that; none does here)
     assert books["cot_positive_work"] <= outcome.result.cost
+
+
+def test_a_plan_fed_by_its_integrator_is_warned_of():
+    """The series-elastic walk of the study at 0.4 m/s took 108 J from its RK4 steps against
+    0.18 J of motor work (single stance |λ| h = 3.5, past RK4's stability limit 2.83)."""
+    from validate.report import integrator_warning
+
+    assert "a gait of the discretised model" in integrator_warning(
+        {"discretisation": 108.3, "positive_work": 0.1844})
+    assert integrator_warning({"discretisation": -0.0008, "positive_work": 8.18}) is None
+    assert integrator_warning(None) is None

@@ -101,7 +101,8 @@ class Config:
     model: ModelConfig = field(default_factory=ModelConfig)
     task: Task = field(default_factory=Task)
     # each phase on ``intervals`` intervals of ``substeps`` RK4 steps (the double stance on
-    # half as many); four steps keep ω h < 1 for the knee spring's 113 rad/s (tasks/walk.toml)
+    # half as many); four steps leave the series-elastic single stance past RK4's stability
+    # limit (tasks/walk.toml)
     transcription: TranscriptionConfig = field(default_factory=lambda: TranscriptionConfig(
         integrator="rk4", intervals=15, substeps=4))
     solver: SolverConfig = field(default_factory=SolverConfig)

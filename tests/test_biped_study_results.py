@@ -1,0 +1,59 @@
+"""The chapter-6 study as published (``docs/study_biped.json`` and the plans in
+``docs/study_biped/``, written by ``twinplan study biped``): every converged gait's energy
+ledger closes, and the README's table and findings are the rendering of that run."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from planner.sweep_report import compact, markdown, physical
+from planner.systems.biped import SWEEP
+
+ROOT = Path(__file__).resolve().parents[1]
+STUDY = json.loads((ROOT / "docs" / "study_biped.json").read_text())
+PLANS = ROOT / "docs" / "study_biped"  # each converged point's plan, as the run saved it
+
+
+def test_every_converged_gait_of_the_study_is_kept_and_its_physical_ones_closed_in_the_run():
+    converged = [p for p in STUDY["points"] if p["converged"]]
+    assert {p["curve"] for p in converged} == {c.name for c in SWEEP.curves}
+    for p in converged:
+        name = f"{p['curve'].replace('/', '-')}-{p['value']:.2f}.json"
+        assert (PLANS / f"plan.{name}").is_file()
+        if physical(p):
+            assert abs(p["residual"]) <= 1e-6 * p["positive_work"], (p["curve"], p["value"])
+
+
+@pytest.mark.slow
+def test_the_energy_ledger_closes_on_every_converged_gait_of_the_study():
+    """Each stored plan re-audited by the ledger (the integrator-fed gaits ring so fast that
+    their intervals need 4096 re-integration steps: about a minute each)."""
+    from planner import systems
+    from planner.ocp.ledger import ledger
+    from planner.ocp.plan import Plan
+    from planner.planning import config_of_plan, segments_of
+
+    system = systems.get("biped")
+    for path in sorted(PLANS.glob("plan.*.json")):
+        plan = Plan.load(path)
+        config = config_of_plan(plan, system, str(path))
+        books = ledger(system.build(config).problem, segments_of(plan), [config.task.speed])
+        assert abs(books["residual"]) <= 1e-6 * books["positive_work"], path.name
+
+
+def test_the_study_ran_the_whole_grid():
+    assert STUDY["values"] == list(SWEEP.values) and len(SWEEP.values) >= 12
+    assert STUDY["curves"] == [c.name for c in SWEEP.curves]
+    assert len(STUDY["points"]) == len(SWEEP.values) * len(SWEEP.curves)
+
+
+def test_the_readme_shows_the_studys_own_table_and_findings():
+    readme = (ROOT / "README.md").read_text()
+    assert compact(STUDY["points"], SWEEP.curves, SWEEP.key, SWEEP.unit) in readme
+    for line in STUDY["findings"]:
+        assert line in readme
+
+
+def test_the_docs_table_is_the_rendering_of_the_study():
+    assert (ROOT / "docs" / "study_biped.md").read_text() == markdown(STUDY, SWEEP.curves)
