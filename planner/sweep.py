@@ -21,6 +21,7 @@ from __future__ import annotations
 import sys
 import time
 from dataclasses import dataclass
+from pathlib import Path
 
 import numpy as np
 
@@ -98,7 +99,7 @@ def run_curve(args: tuple) -> list[dict]:
     from planner import systems
     from planner.planning import plan_task, segments_of
 
-    system_name, sweep, curve, extra = args
+    system_name, sweep, curve, extra, out_dir = args
     system = systems.get(system_name)
     values = sweep.values
 
@@ -118,6 +119,8 @@ def run_curve(args: tuple) -> list[dict]:
                   f"{row['iterations']} iterations, {row['wall_s']:.0f} s", file=sys.stderr,
                   flush=True)
             if outcome.result.status.converged:
+                if out_dir is not None:  # kept as it is found: a study stopped keeps its gaits
+                    outcome.plan.save(Path(out_dir) / plan_name(row))
                 return row, outcome.plan
         return row, None
 
@@ -142,10 +145,16 @@ def run_curve(args: tuple) -> list[dict]:
     return rows
 
 
+def plan_name(row: dict) -> str:
+    """The file a converged point's plan is saved as."""
+    return f"plan.{row['curve'].replace('/', '-')}-{row['value']:.2f}.json"
+
+
 def run_sweep(system_name: str, sweep: Sweep, jobs: int, extra: tuple[str, ...] = (),
-              progress=None) -> list[tuple[dict, object]]:
-    """Every curve of ``sweep`` on ``jobs`` processes; rows sorted by curve and value."""
-    work = [(system_name, sweep, c, extra) for c in sweep.curves]
+              progress=None, out_dir=None) -> list[tuple[dict, object]]:
+    """Every curve of ``sweep`` on ``jobs`` processes; rows sorted by curve and value. With
+    ``out_dir``, each converged point's plan is saved there as it converges (``plan_name``)."""
+    work = [(system_name, sweep, c, extra, out_dir) for c in sweep.curves]
     out = [row for rows in solve_all(run_curve, work, jobs, progress) for row in rows]
     names = [c.name for c in sweep.curves]
     return sorted(out, key=lambda r: (names.index(r[0]["curve"]), r[0]["value"]))

@@ -254,7 +254,7 @@ def _sweep_study(system, args: argparse.Namespace) -> int:
     from dataclasses import replace
 
     from planner import sweep_report
-    from planner.sweep import run_sweep
+    from planner.sweep import plan_name, run_sweep
     from validate.rundir import RunDir
 
     sweep = system.sweep
@@ -276,14 +276,13 @@ def _sweep_study(system, args: argparse.Namespace) -> int:
                                     f"{sweep.key}={sweep.values[0]}"])
     run = RunDir(args.out, system.name, args.run_id)
     t0 = time.perf_counter()
-    points = run_sweep(system.name, sweep, args.jobs or os.cpu_count(), tuple(args.set))
+    points = run_sweep(system.name, sweep, args.jobs or os.cpu_count(), tuple(args.set),
+                       out_dir=run.path)
     wall = time.perf_counter() - t0
     rows = [row for row, _ in points]
     for row, plan in points:
         if plan is not None:
-            name = f"plan.{row['curve'].replace('/', '-')}-{row['value']:.2f}.json"
-            plan.save(run.file(name))
-            run.record(name)
+            run.record(plan_name(row))
     jobs = args.jobs or os.cpu_count()
     doc = {"system": system.name, "key": sweep.key, "unit": sweep.unit,
            "values": list(sweep.values), "curves": [c.name for c in sweep.curves],
