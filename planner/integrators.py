@@ -17,6 +17,12 @@ Methods (κ in 1/s; keep κ h ≲ 1):
   normalised; DCM by two Newton steps R ← (R + R⁻ᵀ)/2 towards its polar factor, which converge
   from any non-singular R, where Björck's R (3I − RᵀR)/2 diverges once a singular value
   exceeds √3, as iterates of an NLP can).
+- ``semi_implicit_euler``: symplectic Euler for a second-order state x = (q, v, rest) with
+  q̇ = v (hinges and slides: ``StateLayout.positions`` = len(q)): v⁺ = v + h v̇(x), then
+  q⁺ = q + h v⁺ and rest⁺ = rest + h ṙest(x). First order, but the time-stepping scheme of
+  contact-implicit planning (Stewart and Trinkle): a contact force held over the step acts as an
+  impulse on v⁺, so a gap closing at q⁺ under it closes with zero normal velocity — a plastic
+  impact, as the planner's hybrid model has it.
 """
 
 from __future__ import annotations
@@ -28,8 +34,10 @@ import casadi as ca
 
 from planner.lie import quat, so3
 
-Method = Literal["rk4", "baumgarte", "rkmk4", "rk4_projection"]
-METHODS: tuple[Method, ...] = ("rk4", "baumgarte", "rkmk4", "rk4_projection")
+Method = Literal["rk4", "baumgarte", "rkmk4", "rk4_projection", "semi_implicit_euler"]
+# the methods for states that carry rotations, and all of them
+ROTATION_METHODS: tuple[Method, ...] = ("rk4", "baumgarte", "rkmk4", "rk4_projection")
+METHODS: tuple[Method, ...] = (*ROTATION_METHODS, "semi_implicit_euler")
 RK4_A = ((), (0.5,), (0.0, 0.5), (0.0, 0.0, 1.0))
 RK4_B = (1 / 6, 1 / 3, 1 / 3, 1 / 6)
 
@@ -50,6 +58,9 @@ class StateLayout:
     nx: int
     rotation: Literal["quat", "dcm"]
     blocks: tuple[RotationBlock, ...] = ()
+    # a second-order state's position count: x = (q, v, rest), q̇ = v, len(q) = len(v) =
+    # positions (what ``semi_implicit_euler`` needs; 0 where the state is not of that form)
+    positions: int = 0
 
     @property
     def vector_indices(self) -> list[int]:
@@ -118,6 +129,13 @@ def _rk4_step(f, x, u, h):
     return x + h * dx, h * dq
 
 
+def _semi_implicit_euler_step(f, x, u, h, n: int):
+    xdot, l = f(x, u)
+    v_plus = x[n:2 * n] + h * xdot[n:2 * n]
+    out = ca.vertcat(x[0:n] + h * v_plus, v_plus, x[2 * n:] + h * xdot[2 * n:])
+    return out, h * l
+
+
 def _rkmk4_step(f, x, u, h, layout: StateLayout):
     vec = layout.vector_indices
     kz, kO, kq = [], [], []
@@ -162,6 +180,9 @@ def integrator(method: Method, ode: ca.Function, layout: StateLayout, n_sub: int
         raise ValueError(f"unknown integrator {method!r} (known: {', '.join(METHODS)})")
     if n_sub < 1:
         raise ValueError("n_sub must be at least 1")
+    if method == "semi_implicit_euler" and (layout.positions < 1 or layout.blocks):
+        raise ValueError("semi_implicit_euler needs a state (q, v, rest) with q̇ = v: a layout "
+                         "with positions and no rotation blocks")
     nx, nu = ode.size1_in(0), ode.size1_in(1)
     x, u, h = ca.SX.sym("x0", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
     xs, us = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
@@ -178,6 +199,8 @@ def integrator(method: Method, ode: ca.Function, layout: StateLayout, n_sub: int
     for _ in range(n_sub):
         if method == "rkmk4":
             xk, dq = _rkmk4_step(call, xk, u, dt, layout)
+        elif method == "semi_implicit_euler":
+            xk, dq = _semi_implicit_euler_step(call, xk, u, dt, layout.positions)
         else:
             xk, dq = _rk4_step(call, xk, u, dt)
             if method == "rk4_projection":

@@ -150,7 +150,8 @@ def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
     nodes but its last, then the last phase's last node (so a node where one phase ends holds
     the next phase's first state, after the jump; the states before each jump are in
     ``extra.phase_ends``); a converged periodic problem carries its ``periodic`` report, a
-    converged problem with an energy account its ``energy_ledger``."""
+    converged problem with an energy account its ``energy_ledger``, a contact-implicit one its
+    ``complementarity`` report (residual, the contacts it found, their forces)."""
     problem = tr.problem
     extra = dict(extra or {})
     if problem.periodic and result.status.converged and "periodic" not in extra:
@@ -160,6 +161,10 @@ def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
         from planner.ocp.ledger import ledger
 
         extra["energy_ledger"] = ledger(problem, segments, tr.nlp.p0)
+    if problem.contact_points and result.status.converged:
+        from planner.ocp.complementarity import report
+
+        extra["complementarity"] = report(problem.contact_points, segments[0])
     last = segments[-1]
     t = np.concatenate([s.t[:-1] for s in segments] + [last.t[-1:]])
     states = np.concatenate([s.states[:-1] for s in segments] + [last.states[-1:]])

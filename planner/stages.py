@@ -5,10 +5,13 @@ tuple of ``Stage``): a *continuation* from another task preset of the system, pl
 first, whose plan starts the next stage; a *plain* stage, the task's problem with another
 configuration (a robust gait's nominal optimum); and a *robust* stage, the problem with its
 periodic covariance and backed-off chance constraints added (``planner.ocp.robust``), started
-from the previous stage's orbit and covariance, or from a robust warm start's. Each stage logs
-IPOPT to ``<log>-<stage>.log`` (the last to the task's log); a stage marked ``keep`` is saved
-beside the plan as ``plan.<stage>.json``. A stage that fails ends the pipeline with its
-outcome.
+from the previous stage's orbit and covariance, or from a robust warm start's. A stage may
+*derive* its configuration from the previous stage's solution (a hybrid problem on the
+contact schedule a contact-implicit solve found).
+Each stage logs IPOPT to ``<log>-<stage>.log`` (the last to the task's log); a stage marked
+``keep`` is saved beside the plan as ``plan.<stage>.json``; the plan lists every stage's
+status, iterations, times and cost (``extra.stages``). A stage that fails ends the pipeline
+with its outcome.
 """
 
 from __future__ import annotations
@@ -37,6 +40,10 @@ class Stage:
     robust: Callable | None = None
     keep: bool = False
     warm: Callable | None = None
+    # (this stage's config, the previous stage's segments) → the config this stage solves:
+    # a problem whose structure the previous solution decides (the contact schedule a
+    # contact-implicit solve discovered, say)
+    derive: Callable | None = None
 
 
 def _log(log_path, name: str) -> Path | None:
@@ -54,9 +61,10 @@ def run(system, stages: tuple[Stage, ...], log_path=None, warm_start=None,
     ``extra.failed_stage``), with the kept stages as companions."""
     from planner.planning import Outcome, plan_of, solve_transcription, transcribe
 
-    previous = None  # (stage, transcription, result) of the last solve
+    previous = None  # (stage, transcription, result, config) of the last solve
     continued = None
     kept = {}
+    solves = []  # each stage's solve, for the plan's ``extra.stages``
     for i, stage in enumerate(stages):
         log = log_path if i == len(stages) - 1 else _log(log_path, stage.name)
         if stage.continue_from:
@@ -69,6 +77,9 @@ def run(system, stages: tuple[Stage, ...], log_path=None, warm_start=None,
             continue
         config = stage.config
         extra: dict = {}
+        if stage.derive is not None and previous is not None:
+            config = stage.derive(config, previous[1].unpack(previous[2].x))
+            extra["derived_from"] = _derived_from(previous)
         if stage.robust is None:
             tr = transcribe(config, system.build(config), warm_start if previous is None
                             else None)
@@ -86,16 +97,35 @@ def run(system, stages: tuple[Stage, ...], log_path=None, warm_start=None,
             if continued is not None:
                 extra["robust"]["continued_from"] = continued
             kept = {name: _with_robust_view(plan, extra, name) for name, plan in kept.items()}
+        solves.append({"stage": stage.name, "status": result.status.value,
+                       "iterations": result.iterations, "cpu_s": result.cpu_s,
+                       "wall_s": result.wall_s, "cost": result.cost})
+        extra["stages"] = list(solves)
         if not result.status.converged:  # the failed stage's own plan, of its own model
             if len(stages) > 1:
                 extra["failed_stage"] = stage.name
             return Outcome(plan_of(system, config, tr, result, extra), result, kept)
         if stage.keep:
             kept[stage.name] = plan_of(system, config, tr, result, extra)
-        previous = (stage, tr, result)
-    stage, tr, result = previous
-    return Outcome(plan_of(system, stage.config, tr, result, extra), result,
+        previous = (stage, tr, result, config)
+    stage, tr, result, config = previous
+    return Outcome(plan_of(system, config, tr, result, extra), result,
                    {k: v for k, v in kept.items() if k != stage.name})
+
+
+def _derived_from(previous) -> dict:
+    """What a derived stage started from: the previous stage's name, cost and, for a
+    contact-implicit solve, its complementarity residual and the stances it found."""
+    stage, tr, result, _ = previous
+    out = {"stage": stage.name, "cost": result.cost}
+    points = tr.problem.contact_points
+    if points:
+        from planner.ocp.complementarity import report
+
+        found = report(points, tr.unpack(result.x)[0])
+        out["residual"] = found["residual"]
+        out["stances"] = {n: c["stances"] for n, c in found["contacts"].items()}
+    return out
 
 
 def _continuation(system, stage: Stage, log, progress):
@@ -125,7 +155,7 @@ def _robust_solve(system, stage: Stage, previous, warm_start, log, progress):
         raise ConfigError(f"stage {stage.name!r}: a robust stage needs a stage before it")
     config = stage.config
     n_sub = config.transcription.substeps
-    p_stage, tr_n, res_n = previous
+    p_stage, tr_n, res_n, _ = previous
     seg_n = tr_n.unpack(res_n.x)[0]
     robust = stage.robust(config, seg_n.states)
     nominal_cov = covariance_of(tr_n, res_n.x, robust, n_sub)

@@ -1,11 +1,18 @@
-"""The four integrators on the cart-pendulum's pendulum with the cart locked (a heavy spherical
-pendulum): order of convergence, invariant drift, energy and vertical angular momentum."""
+"""The integrators: the four for rotations on the cart-pendulum's pendulum with the cart locked
+(a heavy spherical pendulum): order of convergence, invariant drift, energy and vertical angular
+momentum; semi-implicit Euler on an oscillator."""
 
 import casadi as ca
 import numpy as np
 import pytest
 
-from planner.integrators import METHODS, RotationBlock, StateLayout, integrator, invariant_defect
+from planner.integrators import (
+    ROTATION_METHODS,
+    RotationBlock,
+    StateLayout,
+    integrator,
+    invariant_defect,
+)
 from planner.lie import quat, so3
 from planner.multibody import load_mjcf
 from planner.systems import cart_pendulum
@@ -58,7 +65,7 @@ def error(xa, xb, rotation):
 
 
 @pytest.mark.parametrize("rotation", ROTATIONS)
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ROTATION_METHODS)
 def test_order_of_convergence_is_four(method, rotation):
     ode, layout, x0, _ = pendulum(rotation)
     T = 1.0
@@ -82,7 +89,7 @@ def defect_history(method, rotation, steps=10_000, h=0.01):
 
 @pytest.mark.parametrize("rotation", ROTATIONS)
 def test_invariant_drift_over_ten_thousand_steps(rotation):
-    d = {m: defect_history(m, rotation) for m in METHODS}
+    d = {m: defect_history(m, rotation) for m in ROTATION_METHODS}
     # Lie-group and projected steps stay on the manifold to round-off
     assert d["rkmk4"].max() < 1e-12
     assert d["rk4_projection"].max() < 1e-12
@@ -95,7 +102,7 @@ def test_invariant_drift_over_ten_thousand_steps(rotation):
 
 
 @pytest.mark.parametrize("rotation", ROTATIONS)
-@pytest.mark.parametrize("method", METHODS)
+@pytest.mark.parametrize("method", ROTATION_METHODS)
 def test_energy_and_vertical_momentum_conserved_to_fourth_order(method, rotation):
     ode, layout, x0, invariants = pendulum(rotation)
     E0, L0 = (float(v) for v in invariants(x0))
@@ -108,3 +115,35 @@ def test_energy_and_vertical_momentum_conserved_to_fourth_order(method, rotation
     ratio = drift[0] / drift[1]
     assert drift[1, 0] < 1e-3 * abs(E0) + 1e-6
     assert np.all(np.log2(ratio) > 3.3), (drift, ratio)  # measured order of the drift ≈ 4
+
+
+def _oscillator():
+    """A unit mass on a spring of ω = 2 rad/s, x = (q, v, E): Ė = v² (a quadrature-like rest)."""
+    x, u = ca.SX.sym("x", 3), ca.SX.sym("u", 0)
+    ode = ca.Function("ode", [x, u], [ca.vertcat(x[1], -4.0 * x[0], x[1] ** 2)])
+    return ode, StateLayout(3, "quat", (), positions=1)
+
+
+def test_semi_implicit_euler_is_first_order_and_keeps_the_oscillators_energy_bounded():
+    ode, layout = _oscillator()
+    x0, T = np.array([1.0, 0.0, 0.0]), 1.3
+    exact = np.array([np.cos(2 * T), -2 * np.sin(2 * T)])
+    errors = []
+    for n in (200, 400, 800):
+        xf = flow("semi_implicit_euler", ode, layout, T / n, n)(x0, [])
+        errors.append(np.linalg.norm(np.asarray(xf[:2, -1]).ravel() - exact))
+    orders = np.log2(np.asarray(errors[:-1]) / np.asarray(errors[1:]))
+    assert np.all(np.abs(orders - 1.0) < 0.15), orders
+    # symplectic: over 100 periods the energy oscillates within O(h) and does not drift
+    h, n = 0.01, int(100 * np.pi / 0.01)
+    X = np.asarray(flow("semi_implicit_euler", ode, layout, h, n)(x0, []))
+    energy = 0.5 * X[1] ** 2 + 2.0 * X[0] ** 2
+    assert np.max(np.abs(energy - 2.0)) < 2.0 * h * 2.0
+    # its envelope over the last ten periods is the first ten's
+    assert abs(np.ptp(energy[-3142:]) - np.ptp(energy[:3142])) < 1e-4
+
+
+def test_semi_implicit_euler_refuses_a_state_without_positions():
+    ode, _ = _oscillator()
+    with pytest.raises(ValueError, match="positions"):
+        integrator("semi_implicit_euler", ode, StateLayout(3, "quat", ()))

@@ -11,7 +11,12 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+# what ``schedule_metrics`` measures, as criteria may name it
+SCHEDULE_METRICS = ("max_touchdown_time_error", "max_lift_off_time_error", "stance_count_error")
 DEBOUNCE_S = 0.002  # chosen: ten steps of the finest twin timestep (0.2 ms), below any gait phase
+# chosen: a flight shorter than 10 ms is a bounce within a stance, not a hop (a planned phase
+# lasts at least 20 ms; the hopper's twin bounces 2.6 ms at a 1.2 m/s touchdown)
+BOUNCE_S = 0.01
 
 
 def pair_timelines(trace) -> dict[tuple[int, int], np.ndarray]:
@@ -83,3 +88,71 @@ def normal_force_on(trace, geom: int) -> np.ndarray:
 
 def _geom(m: mujoco.MjModel, g: int) -> str:
     return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom {g}"
+
+
+def planned_stances(plan) -> dict[str, list[tuple[float, float]]]:
+    """Per contact the plan's stances [(touchdown, lift-off), …]: a contact-implicit plan's as
+    its solver found them (``extra.complementarity``), a multi-phase plan's as the runs of
+    phases that hold the contact."""
+    found = (plan.extra.get("complementarity") or {}).get("contacts")
+    if found:
+        return {name: [tuple(s) for s in c["stances"]] for name, c in found.items()}
+    out: dict[str, list] = {}
+    for ph in plan.phases:
+        t0, t1 = float(plan.t[ph.start]), float(plan.t[ph.stop])
+        for name in ph.contacts:
+            runs = out.setdefault(name, [])
+            if runs and abs(runs[-1][1] - t0) < 1e-12:
+                runs[-1] = (runs[-1][0], t1)
+            else:
+                runs.append((t0, t1))
+    return out
+
+
+def twin_stances(trace, m: mujoco.MjModel, geom: str,
+                 debounce_s: float = DEBOUNCE_S) -> list[tuple[float, float]]:
+    """The stances of a geom in the replay: runs of steps in which it touches anything."""
+    g = m.geom(geom).id
+    on = np.zeros(len(trace.contact_counts), dtype=bool)
+    for pair, touching in pair_timelines(trace).items():
+        if g in pair:
+            on |= touching
+    on = close_gaps(on, max(round(debounce_s / trace.timestep), 1) if trace.timestep else 1)
+    change = np.diff(np.concatenate([[0], on.astype(int), [0]]))
+    starts, ends = np.flatnonzero(change == 1), np.flatnonzero(change == -1)
+    t = np.asarray(trace.t)
+    return [(float(t[a]), float(t[min(b, len(t) - 1)])) for a, b in zip(starts, ends,
+                                                                         strict=True)]
+
+
+def schedule_metrics(plan, trace, m: mujoco.MjModel) -> dict:
+    """The twin's contact schedule against the plan's, for plans that are not a walker's:
+    per contact the planned and simulated stances, each touchdown's and lift-off's time error
+    (simulated − planned, stances matched in order; the first touchdown and the last lift-off
+    are left out where the plan starts or ends standing), and how many stances the twin made
+    more or fewer."""
+    if len(plan.phases) < 2 and not plan.extra.get("complementarity"):
+        return {}  # one phase, one contact state: no schedule to keep
+    out, touch, lift, count = {}, [], [], 0
+    horizon = float(plan.t[-1])
+    for name, planned in planned_stances(plan).items():
+        if name not in {m.geom(i).name for i in range(m.ngeom)}:
+            continue
+        sim = [s for s in twin_stances(trace, m, name, BOUNCE_S) if s[0] <= horizon + 1e-9]
+        down, up = [], []
+        for p, s in zip(planned, sim, strict=False):
+            if p[0] > plan.t[0]:
+                down.append(s[0] - p[0])
+            if p[1] < horizon:
+                up.append(min(s[1], horizon) - p[1])
+        out[name] = {"planned": [list(p) for p in planned], "twin": [list(s) for s in sim],
+                     "touchdown_errors_s": down, "lift_off_errors_s": up}
+        touch += down
+        lift += up
+        count = max(count, abs(len(sim) - len(planned)))
+    if not out:
+        return {}
+    return {"contact_schedule": out,
+            "max_touchdown_time_error": float(np.max(np.abs(touch))) if touch else 0.0,
+            "max_lift_off_time_error": float(np.max(np.abs(lift))) if lift else 0.0,
+            "stance_count_error": float(count)}

@@ -16,6 +16,7 @@ import mujoco
 import numpy as np
 
 from validate import gait
+from validate.contacts import SCHEDULE_METRICS, schedule_metrics
 
 
 @dataclass(frozen=True)
@@ -68,6 +69,8 @@ def compute(plan, trace, X_nodes: np.ndarray, twin, m: mujoco.MjModel,
     out["plan_invariant_drift"] = plan_invariant_drift(plan)
     if twin.gait is not None:
         out.update(gait.metrics(plan, trace, m, twin))
+    else:
+        out.update(schedule_metrics(plan, trace, m))
     if trace.divergence:
         out["divergence"] = trace.divergence
     return out
@@ -114,7 +117,7 @@ def criterion_names(twin) -> list[str]:
     """Every metric a criterion can name for this twin: its default criteria, the max, RMS and
     final value of each of its error signals, its own scalar metrics, the plan's invariant
     drift."""
-    gait_names = gait.METRIC_NAMES if twin.gait else ()
+    gait_names = gait.METRIC_NAMES if twin.gait else SCHEDULE_METRICS
     names = {c.metric for c in twin.criteria} | set(gait_names) | {
         "plan_invariant_drift"}
     names |= {f"{p}_{e}_error" for e in twin.errors for p in ("max", "rms", "final")}

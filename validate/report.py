@@ -27,6 +27,14 @@ def _head(system: str, plan, exit_code: int) -> dict:
         head["periodic"] = plan.extra["periodic"]
     if "energy_ledger" in plan.extra:
         head["energy_ledger"] = plan.extra["energy_ledger"]
+    for key in ("stages", "derived_from"):
+        if key in plan.extra:
+            head[key] = plan.extra[key]
+    if "complementarity" in plan.extra:
+        c = plan.extra["complementarity"]
+        head["complementarity"] = {"residual": c["residual"], "products": c["products"],
+                                   "stances": {n: v["stances"] for n, v in
+                                               c["contacts"].items()}}
     if "robust" in plan.extra:  # the robust gait beside its nominal optimum
         rob = plan.extra["robust"]
         head["robust"] = {k: rob[k] for k in ROBUST_KEYS if k in rob}
@@ -165,6 +173,8 @@ def report_md(report: dict, first, summary: dict, figure: str | None) -> str:
             lines += [f"Cost of transport (positive actuator work) in the twin over the steps "
                       f"walked: {g['twin_cot']:.4g}"
                       + (f", planned {planned:.4g}" if planned is not None else "") + ".", ""]
+    if single and first.metrics.get("contact_schedule"):
+        lines += _schedule_md(first.metrics["contact_schedule"], report)
     if single:
         r = first
         lines += ["| criterion | value | limit | passed |", "|---|---|---|---|"]
@@ -341,3 +351,29 @@ def _default(o):
     if isinstance(o, np.ndarray):
         return o.tolist()
     raise TypeError(type(o))
+
+
+def _schedule_md(schedule: dict, report: dict) -> list[str]:
+    """The twin's stances beside the plan's, per contact (and the stances of the
+    contact-implicit solve a hybrid plan was derived from)."""
+    comp = report.get("complementarity")
+    derived = (report.get("derived_from") or {}).get("stances", {})
+    lines = ["Contact schedule (stances: touchdown → lift-off, s)"
+             + (f"; the plan's complementarity residual {comp['residual']:.2g}" if comp
+                else "; the plan's contacts exact (a hybrid plan)") + ":", "",
+             "| contact | stance | planned | in the twin |"
+             + (" found by the contact-implicit stage |" if derived else ""),
+             "|---|---|---|---|" + ("---|" if derived else "")]
+
+    def span(v):
+        return "–" if v is None else f"{v[0]:.4f} → {v[1]:.4f}"
+
+    for name, c in schedule.items():
+        found = derived.get(name, [])
+        for i in range(max(len(c["planned"]), len(c["twin"]))):
+            cells = [c["planned"][i] if i < len(c["planned"]) else None,
+                     c["twin"][i] if i < len(c["twin"]) else None]
+            if derived:
+                cells.append(found[i] if i < len(found) else None)
+            lines.append(f"| {name} | {i + 1} | " + " | ".join(span(v) for v in cells) + " |")
+    return [*lines, ""]

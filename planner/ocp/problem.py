@@ -21,6 +21,7 @@ its first state, except for the coordinates in ``periodic_skip`` (a horizontal t
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import Literal
 
 import casadi as ca
 import numpy as np
@@ -40,9 +41,10 @@ class Constraint:
     fn: ca.Function
     lb: np.ndarray
     ub: np.ndarray
-    # a path constraint held at both ends of each interval under the interval's inputs (its
-    # last node too), not only at its first node
-    both_ends: bool = False
+    # where in each interval a path constraint is held, under the interval's inputs: at its
+    # first node ("start"), at its last ("end": a contact-implicit step's gap, which its
+    # force closes), or at both
+    nodes: Literal["start", "end", "both"] = "start"
     # held from this node of the phase on: 1 leaves out the phase's first node, where the
     # constraint would repeat what the previous phase imposed (a foot just lifted off is at
     # the ground there to the integrator's accuracy: bounding its height again makes the
@@ -141,6 +143,10 @@ class Problem:
     x_scale: np.ndarray | None = field(default=None)
     convention: str = ""  # what the states mean, for reports (a periodic orbit's fixed point)
     energy: EnergyAccount | None = None  # for the plan's energy ledger
+    # a contact-implicit problem's contacts (planner.ocp.complementarity.ContactPoint), whose
+    # variables are the first of each phase's algebraic ones: the plan reports their
+    # complementarity residual and the schedule the solver found
+    contact_points: tuple = ()
 
     @property
     def nx(self) -> int:

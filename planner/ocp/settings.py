@@ -16,7 +16,8 @@ class TranscriptionConfig:
     """How the problem becomes an NLP. ``kappa`` (1/s) is Baumgarte's gain: keep κ h ≲ 1."""
 
     method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
-    integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection"] = "rkmk4"
+    integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection",
+                        "semi_implicit_euler"] = "rkmk4"
     rotation: Literal["quat", "dcm"] = "quat"
     intervals: int = 50
     substeps: int = 1

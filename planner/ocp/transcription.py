@@ -154,9 +154,11 @@ def _path(problem: Problem, nlp: NLP, p: Phase, X, V) -> None:
         fn = with_inputs(c.fn, p, problem, c.name)
         lb, ub = np.asarray(c.lb)[:, None], np.asarray(c.ub)[:, None]
         k = c.first_node
-        nlp.constrain(f"{p.name}.{c.name}", fn.map(N - k)(X[:, k:N], V[:, k:]), lb, ub)
-        if c.both_ends:
-            nlp.constrain(f"{p.name}.{c.name}_end", fn.map(N)(X[:, 1:], V), lb, ub)
+        if c.nodes in ("start", "both"):
+            nlp.constrain(f"{p.name}.{c.name}", fn.map(N - k)(X[:, k:N], V[:, k:]), lb, ub)
+        if c.nodes in ("end", "both"):
+            name = f"{p.name}.{c.name}" + ("_end" if c.nodes == "both" else "")
+            nlp.constrain(name, fn.map(N)(X[:, 1:], V), lb, ub)
 
 
 def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1,

@@ -12,7 +12,7 @@ from pathlib import Path
 from planner.config import apply_overrides, build, load_toml
 from planner.errors import ConfigError
 
-MODULES = ("cart_pendulum", "compass_gait", "biped")
+MODULES = ("cart_pendulum", "compass_gait", "biped", "hopper")
 HOME = Path(__file__).parent
 
 

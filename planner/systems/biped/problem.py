@@ -132,7 +132,7 @@ def _slack(model: Model, cost: str):
     fn = ca.Function("power_bound", [x, u, z], [bound], ["x", "u", "z"], ["slack"])
     n = z.shape[0]
     return (Algebraic("power", n, 0.0, np.inf, 1.0),
-            Constraint("power_bound", fn, np.zeros(n), np.full(n, np.inf), both_ends=True))
+            Constraint("power_bound", fn, np.zeros(n), np.full(n, np.inf), nodes="both"))
 
 
 def _phase_constraints(model: Model, stance: tuple[str, ...], swinging: tuple[str, ...],
