@@ -5,7 +5,7 @@ import json
 import subprocess
 import sys
 
-from planner import study
+from planner import study, systems
 
 SMALL = ["--set", "transcription.intervals=12", "--set", "solver.max_iter=300",
          "--set", "task.horizon=3.0"]
@@ -24,8 +24,9 @@ def test_study_of_one_task(tmp_path):
     assert r.returncode == 0, r.stderr
     run = tmp_path / "cart_pendulum" / "s"
     doc = json.loads((run / "study.json").read_text())
-    assert [t["column"] for t in doc["table"]] == [f"{a}/{b}" for a, b in study.COLUMNS]
-    assert len(doc["solves"]) == len(study.COLUMNS)
+    columns = systems.get("cart_pendulum").study_columns
+    assert [t["column"] for t in doc["table"]] == [c.label for c in columns]
+    assert len(doc["solves"]) == len(columns)
     assert (run / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| quat/rkmk4 |" in (run / "study.md").read_text()
     ok = [s for s in doc["solves"] if s["success"]]
@@ -36,7 +37,7 @@ def test_study_of_one_task(tmp_path):
     assert min(rel) >= 0 and min(abs(s["cost"] - best) for s in ok) == 0
     # any solve replays alone from its recorded seed
     row = ok[0]
-    rotation, method = row["column"].split("/")
-    again = study.solve_one(("cart_pendulum", "large_rotation", row["seed"], rotation, method,
-                             tuple(SMALL[1::2])))
+    column = next(c for c in columns if c.label == row["column"])
+    again = study.solve_one(("cart_pendulum", "large_rotation", row["seed"], column.label,
+                             column.overrides, tuple(SMALL[1::2])))
     assert again["cost"] == row["cost"] and again["iterations"] == row["iterations"]

@@ -234,7 +234,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     if tty:
         sys.stderr.write("\n")
     run.write_text("study.json", study.to_json(result, args.tasks, args.seed))
-    md = study.markdown(result.table, args.tasks, args.seed)
+    md = study.markdown(result.table, args.tasks, args.seed, system.name, system.study_task)
     run.write_text("study.md", md)
     study.figure(result.table, run.partial("study.png"))
     run.publish("study.png")

@@ -117,6 +117,7 @@ class System:
     # config -> the solves of a staged task (planner.stages), else the task is one solve
     stages: Callable | None = None
     study_task: str = ""  # the preset ``twinplan study`` draws its random tasks from
+    study_columns: tuple = ()  # planner.study.Column: the ways every random task is solved
     sweep: object = None  # or the planner.sweep.Sweep ``twinplan study`` runs
     home: Path | None = None  # where tasks/ and scenarios/ are (default: its package here)
 

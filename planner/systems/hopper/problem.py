@@ -84,8 +84,8 @@ class Task:
         require(self.sigma > 0, f"{w}sigma", f"must be positive, got {self.sigma}")
         require(self.sigma_start >= self.sigma, f"{w}sigma_start", "must be at least sigma")
         require(0 < self.sigma_factor < 1, f"{w}sigma_factor", "need 0 < factor < 1")
-        require(self.sigma <= self.stage_one_sigma <= self.sigma_start,
-                f"{w}stage_one_sigma", "must lie between sigma and sigma_start")
+        require(0 < self.stage_one_sigma <= self.sigma_start, f"{w}stage_one_sigma",
+                "need 0 < stage_one_sigma ≤ sigma_start")
         require(not self.schedule or (all(d > 0 for d in self.schedule)
                                       and len(self.schedule) % 2 == 1),
                 f"{w}schedule", "phase durations > 0, stance first and last (an odd count)")
