@@ -107,23 +107,65 @@ def gaits(d: dict) -> list[str]:
     """The biped's gaits: naive and warm-started solves, against TROPIC's published figure."""
     rows = []
     for g in d["gaits"]:
-        w = g.get("interpreted")
+        w, c = g.get("interpreted"), g.get("compiled")
         rows.append((f"{g['gait']}, {g['actuation']}", f"{g['speed']:.1f} m/s",
                      f"{g['naive']['status']}, {g['naive']['last_stage_iterations']} its, "
                      f"{_s(g['naive']['wall_s'])}",
                      f"{w['iterations'][0]} its, {_s(w['median_solve_s'])}" if w else "–",
                      f"{w['eval_share']:.0%}" if w else "–",
-                     f"{w['ratio_to_tropic']:.2f}" if w else "–"))
+                     f"{_s(c['median_solve_s'])} (build {_s(c['first_solve_with_build_s'])})"
+                     if c else "–",
+                     f"{(c or w)['ratio_to_tropic']:.2f}" if (c or w) else "–"))
     v = d["versions"]
     return [
-        f"The biped's gaits (`python benchmarks/biped_gaits.py`; casadi {v['casadi']}, "
-        f"{v['machine']}): from the naive guess, the task's whole staged pipeline at the speed "
-        f"{d['step_m_s']} m/s above; warm-started from that gait, the last stage alone at the "
-        f"speed given, IPOPT with MUMPS, interpreted, median of {d['repeats']}. The anchor is "
-        f"a published figure, not a run here: TROPIC's {d['tropic_warm_s']} s per "
-        "warm-started 7-DoF RABBIT gait (IPOPT with MA57, a desktop CPU).", "",
+        f"The biped's gaits (`python benchmarks/biped_gaits.py --compiled`; casadi "
+        f"{v['casadi']}, {v['machine']}): from the naive guess, the task's whole staged "
+        f"pipeline at the speed {d['step_m_s']} m/s above; warm-started from that gait, the "
+        f"last stage alone at the speed given, IPOPT with MUMPS, interpreted and compiled, "
+        f"median of {d['repeats']}. The anchor is a published figure, not a run here: "
+        f"TROPIC's {d['tropic_warm_s']} s per warm-started 7-DoF RABBIT gait (IPOPT with "
+        "MA57, a desktop CPU).", "",
         *_table(("gait", "speed", "naive guess (last stage its, all stages)",
-                 "warm-started", "function evaluations", "warm ÷ TROPIC"), rows), ""]
+                 "warm-started, interpreted", "function evaluations",
+                 "warm-started, compiled (first solve with the build)",
+                 "warm ÷ TROPIC (compiled where run)"), rows), ""]
+
+
+def hopper(d: dict) -> list[str]:
+    """The hopper's strategies side by side, beside NOSNOC's hopper OCP."""
+    rows = []
+    for name, s in d["strategies"].items():
+        run = s["runs"][0]
+        rows.append((name, f"{s['converged']}/{len(s['runs'])}", f"{s['median_iterations']:.0f}",
+                     _s(s["median_cpu_s"]), _s(s["median_wall_s"]), f"{s['median_cost']:.5f}",
+                     "exact" if run["exact_contact"] else f"{s['median_residual']:.1e}",
+                     "–" if run["schedule_moved_s"] is None
+                     else f"{run['schedule_moved_s'] * 1e3:.0f} ms"))
+    n = d.get("nosnoc")
+    if n:
+        rows.append(("NOSNOC", f"{sum(r['status'] == 'success' for r in n['runs'])}/"
+                     f"{len(n['runs'])}", f"{n['median_iterations']:.0f}",
+                     _s(n["median_cpu_s"]), _s(n["median_wall_s"]), "(its own cost)",
+                     f"{n['median_residual']:.1e}", "–"))
+    t, v = d["task"], d["versions"]
+    out = [f"The hopper's {t['distance_m']} m hop in {t['horizon_s']} s "
+           f"(`python benchmarks/hopper_strategies.py --repeats {d['repeats']}`; casadi "
+           f"{v['casadi']}, {v['machine']}): each strategy from standing still with no force "
+           "known, median of the repeats; CPU is IPOPT's, summed over a strategy's solves; "
+           "wall is the whole task, the NLPs' construction included. The residual is the "
+           "final plan's largest complementarity product (a hybrid plan's contacts are exact); "
+           "“moved” is how far the hybrid stage moved the contact-implicit stage's touchdown "
+           "and lift-off times. NOSNOC runs its own hopper model and tracking cost (its "
+           "example's), so its cost is not comparable.", "",
+           *_table(("strategy", "converged", "iterations", "CPU", "wall", "cost", "residual",
+                    "moved"), rows), ""]
+    c = d.get("comparison")
+    if c:
+        out += [f"The fastest strategy, {c['best_strategy']}, takes {c['cpu_ratio_to_nosnoc']:.2f}"
+                f"× NOSNOC's CPU time ({c['wall_ratio_to_nosnoc']:.2f}× its wall time, setup "
+                f"included) to a residual of {c['residual']:.1e} against NOSNOC's "
+                f"{c['nosnoc_residual']:.1e}.", ""]
+    return out
 
 
 def render() -> str:
@@ -138,6 +180,8 @@ def render() -> str:
     lines += resimulation(_load("resimulate_swing_up"))
     if (RESULTS / "biped_gaits.json").is_file():
         lines += gaits(_load("biped_gaits"))
+    if (RESULTS / "hopper_strategies.json").is_file():
+        lines += hopper(_load("hopper_strategies"))
     return "\n".join(lines).rstrip() + "\n"
 
 
