@@ -41,3 +41,23 @@ def test_study_of_one_task(tmp_path):
     again = study.solve_one(("cart_pendulum", "large_rotation", row["seed"], column.label,
                              column.overrides, tuple(SMALL[1::2])))
     assert again["cost"] == row["cost"] and again["iterations"] == row["iterations"]
+
+
+def test_the_hopper_study_compares_its_strategies_on_a_random_task(tmp_path):
+    """One random hop, every strategy from the same naive guess: the table has a column per
+    strategy with its complementarity residual (the hybrid plan's exact), and the task each
+    solved is the seed's."""
+    sets = ["--set", "transcription.intervals=60", "--set", "task.horizon_range=[1.0, 1.2]"]
+    r = subprocess.run([sys.executable, "-m", "validate.cli", "study", "hopper", "--tasks", "1",
+                        "--seed", "2", "--jobs", "2", "--out", str(tmp_path), "--run-id", "h",
+                        *sets], capture_output=True, text=True, timeout=900)
+    assert r.returncode == 0, r.stderr
+    doc = json.loads((tmp_path / "hopper" / "h" / "study.json").read_text())
+    assert [t["column"] for t in doc["table"]] == ["single", "homotopy", "two_stage"]
+    rows = {s["column"]: s for s in doc["solves"]}
+    assert len({s["seed"] for s in doc["solves"]}) == 1
+    for name in ("homotopy", "two_stage"):
+        assert rows[name]["success"], name
+    assert rows["homotopy"]["residual"] <= 1e-8
+    assert rows["two_stage"]["residual"] == 0.0  # the hybrid plan: contacts exact
+    assert "max residual" in (tmp_path / "hopper" / "h" / "study.md").read_text()

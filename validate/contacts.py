@@ -63,7 +63,9 @@ def phase_events(plan, trace) -> list:
     """(t, "INFO", text) where each of a multi-phase plan's phases begins in each cycle the
     twin ran, on the replay's own clock (a gait's cycle restarts at the twin's touchdown,
     ``Trace.cycle``): the planned schedule beside the contact events."""
-    if len(plan.phases) < 2 or trace.cycle is None or not len(trace.node_steps):
+    if trace.cycle is None:
+        return _stance_events(plan)
+    if len(plan.phases) < 2 or not len(trace.node_steps):
         return []
     cyc = np.asarray(trace.cycle)
     out = []
@@ -73,6 +75,21 @@ def phase_events(plan, trace) -> list:
             if k < len(cyc) and cyc[k] == cyc[s]:
                 out.append((float(trace.t[k]), "INFO", f"plan: {ph.name} phase begins "
                             f"(cycle {int(cyc[s])})"))
+    return out
+
+
+def _stance_events(plan) -> list:
+    """(t, "INFO", text) at each planned touchdown and lift-off of a plan that is not a
+    gait's (a plan's first stance from its start and last to its end are not events)."""
+    if len(plan.phases) < 2 and not plan.extra.get("complementarity"):
+        return []
+    out = []
+    for name, stances in planned_stances(plan).items():
+        for down, up in stances:
+            if down > plan.t[0]:
+                out.append((float(down), "INFO", f"plan: {name} touches down"))
+            if up < plan.t[-1]:
+                out.append((float(up), "INFO", f"plan: {name} lifts off"))
     return out
 
 
