@@ -117,7 +117,9 @@ def criterion_names(twin) -> list[str]:
     """Every metric a criterion can name for this twin: its default criteria, the max, RMS and
     final value of each of its error signals, its own scalar metrics, the plan's invariant
     drift."""
-    gait_names = gait.METRIC_NAMES if twin.gait else SCHEDULE_METRICS
+    # a walker's gait metrics; a contact schedule's where the twin judges one (a hopper's)
+    scheduled = any(c.metric in SCHEDULE_METRICS for c in twin.criteria)
+    gait_names = gait.METRIC_NAMES if twin.gait else (SCHEDULE_METRICS if scheduled else ())
     names = {c.metric for c in twin.criteria} | set(gait_names) | {
         "plan_invariant_drift"}
     names |= {f"{p}_{e}_error" for e in twin.errors for p in ("max", "rms", "final")}
