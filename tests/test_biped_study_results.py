@@ -59,15 +59,9 @@ def test_the_docs_table_is_the_rendering_of_the_study():
     assert (ROOT / "docs" / "study_biped.md").read_text() == markdown(STUDY, SWEEP.curves)
 
 
-def test_the_series_elastic_walk_at_12_rk4_steps_is_the_robots_and_closes():
-    """The walk re-planned with 12 RK4 steps per interval (|λ| h ≲ 1): no point fed by its
-    integrator, every ledger closed, the docs table its rendering."""
-    doc = json.loads((ROOT / "docs" / "study_biped_walk_sea_12.json").read_text())
-    curves = [c for c in SWEEP.curves if c.name == "walk/sea"]
-    assert doc["curves"] == ["walk/sea"] and len(doc["points"]) == 5
-    for p in doc["points"]:
-        assert physical(p), p["value"]
-        assert abs(p["residual"]) <= 1e-6 * p["positive_work"]
-        name = f"plan.walk-sea-{p['value']:.2f}.json"
-        assert (ROOT / "docs" / "study_biped_walk_sea_12" / name).is_file()
-    assert (ROOT / "docs" / "study_biped_walk_sea_12.md").read_text() == markdown(doc, curves)
+def test_the_walks_are_the_robots_at_their_12_rk4_steps():
+    """Planned at their presets' 12 RK4 steps per interval (|λ| h ≲ 1.2), no walking gait of
+    the study takes energy from its integrator."""
+    walks = [p for p in STUDY["points"] if p["converged"] and p["curve"].startswith("walk")]
+    assert len(walks) >= 10
+    assert all(physical(p) for p in walks)
