@@ -1,7 +1,7 @@
 """Contact events of a replay: when each pair of geoms starts and stops touching.
 
 A stiff contact resting at the edge of penetration can drop out for a single timestep and come
-back (the compass gait's stance foot late in stance: measured 230 such one-step drop-outs in
+back (a stance foot late in stance, its load falling: measured 230 such one-step drop-outs in
 three steps at 0.2 ms), so a gap shorter than ``debounce_s`` does not end a contact. A touch
 of any length starts one: a brief scuff is evidence, a drop-out of one step is not.
 """
@@ -15,7 +15,7 @@ import numpy as np
 SCHEDULE_METRICS = ("max_touchdown_time_error", "max_lift_off_time_error", "stance_count_error")
 DEBOUNCE_S = 0.002  # chosen: ten steps of the finest twin timestep (0.2 ms), below any gait phase
 # chosen: a flight shorter than 10 ms is a bounce within a stance, not a hop (a planned phase
-# lasts at least 20 ms; the hopper's twin bounces 2.6 ms at a 1.2 m/s touchdown)
+# lasts at least 20 ms; a stiff foot contact bounces 2.6 ms at a 1.2 m/s touchdown)
 BOUNCE_S = 0.01
 
 

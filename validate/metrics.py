@@ -117,7 +117,7 @@ def criterion_names(twin) -> list[str]:
     """Every metric a criterion can name for this twin: its default criteria, the max, RMS and
     final value of each of its error signals, its own scalar metrics, the plan's invariant
     drift."""
-    # a walker's gait metrics; a contact schedule's where the twin judges one (a hopper's)
+    # a walker's gait metrics; a contact schedule's where the twin's criteria judge one
     scheduled = any(c.metric in SCHEDULE_METRICS for c in twin.criteria)
     gait_names = gait.METRIC_NAMES if twin.gait else (SCHEDULE_METRICS if scheduled else ())
     names = {c.metric for c in twin.criteria} | set(gait_names) | {

@@ -6,7 +6,7 @@ time-stepping scheme: under ``semi_implicit_euler`` they act as an impulse on th
 velocity, so a gap that closes closes plastically) and are tied to the interval's end state
 x_{k+1}. Two friction laws:
 
-- ``sticking`` (a foot that does not slip while it pushes, as NOSNOC's hopper example has it):
+- ``sticking`` (a contact point that does not slip while it pushes):
   z = (λ_n, λ_t), λ_n ≥ 0, |λ_t| ≤ μ λ_n, and
 
       gap ≥ 0,   λ_n · gap ≤ σ,   |λ_n · v_t| ≤ σ.
@@ -35,7 +35,7 @@ import numpy as np
 from planner.ocp.problem import Algebraic, Constraint
 
 # a node whose point is within this of the ground is in contact when a solution's schedule is
-# read (chosen: 1 mm, well above the gap a converged solve leaves under a resting foot, 1e-9 m
+# read (chosen: 1 mm, well above the gap a converged solve leaves under a resting point, 1e-9 m
 # and less, and below any lift a hop makes)
 CONTACT_GAP = 1e-3
 PRODUCTS = {"coulomb": ("normal·gap", "tangential_plus·(slide+v_t)",
@@ -160,7 +160,7 @@ def residuals(states: np.ndarray, algebraic_values: np.ndarray,
 
 
 def stances(t: np.ndarray, gaps: np.ndarray, min_phase: float) -> list[tuple[float, float]]:
-    """The stance intervals [(touchdown, lift-off), …] of node times ``t`` and the foot's gap
+    """The stance intervals [(touchdown, lift-off), …] of node times ``t`` and the point's gap
     at each node: runs of nodes within ``CONTACT_GAP`` of the ground; a flight shorter than
     ``min_phase`` joins its two stances."""
     contact = gaps < CONTACT_GAP
