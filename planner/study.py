@@ -1,12 +1,12 @@
 """A study of random tasks: every task of a system's study preset (its seed drawn from one root
 seed, so a task can be re-solved alone) solved by every column the system declares
 (``System.study_columns``: a representation, an integrator, a strategy — each a set of
-overrides) in separate processes (IPOPT's MUMPS is not thread-safe). Per column the table
-gives the success rate, median and mean iterations and mean CPU time of the successful solves (summed over a staged
-task's solves), the mean objective relative to the best any column found for the same task,
-and where they apply the largest invariant drift along the solutions (‖q‖² − 1 or ‖RᵀR − I‖)
-and the largest complementarity residual (a contact-implicit plan's; 0 for a hybrid plan,
-exact by construction).
+overrides) in separate processes (IPOPT's MUMPS is not thread-safe). Per column the table gives
+the success rate, median and mean iterations and mean CPU time of the successful solves (summed
+over a staged task's solves), the mean objective relative to the best any column found for the
+same task, and where they apply the largest invariant drift along the solutions (‖q‖² − 1 or
+‖RᵀR − I‖) and the largest complementarity residual (a contact-implicit plan's; 0 for a hybrid
+plan, exact by construction).
 """
 
 from __future__ import annotations
