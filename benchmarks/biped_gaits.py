@@ -1,7 +1,9 @@
 """Planning the biped's gaits: IPOPT's iterations and time per gait and actuation, from the
 naive guess (the task's whole staged pipeline) and warm-started from the gait at a speed 0.1 m/s
 away (the task's last stage alone, as ``twinplan study biped`` continues), interpreted and, with
-``--compiled``, with the NLP's functions compiled (the build timed apart and cached). Prints JSON.
+``--compiled``, with the NLP's functions compiled (the build timed apart and cached; an NLP
+whose generated C is over ``planner.codegen``'s size limit is reported as not compiled, with
+its size). Prints JSON.
 
 The anchor is a published figure, not a run here: TROPIC plans a warm-started periodic gait of
 the 7-DoF RABBIT in 1.5 s (IPOPT with MA57 on a desktop CPU; FROST 6.9 s), the figure the
@@ -61,7 +63,11 @@ def gait(kind: str, actuation: str, speed: float, repeats: int, compiled: bool) 
                                         if compiled else [])
     for name, extra in variants:
         if extra:  # the build, timed apart (cached by source hash for the repeats)
-            _, build_s = _timed(lambda e=extra: solve_from(system, config(speed, e), start))
+            first, build_s = _timed(lambda e=extra: solve_from(system, config(speed, e), start))
+            why = first.result.summary.get("compiled", "")
+            if why != "native":  # not built (planner.codegen's limit): nothing to time
+                out[name] = {"not_compiled": why, "first_solve_s": build_s}
+                continue
         runs = [_timed(lambda e=extra: solve_from(system, config(speed, e), start))
                 for _ in range(repeats)]
         results = [o.result for o, _ in runs]

@@ -108,13 +108,17 @@ def gaits(d: dict) -> list[str]:
     rows = []
     for g in d["gaits"]:
         w, c = g.get("interpreted"), g.get("compiled")
+        if c and "not_compiled" in c:
+            c, skipped = None, c["not_compiled"].removeprefix("interpreted: ")
+        else:
+            skipped = "–"
         rows.append((f"{g['gait']}, {g['actuation']}", f"{g['speed']:.1f} m/s",
                      f"{g['naive']['status']}, {g['naive']['last_stage_iterations']} its, "
                      f"{_s(g['naive']['wall_s'])}",
                      f"{w['iterations'][0]} its, {_s(w['median_solve_s'])}" if w else "–",
                      f"{w['eval_share']:.0%}" if w else "–",
                      f"{_s(c['median_solve_s'])} (build {_s(c['first_solve_with_build_s'])})"
-                     if c else "–",
+                     if c else skipped,
                      f"{(c or w)['ratio_to_tropic']:.2f}" if (c or w) else "–"))
     v = d["versions"]
     return [

@@ -6,7 +6,8 @@ under a file lock, so concurrent processes asking for the same code build it onc
 later process reuses it. ``compiled(f)`` does this for a Function (loaded back with
 ``casadi.external``); ``compiled_nlp(solver)`` for all the functions an ``nlpsol`` evaluates
 (loaded back with ``nlpsol(name, plugin, library)``). Without a C compiler the interpreted
-objects are returned and the fallback is logged.
+objects are returned and the fallback is logged; so they are when an NLP's generated source
+is larger than ``max_nlp_source()`` (``NotCompiled`` says why).
 """
 
 from __future__ import annotations
@@ -28,6 +29,23 @@ FLAGS = ("-O3", "-fPIC", "-shared")
 # The NLP's sources run to megabytes; at -O1 gcc builds them several times faster than at -O3
 # and the code runs about as fast (the evaluations are long straight-line arithmetic).
 NLP_FLAGS = ("-O1", "-fPIC", "-shared")
+
+
+# Chosen: the largest NLP source gcc -O1 builds here in about a minute is 15 MB (the
+# cart-pendulum swing-up, 1 GB of memory); its time and memory grow faster than the source's
+# size (a 1.1 GB source held 11.6 GB and had not finished after 10 min on this 2-core, 23 GB
+# machine). Above the limit the build would cost more than it saves; $TWINPLAN_MAX_NLP_SOURCE_MB
+# raises it on a larger machine.
+MAX_NLP_SOURCE_MB = 64.0
+
+
+class NotCompiled(Exception):
+    """The NLP stays interpreted: no C compiler, or its source over the size limit."""
+
+
+def max_nlp_source() -> float:
+    """The size in bytes above which an NLP's source is not compiled."""
+    return float(os.environ.get("TWINPLAN_MAX_NLP_SOURCE_MB", MAX_NLP_SOURCE_MB)) * 1e6
 
 
 def cache_dir() -> Path:
@@ -81,11 +99,12 @@ def compiled(f: ca.Function) -> ca.Function:
 def compiled_nlp(solver: ca.Function, plugin: str, options: dict) -> tuple[ca.Function, bool]:
     """A solver like ``solver`` whose NLP functions (objective, constraints, gradient,
     Jacobian, Lagrangian Hessian) run as native code, and whether the library had to be built.
-    NLPs that differ only in bounds and initial guess share one library."""
+    NLPs that differ only in bounds and initial guess share one library. Raises
+    ``NotCompiled`` (the caller keeps ``solver``) without a compiler or when the generated
+    source is over ``max_nlp_source()``."""
     cc = compiler()
     if cc is None:
-        log.warning("no C compiler found; the NLP stays interpreted")
-        return solver, False
+        raise NotCompiled("no C compiler found")
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / "twinplan_nlp.c"
         cwd = os.getcwd()
@@ -94,5 +113,10 @@ def compiled_nlp(solver: ca.Function, plugin: str, options: dict) -> tuple[ca.Fu
             solver.generate_dependencies(source.name)
         finally:
             os.chdir(cwd)
+        size = source.stat().st_size
+        if size > max_nlp_source():
+            raise NotCompiled(f"its generated C is {size / 1e6:.0f} MB, over the "
+                              f"{max_nlp_source() / 1e6:g} MB limit "
+                              "($TWINPLAN_MAX_NLP_SOURCE_MB)")
         target, built = shared_library(source, "nlp", cc, NLP_FLAGS)
     return ca.nlpsol(solver.name(), plugin, str(target), options), built

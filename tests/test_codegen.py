@@ -58,3 +58,19 @@ def test_compiled_nlps_differing_only_in_bounds_share_one_library(tmp_path, monk
     assert native.x.max() == pytest.approx(1.5)  # the second bound is active
     assert len(list(tmp_path.glob("nlp_*.so"))) == 1
     assert not list(tmp_path.glob("*.partial"))
+    assert native.summary["compiled"] == "native" and "compiled" not in plain.summary
+
+
+def test_an_nlp_whose_generated_source_is_over_the_limit_is_solved_interpreted(tmp_path,
+                                                                             monkeypatch):
+    """A source gcc would take too long (or too much memory) to build is not compiled: the
+    solve runs interpreted, says why in its summary, and builds nothing."""
+    from planner.ocp import SolverOptions, solve
+
+    monkeypatch.setenv("TWINPLAN_CACHE", str(tmp_path))
+    monkeypatch.setenv("TWINPLAN_MAX_NLP_SOURCE_MB", "0.001")  # 1 kB: every NLP is over
+    r = solve(_bounded_nlp(10.0), SolverOptions(compiled=True))
+    assert r.status.value == "success"
+    assert r.summary["compiled"].startswith("interpreted: its generated C is ")
+    assert "over the 0.001 MB limit" in r.summary["compiled"]
+    assert not list(tmp_path.glob("*.so"))

@@ -97,6 +97,8 @@ class SolveResult:
     x: np.ndarray = field(repr=False)
     lam_g: np.ndarray = field(repr=False)
     ipopt_version: str = ""
+    # with ``compiled`` asked for: "native", or "interpreted: <why not>"; else ""
+    compiled: str = ""
 
     @property
     def summary(self) -> dict:
@@ -105,7 +107,8 @@ class SolveResult:
                 "constraint_violation": self.constraint_violation,
                 "worst_constraint": self.worst_constraint, "wall_s": self.wall_s,
                 "cpu_s": self.cpu_s, "eval_wall_s": self.eval_wall_s,
-                "ipopt": self.ipopt_version}
+                "ipopt": self.ipopt_version,
+                **({"compiled": self.compiled} if self.compiled else {})}
 
 
 class _Watchdog(ca.Callback):
@@ -195,11 +198,17 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
     if nlp.parameters:
         problem["p"] = nlp.p
     solver = ca.nlpsol("solver", "ipopt", problem, opts)
+    native = ""
     if options.compiled:
         t0 = time.perf_counter()
-        solver, built = codegen.compiled_nlp(solver, "ipopt", opts)
-        if built:
-            log.info("compiled the NLP's functions in %.1f s", time.perf_counter() - t0)
+        try:
+            solver, built = codegen.compiled_nlp(solver, "ipopt", opts)
+            native = "native"
+            if built:
+                log.info("compiled the NLP's functions in %.1f s", time.perf_counter() - t0)
+        except codegen.NotCompiled as e:
+            native = f"interpreted: {e}"
+            log.warning("the NLP stays interpreted: %s", e)
     wall0, cpu0 = time.perf_counter(), time.process_time()
     watchdog.start = wall0
     args = {"p": nlp.p0} if nlp.parameters else {}
@@ -225,7 +234,7 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
         cost=float(sol["f"]), constraint_violation=violation, worst_constraint=worst,
         wall_s=wall, cpu_s=cpu, eval_wall_s=float(eval_wall),
         log_path=str(log_path) if log_path else None, x=w, lam_g=np.array(sol["lam_g"]).ravel(),
-        ipopt_version=_ipopt_version(log_path))
+        ipopt_version=_ipopt_version(log_path), compiled=native)
     log.info("IPOPT %s after %d iterations, cost %.6g, violation %.2e (%s)", return_status,
              result.iterations, result.cost, violation, worst)
     return result
