@@ -13,6 +13,7 @@ from planner import __version__
 from planner.config import to_dict
 from planner.ocp import SolveResult
 from planner.ocp.plan import Phase, Plan
+from planner.ocp.problem import call
 
 
 def versions(ipopt: str = "") -> dict:
@@ -145,13 +146,44 @@ def periodic_report(tr, result, config) -> dict:
                            tr.nlp.p0, method, ts.substeps)
 
 
+def contact_forces(problem, segments, p, complementarity: dict | None = None) -> dict:
+    """Per contact the planned force on every interval of the plan, ``{"tangential": […],
+    "normal": […]}`` (zero where a phase does not hold it): a contact-implicit solution's force
+    variables, or each phase's ``contact_force`` at its intervals' start nodes and controls.
+    Empty when the problem plans no contact force."""
+    if complementarity:
+        return {name: {"tangential": c["tangential_force"], "normal": c["normal_force"]}
+                for name, c in complementarity["contacts"].items()}
+    names = list(dict.fromkeys(c for ph in problem.phases if ph.contact_force is not None
+                               for c in ph.contacts))
+    if not names:
+        return {}
+    n = sum(len(s.controls) for s in segments)
+    out = {c: np.zeros((2, n)) for c in names}
+    p = np.atleast_1d(np.asarray(p, dtype=float)) if problem.n_params else np.zeros(0)
+    start = 0
+    for seg in segments:
+        phase, k = problem.phase(seg.phase), len(seg.controls)
+        if phase.contact_force is not None:
+            fn = phase.contact_force.map(k)
+            z = seg.algebraic.T if seg.algebraic is not None and seg.algebraic.size else \
+                np.zeros((phase.nz, k))
+            lam = np.asarray(call(fn, x=seg.states[:-1].T, u=seg.controls.T, z=z,
+                                  p=np.tile(p[:, None], (1, k))))
+            for i, c in enumerate(phase.contacts):
+                out[c][:, start:start + k] = lam[2 * i:2 * i + 2]
+        start += k
+    return {c: {"tangential": f[0].tolist(), "normal": f[1].tolist()} for c, f in out.items()}
+
+
 def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
     """The plan artifact of a solve: the phases' intervals one after another, each phase's
     nodes but its last, then the last phase's last node (so a node where one phase ends holds
     the next phase's first state, after the jump; the states before each jump are in
     ``extra.phase_ends``); a converged periodic problem carries its ``periodic`` report, a
     converged problem with an energy account its ``energy_ledger``, a contact-implicit one its
-    ``complementarity`` report (residual, the contacts it found, their forces)."""
+    ``complementarity`` report (residual, the contacts it found, their forces), one that plans
+    contact forces those forces per interval (``contact_forces``)."""
     problem = tr.problem
     extra = dict(extra or {})
     if problem.periodic and result.status.converged and "periodic" not in extra:
@@ -165,6 +197,9 @@ def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
         from planner.ocp.complementarity import report
 
         extra["complementarity"] = report(problem.contact_points, segments[0])
+    forces = contact_forces(problem, segments, tr.nlp.p0, extra.get("complementarity"))
+    if forces:
+        extra["contact_forces"] = forces
     last = segments[-1]
     t = np.concatenate([s.t[:-1] for s in segments] + [last.t[-1:]])
     states = np.concatenate([s.states[:-1] for s in segments] + [last.states[-1:]])

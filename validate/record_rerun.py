@@ -3,7 +3,8 @@
 Entities: ``world/plan/<body>`` (the planned motion, drawn as a translucent ghost) and
 ``world/sim/<body>`` (the twin), their geometry logged once in body coordinates; contact-force
 arrows at ``world/sim/contacts``; ``plots/<quantity>/{plan,sim}`` for every state, control and
-the total contact normal force, ``plots/contact_force/<geom>/sim`` for each foot of a gait;
+the total contact normal force (the plan's where it plans contact forces, ``contact_forces``),
+``plots/contact_force/<geom>/sim`` for each foot of a gait;
 for each spring tendon, ``plots/springs/<tendon>/{plan,sim}`` its deflection and
 ``plots/coupled/<tendon>/<joint>`` the angles of the joints it couples (a motor against its
 link); an ``events`` text log (disturbances, contact changes, the plan's phases per cycle,
@@ -241,6 +242,10 @@ def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,
             _scalars(rec, f"plots/{name}/sim", steps_t, trace.u_plan[steps, i])
         normal = np.bincount(step_of, weights=trace.contact_force[:, 2], minlength=K)
         _scalars(rec, "plots/contact_normal_force/sim", steps_t, normal[steps])
+        planned = plan.extra.get("contact_forces")
+        if planned:
+            _scalars(rec, "plots/contact_normal_force/plan", plan.t[:-1],
+                     np.sum([c["normal"] for c in planned.values()], axis=0))
         for g in feet:
             rec.log(f"plots/contact_force/{g}/sim", rr.SeriesLines(colors=[SIM_COLOR[:3]],
                                                                    names=["sim"]), static=True)

@@ -83,6 +83,9 @@ class Phase:
     path: tuple[Constraint, ...] = ()
     algebraic: tuple[Algebraic, ...] = ()
     contacts: tuple[str, ...] = ()
+    # named inputs from x, u, z, p -> (tangential, normal) force on each of ``contacts`` in
+    # turn, stacked: what the plan records as its planned contact forces
+    contact_force: ca.Function | None = None
 
     @property
     def free(self) -> bool:

@@ -19,6 +19,10 @@ def test_passive_plan_reproduces_the_published_gait(tmp_path):
     assert sum(f["trivial"] for f in periodic["floquet_multipliers"]) == 1
     assert not np.abs(plan.controls).any()  # passive: no torque
     assert plan.phases[0].contacts == ("foot_st",)
+    force = plan.extra["contact_forces"]["foot_st"]  # the stance foot stays pressed, unslipping
+    normal, tangential = np.asarray(force["normal"]), np.asarray(force["tangential"])
+    assert len(normal) == len(plan.controls) and normal.min() > 0
+    assert np.abs(tangential / normal).max() < 1.0
 
 
 def test_actuated_plan_walks_at_the_prescribed_speed(tmp_path):

@@ -115,6 +115,30 @@ def test_twinplan_run_hopper_hops_through_contacts_it_found_and_replays_them(tmp
     goal = Model().standing(0.7)
     np.testing.assert_allclose(np.asarray(plan["states"][-1])[[0, 1, 2, 6, 7]],
                                goal[[0, 1, 2, 6, 7]], atol=1e-6)
+    # the planned foot force: nothing in flight, pushing in stance, and rest to rest it carries
+    # the whole weight: its impulse and the touchdowns' impulses (the jumps of the vertical
+    # momentum, (M v)_y: every body rides on the y slide) are the weight's M g T
+    normal = np.asarray(plan["extra"]["contact_forces"]["foot"]["normal"])
+    h = np.diff(plan["t"])
+    flying = np.zeros(len(h), dtype=bool)
+    for ph in plan["phases"]:
+        flying[ph["start"]:ph["stop"]] = ph["name"].startswith("flight")
+    assert np.all(normal[flying] == 0) and np.all(normal[~flying] >= -1e-6)
+    model = Model()
+
+    def momentum(x):
+        return float((model.tree.dynamics.mass_matrix(x[:4]) @ x[4:])[1])
+
+    states = np.asarray(plan["states"])
+    touchdowns = sum(momentum(states[ph["stop"]]) - momentum(np.asarray(
+        plan["extra"]["phase_ends"][ph["name"]])) for ph in plan["phases"]
+        if ph["name"].startswith("flight"))
+    assert touchdowns > 0
+    assert np.sum(normal * h) + touchdowns == pytest.approx(model.mass * 9.81 * 1.5, rel=0.02)
+    from rerun.chunk import RrdReader
+
+    entities = {c.entity_path for c in RrdReader(str(run_dir / "view.rrd")).stream().to_chunks()}
+    assert {"/plots/contact_normal_force/plan", "/plots/contact_normal_force/sim"} <= entities
     report = json.loads((run_dir / "report.json").read_text())
     assert report["stages"][-1]["stage"] == "hybrid"
     text = (run_dir / "report.md").read_text()

@@ -207,7 +207,8 @@ def build_problem(config: Config) -> Build:
                      task.guess_step_time * intervals / N, running, -u_max, u_max,
                      duration_bounds=bounds, guard=guard, jump=jump,
                      path=(power_bound, *_phase_constraints(model, stance, swinging, lifted)),
-                     algebraic=(slack,), contacts=tuple(f"foot_{leg}" for leg in stance))
+                     algebraic=(slack,), contacts=tuple(f"foot_{leg}" for leg in stance),
+                     contact_force=model.contact_forces(stance) if stance else None)
 
     height_b = ca.Function("touchdown", [x], [model.foot_height(model.split(x)[0], "b")],
                            ["x"], ["g"])

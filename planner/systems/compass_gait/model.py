@@ -172,8 +172,12 @@ class Model:
         problems set their own): its dynamics, the heel-strike guard and the impact."""
         x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
         effort = ca.Function("effort", [x, u], [u[0] ** 2], ["x", "u"], ["l"])
+        nt = self.contact_force(x, u)
+        force = ca.Function("foot_force", [x, u], [ca.vertcat(nt[1], nt[0])], ["x", "u"],
+                            ["tangential_normal"])
         return Phase("stance", self.ode, 1, 0.735, effort, -np.ones(1), np.ones(1),
-                     guard=self.guard, jump=self.impact, contacts=("foot_st",))
+                     guard=self.guard, jump=self.impact, contacts=("foot_st",),
+                     contact_force=force)
 
     def passive_gait(self, guess, steps: int = 200) -> tuple[np.ndarray, float]:
         """A period-one passive gait: the post-impact state x* and step time T* with

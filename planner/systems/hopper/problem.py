@@ -214,7 +214,7 @@ def hybrid_problem(model: Model, task: Task) -> Build:
             phases.append(Phase(name, stance, N, duration, effort, -model.control_max,
                                 model.control_max, duration_bounds=bounds,
                                 guard=None if last else lift_off, path=_stance_path(model),
-                                contacts=("foot",)))
+                                contacts=("foot",), contact_force=model.stance_force()))
         else:
             phases.append(Phase(name, flight, N, duration, effort, -model.control_max,
                                 model.control_max, duration_bounds=bounds, guard=gap,
