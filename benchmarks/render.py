@@ -109,7 +109,8 @@ def gaits(d: dict) -> list[str]:
     for g in d["gaits"]:
         w, c = g.get("interpreted"), g.get("compiled")
         if c and "not_compiled" in c:
-            c, skipped = None, c["not_compiled"].removeprefix("interpreted: ")
+            c, skipped = None, "not compiled: " + c["not_compiled"].removeprefix(
+                "interpreted: ").split(" ($")[0]
         else:
             skipped = "–"
         rows.append((f"{g['gait']}, {g['actuation']}", f"{g['speed']:.1f} m/s",
@@ -132,7 +133,19 @@ def gaits(d: dict) -> list[str]:
         *_table(("gait", "speed", "naive guess (last stage its, all stages)",
                  "warm-started, interpreted", "function evaluations",
                  "warm-started, compiled (first solve with the build)",
-                 "warm ÷ TROPIC (compiled where run)"), rows), ""]
+                 "warm ÷ TROPIC (compiled where run)"), rows), "",
+        _tropic_verdict(d), ""]
+
+
+def _tropic_verdict(d: dict) -> str:
+    ratios = [(g.get("compiled") if "median_solve_s" in g.get("compiled", {}) else
+               g.get("interpreted") or {}).get("ratio_to_tropic") for g in d["gaits"]]
+    ratios = [r for r in ratios if r is not None]
+    if not ratios:
+        return "No warm-started solve converged."
+    met = sum(r <= 0.5 for r in ratios)
+    return (f"The aim, half TROPIC's time (ratio ≤ 0.5): met by {met} of {len(ratios)} gaits; "
+            f"the ratios run from {min(ratios):.2f} to {max(ratios):.2f}.")
 
 
 def hopper(d: dict) -> list[str]:
