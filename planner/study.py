@@ -141,11 +141,13 @@ def figure(table: list[dict], path) -> None:
     import matplotlib.pyplot as plt
 
     labels = [t["column"] for t in table]
-    fig, axes = plt.subplots(1, 3, figsize=(13, 3.8))
+    fig, axes = plt.subplots(1, 4, figsize=(17, 3.8))
     series = [("success_rate", "success rate"), ("mean_iterations", "mean iterations"),
-              ("mean_cpu_s", "mean CPU time to convergence [s]")]
+              ("mean_cpu_s", "mean CPU time to convergence [s]"),
+              ("mean_relative_objective", "objective above the task's best [%]")]
     for ax, (key, title) in zip(axes, series, strict=True):
-        values = [t[key] or 0.0 for t in table]
+        values = [(t[key] or 0.0) * (100 if key == "mean_relative_objective" else 1)
+                  for t in table]
         palette = ["#4c78a8", "#f58518", "#54a24b", "#e45756", "#72b7b2", "#b279a2", "#9d755d"]
         ax.bar(range(len(labels)), values, color=[palette[i % len(palette)]
                                                   for i in range(len(labels))])
