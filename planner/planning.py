@@ -118,7 +118,7 @@ def plan_task(system, config, log_path: Path | None = None, warm_start: Plan | N
 def transcribe(config, build, warm_start: Plan | None = None):
     """The problem of ``build`` transcribed as ``config`` says, started from its guess or
     from a saved plan (resampled onto the problem's grid)."""
-    tr = config.transcription.apply(build.problem)
+    tr = config.transcription.apply(build.problem, config.solver.compiled)
     for phase in build.problem.phases:
         g = build.guess[phase.name]
         X, U, T, Z = g.states, g.controls, g.duration, g.algebraic

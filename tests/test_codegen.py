@@ -74,3 +74,4 @@ def test_an_nlp_whose_generated_source_is_over_the_limit_is_solved_interpreted(t
     assert r.summary["compiled"].startswith("interpreted: its generated C is ")
     assert "over the 0.001 MB limit" in r.summary["compiled"]
     assert not list(tmp_path.glob("*.so"))
+

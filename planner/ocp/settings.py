@@ -8,12 +8,14 @@ from typing import Literal
 from planner.config import require
 from planner.ocp.problem import Problem
 from planner.ocp.solve import SolverOptions
-from planner.ocp.transcription import Transcription, collocation, multiple_shooting
+from planner.ocp.transcription import Mapping, Transcription, collocation, multiple_shooting
 
 
 @dataclass(frozen=True)
 class TranscriptionConfig:
-    """How the problem becomes an NLP. ``kappa`` (1/s) is Baumgarte's gain: keep κ h ≲ 1."""
+    """How the problem becomes an NLP. ``kappa`` (1/s) is Baumgarte's gain: keep κ h ≲ 1.
+    ``threads`` evaluate the per-interval functions and their derivatives in parallel in an
+    interpreted NLP (1: serially; a compiled NLP runs serially)."""
 
     method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
     integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection",
@@ -24,6 +26,7 @@ class TranscriptionConfig:
     kappa: float = 5.0
     degree: int = 3
     scheme: Literal["legendre", "radau"] = "legendre"
+    threads: int = 1
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -31,11 +34,15 @@ class TranscriptionConfig:
         require(self.substeps >= 1, f"{w}substeps", f"need at least 1, got {self.substeps}")
         require(1 <= self.degree <= 9, f"{w}degree", f"need 1..9, got {self.degree}")
         require(self.kappa >= 0, f"{w}kappa", f"must be non-negative, got {self.kappa}")
+        require(self.threads >= 1, f"{w}threads", f"need at least 1, got {self.threads}")
 
-    def apply(self, problem: Problem) -> Transcription:
+    def apply(self, problem: Problem, compiled: bool = False) -> Transcription:
+        """The transcription; ``compiled`` when its NLP will run as native code (whose maps
+        run serially, so threads are not asked for)."""
+        mapped = Mapping(1 if compiled else self.threads)
         if self.method == "collocation":
-            return collocation(problem, self.degree, self.scheme)
-        return multiple_shooting(problem, self.integrator, self.substeps, self.kappa)
+            return collocation(problem, self.degree, self.scheme, mapped)
+        return multiple_shooting(problem, self.integrator, self.substeps, self.kappa, mapped)
 
     @property
     def label(self) -> str:

@@ -12,6 +12,10 @@ collocation preserves quadratic invariants such as qᵀq and RᵀR exactly (it i
 Runge–Kutta method); Radau does not. A phase's end meets its guard (``<phase>.guard``) and its
 jump lands on the next phase's first state (``<phase>.jump``); a periodic problem's last jump
 lands on the first state (``periodicity``). The NLP parameters are the problem's.
+
+The per-interval functions (integrator step, path constraints, collocation ODE and cost) are
+mapped over the intervals once, and so are their derivatives; with ``Mapping(threads)`` > 1 the
+interpreted maps are evaluated in that many threads.
 """
 
 from __future__ import annotations
@@ -27,6 +31,20 @@ from planner.ocp.nlp import NLP
 from planner.ocp.problem import Phase, Problem, call, with_inputs
 
 Scheme = Literal["legendre", "radau"]
+
+
+@dataclass(frozen=True)
+class Mapping:
+    """How per-interval functions are mapped: serially for ``threads`` = 1, else evaluated in
+    that many threads. (Code generated from threaded maps runs serially; CasADi's OpenMP maps
+    are no alternative: their generated code crashed here, sharing one work vector.)"""
+
+    threads: int = 1
+
+    def __call__(self, fn: ca.Function, n: int) -> ca.Function:
+        if self.threads <= 1 or n < 2:
+            return fn.map(n)
+        return fn.map(n, "thread", min(self.threads, n))
 
 
 @dataclass(frozen=True)
@@ -148,31 +166,31 @@ def _ends(problem: Problem, nlp: NLP, phases: list, P) -> None:
         nlp.constrain("periodicity", previous[1][keep] - phases[0][1][keep, 0])
 
 
-def _path(problem: Problem, nlp: NLP, p: Phase, X, V) -> None:
+def _path(problem: Problem, nlp: NLP, p: Phase, X, V, mapped: Mapping) -> None:
     N = p.intervals
     for c in p.path:
         fn = with_inputs(c.fn, p, problem, c.name)
         lb, ub = np.asarray(c.lb)[:, None], np.asarray(c.ub)[:, None]
         k = c.first_node
         if c.nodes in ("start", "both"):
-            nlp.constrain(f"{p.name}.{c.name}", fn.map(N - k)(X[:, k:N], V[:, k:]), lb, ub)
+            nlp.constrain(f"{p.name}.{c.name}", mapped(fn, N - k)(X[:, k:N], V[:, k:]), lb, ub)
         if c.nodes in ("end", "both"):
             name = f"{p.name}.{c.name}" + ("_end" if c.nodes == "both" else "")
-            nlp.constrain(name, fn.map(N)(X[:, 1:], V), lb, ub)
+            nlp.constrain(name, mapped(fn, N)(X[:, 1:], V), lb, ub)
 
 
 def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1,
-                      kappa: float = 10.0) -> Transcription:
+                      kappa: float = 10.0, mapped: Mapping = Mapping()) -> Transcription:
     """Direct multiple shooting with the integrator ``method`` and ``n_sub`` sub-steps."""
     nlp = NLP()
     phases, P = _variables(problem, nlp, 0)
     for p, X, U, Z, T, _ in phases:
         N = p.intervals
         V = _inputs(U, Z, P, N)
-        _path(problem, nlp, p, X, V)
+        _path(problem, nlp, p, X, V, mapped)
         step = integrator(method, with_inputs(p.ode, p, problem, "xdot"), problem.state_layout,
                           n_sub, kappa, with_inputs(p.running_cost, p, problem, "l"))
-        Xf, Q = step.map(N)(X[:, :N], V, T / N)
+        Xf, Q = mapped(step, N)(X[:, :N], V, T / N)
         nlp.constrain(f"{p.name}.dyn_gap", Xf - X[:, 1:])
         nlp.minimize(ca.sum2(Q))
     _ends(problem, nlp, phases, P)
@@ -180,7 +198,8 @@ def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1
                          substeps=n_sub)
 
 
-def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre") -> Transcription:
+def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
+                mapped: Mapping = Mapping()) -> Transcription:
     """Direct collocation of ``degree`` at Legendre or Radau points."""
     if scheme not in ("legendre", "radau"):
         raise ValueError(f"unknown collocation scheme {scheme!r}")
@@ -193,10 +212,10 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre") 
         N = p.intervals
         h = T / N
         V = _inputs(U, Z, P, N)
-        _path(problem, nlp, p, X, V)
+        _path(problem, nlp, p, X, V, mapped)
         Vc = ca.repmat(V, d, 1).reshape((V.shape[0], N * d))  # v_k at each of its d points
-        F = with_inputs(p.ode, p, problem, "xdot").map(N * d)(Xc, Vc)
-        L = with_inputs(p.running_cost, p, problem, "l").map(N * d)(Xc, Vc)
+        F = mapped(with_inputs(p.ode, p, problem, "xdot"), N * d)(Xc, Vc)
+        L = mapped(with_inputs(p.running_cost, p, problem, "l"), N * d)(Xc, Vc)
         defects, finals = [], []
         for k in range(N):
             Zk = ca.horzcat(X[:, k], Xc[:, k * d:(k + 1) * d])

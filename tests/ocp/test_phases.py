@@ -18,6 +18,7 @@ from planner.ocp import (
     solve,
 )
 from planner.ocp.periodic import floquet, monodromy, saltation
+from planner.ocp.transcription import Mapping
 
 G, V0 = 9.81, 3.0  # m/s², the launch speed
 
@@ -160,3 +161,16 @@ def test_an_algebraic_variable_enters_the_dynamics_and_its_path_constraint():
     seg = tr.unpack(r.x)[0]
     np.testing.assert_allclose(seg.algebraic[:, 0], 2 * seg.controls[:, 0], atol=1e-9)
     assert r.cost == pytest.approx(12 / (T ** 3 * (1 - 1 / N ** 2)) / 4, rel=1e-6)
+
+
+@pytest.mark.parametrize(("transcribe", "kwargs"), [
+    (multiple_shooting, {"method": "rk4", "n_sub": 2}),
+    (collocation, {"degree": 3}),
+], ids=["shooting", "collocation"])
+def test_threaded_maps_give_the_serial_solution_iteration_for_iteration(transcribe, kwargs):
+    serial_tr, serial = _bouncing(transcribe, **kwargs)
+    threaded_tr, threaded = _bouncing(transcribe, mapped=Mapping(threads=2), **kwargs)
+    assert "thread" in str(threaded_tr.nlp.g) and "thread" not in str(serial_tr.nlp.g)
+    assert threaded.status.value == "success"
+    assert threaded.iterations == serial.iterations
+    np.testing.assert_allclose(threaded.x, serial.x, rtol=0, atol=1e-12)
