@@ -11,6 +11,7 @@ import numpy as np
 
 from planner import __version__
 from planner.config import to_dict
+from planner.errors import ConfigError
 from planner.ocp import SolveResult
 from planner.ocp.plan import Phase, Plan
 from planner.ocp.problem import call
@@ -131,8 +132,12 @@ def transcribe(config, build, warm_start: Plan | None = None):
 
 def solve_transcription(tr, config, log_path: Path | None = None, progress: bool = False):
     from planner.ocp import solve
+    from planner.ocp.stagewise import NotStagewise
 
-    return solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
+    try:
+        return solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
+    except NotStagewise as e:
+        raise ConfigError(f"solver.name = fatrop needs a stage-wise NLP: {e}") from None
 
 
 def periodic_report(tr, result, config) -> dict:

@@ -49,7 +49,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     print(f"{pr.run.path}: {r.status.value} ({r.return_status}) after {r.iterations} iterations, "
           f"cost {r.cost:.6g}, {r.wall_s:.1f} s")
     if pr.exit_code:
-        print(f"error: {pr.plan_path}: plan failed: IPOPT {r.return_status} "
+        print(f"error: {pr.plan_path}: plan failed: {r.solver.upper()} {r.return_status} "
               f"(worst constraint {r.worst_constraint or '-'}, violation "
               f"{r.constraint_violation:.2e})", file=sys.stderr)
     elif r.status.value == "acceptable":
@@ -146,8 +146,8 @@ def cmd_run(args: argparse.Namespace) -> int:
     print(f"{run.path}: plan {r.status.value} after {r.iterations} iterations, cost "
           f"{r.cost:.6g}, {r.wall_s:.1f} s")
     if pr.exit_code:
-        print(f"error: {pr.plan_path}: plan failed: IPOPT {r.return_status}; not validated",
-              file=sys.stderr)
+        print(f"error: {pr.plan_path}: plan failed: {r.solver.upper()} {r.return_status}; "
+              "not validated", file=sys.stderr)
         return pr.exit_code
     _warn_integrator(pr)
     code = validate_into(run, system, pr.plan_path, scenario, args.seed, args.draws, args.jobs,

@@ -9,11 +9,13 @@ The run directory receives ``config.toml`` (resolved), ``ipopt.log``, the plan a
 from __future__ import annotations
 
 import logging
+import shutil
 import sys
 from dataclasses import dataclass
 from pathlib import Path
 
 from planner.config import to_toml
+from planner.errors import ConfigError
 from planner.ocp import Status
 from planner.ocp.plan import Plan
 from planner.planning import Outcome, plan_task
@@ -34,11 +36,17 @@ def run_plan(system, config, out_root: str | Path, run_id: str | None = None,
              warm_start: Plan | None = None, progress: bool | None = None,
              run: RunDir | None = None) -> PlanRun:
     """Plan ``config`` into a new run directory (or into ``run``)."""
+    created = run is None
     run = run or RunDir(out_root, system.name, run_id)
     run.write_text("config.toml", to_toml(config))
     progress = sys.stderr.isatty() if progress is None else progress
-    outcome = plan_task(system, config, log_path=run.file("ipopt.log"),
-                        warm_start=warm_start, progress=progress)
+    try:
+        outcome = plan_task(system, config, log_path=run.file("ipopt.log"),
+                            warm_start=warm_start, progress=progress)
+    except ConfigError:  # found only once the problem was built: no run directory is left
+        if created:
+            shutil.rmtree(run.path, ignore_errors=True)
+        raise
     run.record("ipopt.log")
     result = outcome.result
     code = result.status.exit_code(config.solver.strict)

@@ -15,6 +15,7 @@ def plan_section(plan) -> dict:
     return {"status": plan.solver.get("status"), "iterations": plan.solver.get("iterations"),
             "cost": plan.solver.get("cost"), "wall_s": plan.solver.get("wall_s"),
             "return_status": plan.solver.get("return_status"),
+            "solver": plan.solver.get("solver", "ipopt"),
             "worst_constraint": plan.solver.get("worst_constraint"),
             "state_names": list(plan.state_names), "control_names": list(plan.control_names),
             "horizon_s": plan.horizon, "hash": plan.hash}
@@ -86,7 +87,8 @@ def failed_plan_md(report: dict) -> str:
     p = report["plan"]
     return "\n".join([
         f"# Plan of {report['system']} / {report['task']}: failed", "",
-        f"IPOPT ended with {p['return_status']} ({p['status']}, exit {report['exit_code']}) "
+        f"{p.get('solver', 'ipopt').upper()} ended with {p['return_status']} "
+        f"({p['status']}, exit {report['exit_code']}) "
         f"after {p['iterations']} iterations, cost {_fmt(p['cost'])}; worst constraint "
         f"{p['worst_constraint'] or '–'}. Nothing was validated; the last iterate is "
         "`plan.failed.json`.", "",

@@ -44,6 +44,9 @@ class NLP:
     _g_rows: int = 0
     _x_rows: int = 0
     _x_blocks: dict[str, Block] = field(default_factory=dict)
+    # per variable block: the stage (node) of its first column, column k at that + k; blocks
+    # without one (a free duration, a covariance) belong to no stage
+    stages: dict[str, int] = field(default_factory=dict)
 
     def parameter(self, name: str, value) -> ca.MX:
         """An NLP parameter of ``value``'s size: fixed in a solve, changed without rebuilding
@@ -72,9 +75,13 @@ class NLP:
             np.zeros(0)
 
     def variable(self, name: str, rows: int, cols: int = 1, lb=-np.inf, ub=np.inf,
-                 guess=0.0) -> ca.MX:
-        """A ``rows × cols`` decision variable; bounds and guess broadcast to that shape."""
+                 guess=0.0, stage: int | None = None) -> ca.MX:
+        """A ``rows × cols`` decision variable; bounds and guess broadcast to that shape.
+        ``stage``: the stage of its first column, column k at stage + k
+        (``planner.ocp.stagewise``)."""
         v = ca.MX.sym(name, rows, cols)
+        if stage is not None:
+            self.stages[name] = stage
         shape = (rows, cols)
         self.variables.append((name, v, _full(lb, shape), _full(ub, shape), _full(guess, shape)))
         self._x_blocks[name] = Block(name, self._x_rows, rows, cols)

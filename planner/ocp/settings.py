@@ -53,11 +53,14 @@ class TranscriptionConfig:
 
 @dataclass(frozen=True)
 class SolverConfig:
-    """IPOPT settings. ``strict`` rejects a solve that met only the acceptable tolerances;
-    ``time_limit`` is wall-clock seconds; ``compiled`` JIT-compiles the NLP's functions;
-    ``mu_init`` is IPOPT's first barrier parameter (0 for IPOPT's default, 0.1): small for a
-    solve started at a point that is already nearly optimal."""
+    """Solver settings. ``name``: IPOPT, or FATROP for a stage-wise NLP (multiple shooting,
+    fixed durations, no periodicity; ``planner.ocp.stagewise``). ``strict`` rejects a solve
+    that met only the acceptable tolerances; ``time_limit`` is wall-clock seconds;
+    ``compiled`` JIT-compiles the NLP's functions; ``mu_init`` is the first barrier parameter
+    (0 for the solver's default, 0.1): small for a solve started at a point that is already
+    nearly optimal."""
 
+    name: Literal["ipopt", "fatrop"] = "ipopt"
     tol: float = 1e-8
     acceptable_tol: float = 1e-6
     max_iter: int = 1000
@@ -77,7 +80,7 @@ class SolverConfig:
 
     @property
     def options(self) -> SolverOptions:
-        return SolverOptions(tol=self.tol, acceptable_tol=self.acceptable_tol,
+        return SolverOptions(name=self.name, tol=self.tol, acceptable_tol=self.acceptable_tol,
                              max_iter=self.max_iter, time_limit=self.time_limit,
                              compiled=self.compiled, mu_strategy=self.mu_strategy,
                              mu_init=self.mu_init or None)

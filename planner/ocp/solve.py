@@ -1,4 +1,4 @@
-"""Solve an NLP with IPOPT and report what happened, never hiding a failure.
+"""Solve an NLP with IPOPT or FATROP and report what happened, never hiding a failure.
 
 CasADi's ``nlpsol`` returns normally whatever IPOPT's outcome; ``solve`` reads the return status
 into a ``Status``, re-evaluates the constraints at the returned point (the largest violation and
@@ -7,13 +7,19 @@ NLP's functions run as native code from a library cached by source (``planner.co
 NLPs that differ only in bounds and guess, such as the study's tasks, share one build. A
 wall-clock time limit is enforced twice: IPOPT's ``max_wall_time`` and an iteration callback
 that requests a stop once the limit has passed (IPOPT checks its own limit only at convergence
-checks).
+checks). FATROP (shipped in CasADi) is a structure-exploiting interior point for stage-wise
+NLPs: it is given the NLP in the stage-wise order of ``planner.ocp.stagewise`` and its solution
+is returned in the NLP's own order; an NLP without that form is refused (``NotStagewise``).
+FATROP calls no iteration callback, so its time limit is judged once it returns (a solve that
+took longer is reported as over the limit) and it cannot be interrupted mid-solve.
 """
 
 from __future__ import annotations
 
+import contextlib
 import enum
 import logging
+import os
 import re
 import sys
 import time
@@ -25,6 +31,7 @@ import numpy as np
 
 from planner import codegen, interrupt
 from planner.errors import Interrupted
+from planner.ocp import stagewise
 from planner.ocp.nlp import NLP
 
 log = logging.getLogger(__name__)
@@ -65,11 +72,17 @@ _STATUS = {
     "Restoration_Failed": Status.RESTORATION_FAILED,
     "Invalid_Number_Detected": Status.INVALID_NUMBER,
     "Diverging_Iterates": Status.DIVERGING,
+    # FATROP, through CasADi's unified return status
+    "SOLVER_RET_SUCCESS": Status.SUCCESS,
+    "SOLVER_RET_LIMITED": Status.ITERATION_LIMIT,
+    "SOLVER_RET_NAN": Status.INVALID_NUMBER,
+    "SOLVER_RET_INFEASIBLE": Status.INFEASIBLE,
 }
 
 
 @dataclass(frozen=True)
 class SolverOptions:
+    name: str = "ipopt"  # or "fatrop"
     tol: float = 1e-8
     acceptable_tol: float = 1e-6
     max_iter: int = 1000
@@ -82,7 +95,7 @@ class SolverOptions:
 
 @dataclass(frozen=True)
 class SolveResult:
-    """What one IPOPT run returned."""
+    """What one solver run returned."""
 
     status: Status
     return_status: str
@@ -99,6 +112,7 @@ class SolveResult:
     ipopt_version: str = ""
     # with ``compiled`` asked for: "native", or "interpreted: <why not>"; else ""
     compiled: str = ""
+    solver: str = "ipopt"
 
     @property
     def summary(self) -> dict:
@@ -108,6 +122,7 @@ class SolveResult:
                 "worst_constraint": self.worst_constraint, "wall_s": self.wall_s,
                 "cpu_s": self.cpu_s, "eval_wall_s": self.eval_wall_s,
                 "ipopt": self.ipopt_version,
+                **({"solver": self.solver} if self.solver != "ipopt" else {}),
                 **({"compiled": self.compiled} if self.compiled else {})}
 
 
@@ -170,16 +185,26 @@ def _ipopt_version(log_path: Path | None) -> str:
     return m.group(1).rstrip(",") if m else ""
 
 
-def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Path | None = None,
-          x0: np.ndarray | None = None, progress: bool = False) -> SolveResult:
-    """Solve ``nlp`` from its guess (or ``x0``); IPOPT's iteration log goes to ``log_path``."""
-    x, g = nlp.x, nlp.g
-    watchdog = _Watchdog(x.shape[0], g.shape[0], options.time_limit, progress,
-                         nlp.p.shape[0])
+@contextlib.contextmanager
+def _stdout_to(path: Path | None):
+    """The process's standard output (where FATROP prints its iterations) into ``path``."""
+    if path is None:
+        yield
+        return
+    sys.stdout.flush()
+    saved = os.dup(1)
+    with open(path, "w") as f:
+        os.dup2(f.fileno(), 1)
+        try:
+            yield
+        finally:
+            os.dup2(saved, 1)
+            os.close(saved)
+
+
+def _ipopt_options(options: SolverOptions, log_path: Path | None) -> dict:
     opts = {
         "expand": False,  # keep the mapped per-interval structure (fast setup, compact JIT)
-        "print_time": False,
-        "iteration_callback": watchdog,
         "ipopt.sb": "yes",
         "ipopt.print_level": 0,
         "ipopt.tol": options.tol,
@@ -191,18 +216,59 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
         **({"ipopt.mu_init": options.mu_init} if options.mu_init is not None else {}),
     }
     if log_path is not None:
-        log_path = Path(log_path)
         opts["ipopt.output_file"] = str(log_path)
         opts["ipopt.file_print_level"] = 5
-    problem = {"x": x, "f": nlp.objective, "g": g}
+    return opts
+
+
+def _fatrop_options(options: SolverOptions, equality: np.ndarray, log_path: Path | None) -> dict:
+    return {
+        "expand": True,  # FATROP evaluates the stage functions faster expanded
+        "structure_detection": "auto",
+        "equality": [bool(e) for e in equality],
+        "fatrop.tol": options.tol,
+        "fatrop.max_iter": options.max_iter,
+        "fatrop.print_level": 10 if log_path is not None else 0,
+        **({"fatrop.mu_init": options.mu_init} if options.mu_init is not None else {}),
+    }
+
+
+def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Path | None = None,
+          x0: np.ndarray | None = None, progress: bool = False) -> SolveResult:
+    """Solve ``nlp`` from its guess (or ``x0``); the solver's iteration log goes to
+    ``log_path``. FATROP raises ``stagewise.NotStagewise`` for an NLP it cannot take."""
+    if options.name not in ("ipopt", "fatrop"):
+        raise ValueError(f"unknown solver {options.name!r} (known: ipopt, fatrop)")
+    x, g = nlp.x, nlp.g
+    log_path = Path(log_path) if log_path is not None else None
+    watchdog = _Watchdog(x.shape[0], g.shape[0], options.time_limit, progress,
+                         nlp.p.shape[0])
+    lbx, ubx, lbg, ubg = nlp.lbx, nlp.ubx, nlp.lbg, nlp.ubg
+    start = nlp.x0 if x0 is None else np.asarray(x0, dtype=float)
+    order = None
+    if options.name == "fatrop":
+        order = stagewise.stage_order(nlp)
+        w = ca.MX.sym("w", x.shape[0])
+        f_w, g_w = ca.Function("nlp", [x, nlp.p], [nlp.objective, g])(
+            w[np.argsort(order.x).tolist()], nlp.p)
+        x, g = w, g_w[order.g.tolist()] * ca.DM(order.sign)
+        lbx, ubx, start = lbx[order.x], ubx[order.x], start[order.x]
+        lbg, ubg = order.bounds(lbg, ubg)
+        opts = _fatrop_options(options, lbg == ubg, log_path)
+        objective = f_w
+    else:
+        opts = _ipopt_options(options, log_path)
+        objective = nlp.objective
+    opts.update({"print_time": False, "iteration_callback": watchdog})
+    problem = {"x": x, "f": objective, "g": g}
     if nlp.parameters:
         problem["p"] = nlp.p
-    solver = ca.nlpsol("solver", "ipopt", problem, opts)
+    solver = ca.nlpsol("solver", options.name, problem, opts)
     native = ""
     if options.compiled:
         t0 = time.perf_counter()
         try:
-            solver, built = codegen.compiled_nlp(solver, "ipopt", opts)
+            solver, built = codegen.compiled_nlp(solver, options.name, opts)
             native = "native"
             if built:
                 log.info("compiled the NLP's functions in %.1f s", time.perf_counter() - t0)
@@ -212,29 +278,40 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
     wall0, cpu0 = time.perf_counter(), time.process_time()
     watchdog.start = wall0
     args = {"p": nlp.p0} if nlp.parameters else {}
-    sol = solver(x0=nlp.x0 if x0 is None else x0, lbx=nlp.lbx, ubx=nlp.ubx, lbg=nlp.lbg,
-                 ubg=nlp.ubg, **args)
+    with _stdout_to(log_path if order is not None else None):
+        sol = solver(x0=start, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **args)
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     if progress:
         sys.stderr.write("\n")
     if interrupt.STOP.is_set():
-        raise Interrupted(f"interrupted during the solve (IPOPT stopped after "
+        raise Interrupted(f"interrupted during the solve ({options.name.upper()} stopped after "
                           f"{watchdog.iterations} iterations)", interrupt.exit_code())
     stats = solver.stats()
-    return_status = stats["return_status"]
+    return_status = str(stats.get("unified_return_status") if order is not None
+                        else stats["return_status"])
     status = _STATUS.get(return_status, Status.FAILED)
-    if return_status == "User_Requested_Stop" and watchdog.fired:
+    if watchdog.fired and not status.converged:  # stopped by the watchdog
+        status = Status.TIME_LIMIT
+    if order is not None and wall > options.time_limit:  # FATROP calls no iteration callback
         status = Status.TIME_LIMIT
     w = np.array(sol["x"]).ravel()
     gv = np.array(sol["g"]).ravel()
+    lam_g = np.array(sol["lam_g"]).ravel()
+    if order is not None:  # back into the NLP's own order
+        w = w[np.argsort(order.x)]
+        gv_nlp, lam_nlp = np.empty_like(gv), np.empty_like(lam_g)
+        gv_nlp[order.g], lam_nlp[order.g] = order.sign * gv, order.sign * lam_g
+        gv, lam_g = gv_nlp, lam_nlp
     violation, worst = nlp.violation(gv)
     eval_wall = sum(v for k, v in stats.items() if k.startswith("t_wall_nlp_"))
     result = SolveResult(
         status=status, return_status=return_status, iterations=int(stats["iter_count"]),
         cost=float(sol["f"]), constraint_violation=violation, worst_constraint=worst,
         wall_s=wall, cpu_s=cpu, eval_wall_s=float(eval_wall),
-        log_path=str(log_path) if log_path else None, x=w, lam_g=np.array(sol["lam_g"]).ravel(),
-        ipopt_version=_ipopt_version(log_path), compiled=native)
-    log.info("IPOPT %s after %d iterations, cost %.6g, violation %.2e (%s)", return_status,
-             result.iterations, result.cost, violation, worst)
+        log_path=str(log_path) if log_path else None, x=w, lam_g=lam_g,
+        ipopt_version=_ipopt_version(log_path) if order is None else "", compiled=native,
+        solver=options.name)
+    log.info("%s %s after %d iterations, cost %.6g, violation %.2e (%s)",
+             options.name.upper(), return_status, result.iterations, result.cost, violation,
+             worst)
     return result

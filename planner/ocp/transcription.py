@@ -115,22 +115,25 @@ def _variables(problem: Problem, nlp: NLP, collocated: int):
     lb, ub = np.asarray(problem.x_lb)[:, None], np.asarray(problem.x_ub)[:, None]
     P = ca.vertcat(*[nlp.parameter(q.name, q.value) for q in problem.parameters]) \
         if problem.parameters else ca.MX(0, 1)
-    out = []
+    out, stage = [], 0
     for p in problem.phases:
         N = p.intervals
-        X = nlp.variable(f"{p.name}.x", problem.nx, N + 1, lb, ub)
+        X = nlp.variable(f"{p.name}.x", problem.nx, N + 1, lb, ub, stage=stage)
         U = nlp.variable(f"{p.name}.u", problem.nu, N, np.asarray(p.u_lb)[:, None],
-                         np.asarray(p.u_ub)[:, None])
+                         np.asarray(p.u_ub)[:, None], stage=stage)
         T = nlp.variable(f"{p.name}.T", 1, 1, p.duration_bounds[0], p.duration_bounds[1],
                          p.duration) if p.free else p.duration
+        # collocation states are left out of the stages: FATROP's structure detection reads
+        # the collocation equations inside an interval as gaps between stages (measured)
         Xc = nlp.variable(f"{p.name}.xc", problem.nx, N * collocated, lb, ub) \
             if collocated else None
         Z = ca.MX(0, N)
         if p.nz:
             bounds = [np.concatenate([np.broadcast_to(getattr(a, k), a.size) for a in
                                       p.algebraic])[:, None] for k in ("lb", "ub", "guess")]
-            Z = nlp.variable(f"{p.name}.z", p.nz, N, *bounds)
+            Z = nlp.variable(f"{p.name}.z", p.nz, N, *bounds, stage=stage)
         out.append((p, X, U, Z, T, Xc))
+        stage += N + 1
     total = sum((T for *_, T, _ in out), 0)
     if problem.time_weight:
         nlp.minimize(problem.time_weight * total)

@@ -42,6 +42,23 @@ def test_plan_writes_a_complete_run_directory(tmp_path):
     assert (run / "plan.json").read_bytes() == before
 
 
+def test_fatrop_plans_the_swing_up_to_ipopts_optimum(tmp_path):
+    """At the preset's resolution (on the coarse FAST grid FATROP ends in another local
+    optimum of this non-convex problem)."""
+    costs = {}
+    for solver in ("ipopt", "fatrop"):
+        r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                     "--run-id", solver, "--set", f"solver.name={solver}")
+        assert r.returncode == 0, r.stderr
+        manifest = json.loads((tmp_path / "cart_pendulum" / solver / "manifest.json")
+                              .read_text())
+        costs[solver] = manifest["solver"]["cost"]
+    assert manifest["solver"]["solver"] == "fatrop"
+    assert manifest["solver"]["return_status"] == "SOLVER_RET_SUCCESS"
+    assert "iter" in (tmp_path / "cart_pendulum" / "fatrop" / "ipopt.log").read_text()
+    assert costs["fatrop"] == pytest.approx(costs["ipopt"], rel=1e-6)
+
+
 def test_warm_start_from_a_saved_plan(tmp_path):
     r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
                  "--run-id", "cold", *FAST)
@@ -90,6 +107,10 @@ def test_iteration_limit_exits_5(tmp_path):
     (["plan", "cart_pendulum", "--task", "swing_up", "--warm-start", "missing.json"],
      "no such plan file"),
     (["plan", "cart_pendulum"], "--task"),
+    (["plan", "compass_gait", "--task", "passive", "--set", "solver.name=fatrop"],
+     "solver.name = fatrop needs a stage-wise NLP: variable 'stance.T'"),
+    (["plan", "compass_gait", "--task", "passive", "--set", "solver.name=snopt"],
+     "solver.name"),
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, needle):
     r = twinplan(*args, "--out", str(tmp_path / "logs"), cwd=tmp_path)

@@ -1,0 +1,84 @@
+"""FATROP on the stage-wise order of an NLP: the optimum IPOPT finds (and the closed form), on
+one phase and on two joined by a jump, shooting and collocation; the NLPs it cannot take are
+refused naming what is in the way."""
+
+import casadi as ca
+import numpy as np
+import pytest
+
+from planner.ocp import Phase, Problem, SolverOptions, collocation, multiple_shooting, solve
+from planner.ocp.stagewise import NotStagewise, stage_order
+from tests.ocp.test_phases import _bouncing, _double_integrator
+
+N, T = 40, 2.0
+# piecewise-constant controls on N intervals: the least effort to move d = 1 in T
+LEAST_EFFORT = 12 / (T ** 3 * (1 - 1 / N ** 2))
+
+
+def test_fatrop_finds_ipopts_optimum_of_the_double_integrator():
+    tr = multiple_shooting(_double_integrator(N, T), "rk4", 2)
+    ipopt = solve(tr.nlp, SolverOptions(tol=1e-10))
+    fatrop = solve(tr.nlp, SolverOptions(name="fatrop", tol=1e-10))
+    assert fatrop.status.value == "success" and fatrop.solver == "fatrop"
+    assert fatrop.summary["solver"] == "fatrop"
+    assert fatrop.constraint_violation < 1e-9
+    np.testing.assert_allclose(fatrop.x, ipopt.x, atol=1e-6)  # back in the NLP's own order
+    np.testing.assert_allclose(fatrop.lam_g, ipopt.lam_g, atol=1e-5)
+    assert fatrop.cost == pytest.approx(LEAST_EFFORT, rel=1e-8)
+    assert fatrop.cost == pytest.approx(ipopt.cost, rel=1e-8)
+
+
+def test_fatrop_solves_two_phases_joined_by_a_jump():
+    """The double integrator's move split in two fixed-duration phases, the second starting
+    where a jump (a velocity reversal) puts the first's end: the gaps across the jump are
+    stage-wise too."""
+    base = _double_integrator(N, T)
+    x = ca.SX.sym("x", 2)
+    flip = ca.Function("flip", [x], [ca.vertcat(x[0], -x[1])], ["x"], ["x_plus"])
+    (move,) = base.phases
+    first = Phase("first", move.ode, N // 2, T / 2, move.running_cost, move.u_lb, move.u_ub,
+                  jump=flip)
+    second = Phase("second", move.ode, N // 2, T / 2, move.running_cost, move.u_lb, move.u_ub)
+    problem = Problem("di2", base.state_names, base.control_names, (first, second), base.x_lb,
+                      base.x_ub, initial=base.initial, final=base.final,
+                      parameters=base.parameters)
+    tr = multiple_shooting(problem, "rk4", 1)
+    order = stage_order(tr.nlp)
+    assert order.stages == 2 * (N // 2 + 1)
+    assert sorted(order.x) == list(range(tr.nlp.x.shape[0]))
+    ipopt = solve(tr.nlp, SolverOptions(tol=1e-10))
+    fatrop = solve(tr.nlp, SolverOptions(name="fatrop", tol=1e-10))
+    assert fatrop.status.value == "success"
+    assert fatrop.cost == pytest.approx(ipopt.cost, rel=1e-8)
+    a, b = tr.unpack(fatrop.x)
+    np.testing.assert_allclose(b.states[0], [a.states[-1][0], -a.states[-1][1]], atol=1e-9)
+
+
+def test_a_free_duration_is_refused_naming_its_variable():
+    tr, _ = _bouncing(multiple_shooting, method="rk4", n_sub=1)
+    with pytest.raises(NotStagewise, match=r"'flight\.T' is no stage's state or control"):
+        solve(tr.nlp, SolverOptions(name="fatrop"))
+
+
+def test_collocation_states_are_refused():
+    tr = collocation(_double_integrator(N, T), 3)
+    with pytest.raises(NotStagewise, match=r"'move\.xc' is no stage's state or control"):
+        stage_order(tr.nlp)
+
+
+def test_periodicity_is_refused_naming_the_row_that_couples_the_first_and_last_stage():
+    ode = _double_integrator().phases[0].ode
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u", 1)
+    effort = ca.Function("l", [x, u], [ca.sumsqr(x) + u[0] ** 2], ["x", "u"], ["l"])
+    phase = Phase("loop", ode, 10, 1.0, effort, np.full(1, -1.0), np.full(1, 1.0))
+    problem = Problem("loop", ("x", "v"), ("u",), (phase,), np.full(2, -5.0), np.full(2, 5.0),
+                      periodic=True)
+    tr = multiple_shooting(problem, "rk4", 1)
+    with pytest.raises(NotStagewise, match=r"periodicity row 0 couples stages 0 and 10"):
+        stage_order(tr.nlp)
+
+
+def test_a_fatrop_solve_over_its_time_limit_is_reported_as_such():
+    tr = multiple_shooting(_double_integrator(N, T), "rk4", 2)
+    r = solve(tr.nlp, SolverOptions(name="fatrop", time_limit=1e-6))
+    assert r.status.value == "time_limit" and r.status.exit_code() == 5
