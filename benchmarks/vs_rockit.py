@@ -145,6 +145,9 @@ def theirs(solver: str, jit: bool, repeats: int) -> dict:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
+    parser.add_argument("--no-fatrop-jit", action="store_true",
+                        help="leave out rockit's FATROP JIT configuration (its build compiles "
+                             "the expanded NLP's 450 MB of C: about half an hour here)")
     args = parser.parse_args()
     import rockit
 
@@ -157,7 +160,8 @@ def main() -> None:
                                                          solver="fatrop")}
     configs["rockit, IPOPT, expanded"] = theirs("ipopt", False, args.repeats)
     configs["rockit, IPOPT, JIT"] = theirs("ipopt", True, args.repeats)
-    configs["rockit, FATROP, JIT"] = theirs("fatrop", True, args.repeats)
+    if not args.no_fatrop_jit:
+        configs["rockit, FATROP, JIT"] = theirs("fatrop", True, args.repeats)
     reference = configs["twinplan, IPOPT, interpreted"]["cost"]
     for c in configs.values():
         c["same_optimum"] = abs(c["cost"] - reference) <= SAME * abs(reference)
@@ -172,7 +176,9 @@ def main() -> None:
               f"{c['cost']:.10f}", file=sys.stderr)
     print(json.dumps({
         "benchmark": "vs_rockit", "task": "swing_up", "overrides": SETS,
-        "repeats": args.repeats, "configurations": configs, "twinplan_best": ours_best,
+        "repeats": args.repeats, "configurations": configs,
+        "left_out": ["rockit, FATROP, JIT"] if args.no_fatrop_jit else [],
+        "twinplan_best": ours_best,
         "peer_best": peer_best, "ratio_to_best_peer": ratio, "goal_ratio": 0.33,
         "goal_met": ratio is not None and ratio <= 0.33,
         "versions": {"casadi": ca.__version__, "rockit": getattr(rockit, "__version__", "?"),
