@@ -41,6 +41,12 @@ def _launch():
                       np.array([V0]), np.array([V0]))
 
 
+BOTH_TRANSCRIPTIONS = pytest.mark.parametrize(("transcribe", "kwargs"), [
+    (multiple_shooting, {"method": "rk4", "n_sub": 2}),
+    (collocation, {"degree": 3}),
+], ids=["shooting", "collocation"])
+
+
 def _bouncing(transcribe, **kwargs):
     ode, effort, ground, bounce, _ = _ball()
     flight = Phase("flight", ode, 20, 0.5, effort, np.zeros(1), np.zeros(1),
@@ -55,10 +61,7 @@ def _bouncing(transcribe, **kwargs):
     return tr, solve(tr.nlp, SolverOptions(tol=1e-12))
 
 
-@pytest.mark.parametrize(("transcribe", "kwargs"), [
-    (multiple_shooting, {"method": "rk4", "n_sub": 2}),
-    (collocation, {"degree": 3}),
-], ids=["shooting", "collocation"])
+@BOTH_TRANSCRIPTIONS
 def test_a_bouncing_ball_flies_for_2_v0_over_g(transcribe, kwargs):
     tr, r = _bouncing(transcribe, **kwargs)
     assert r.status.value == "success"
@@ -163,10 +166,7 @@ def test_an_algebraic_variable_enters_the_dynamics_and_its_path_constraint():
     assert r.cost == pytest.approx(12 / (T ** 3 * (1 - 1 / N ** 2)) / 4, rel=1e-6)
 
 
-@pytest.mark.parametrize(("transcribe", "kwargs"), [
-    (multiple_shooting, {"method": "rk4", "n_sub": 2}),
-    (collocation, {"degree": 3}),
-], ids=["shooting", "collocation"])
+@BOTH_TRANSCRIPTIONS
 def test_threaded_maps_give_the_serial_solution_iteration_for_iteration(transcribe, kwargs):
     serial_tr, serial = _bouncing(transcribe, **kwargs)
     threaded_tr, threaded = _bouncing(transcribe, mapped=Mapping(threads=2), **kwargs)
