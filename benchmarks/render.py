@@ -219,10 +219,12 @@ def solvers(d: dict) -> list[str]:
             refused.append(f"- {name}: {r['reason']}")
             continue
         a, b = r["ipopt"], r["fatrop"]
+        both = all(x["status"] in ("success", "acceptable") for x in (a, b))
         rows.append((name, r["stages"], f"{a['status']}, {a['iterations']}",
                      _s(a["median_solve_s"]), f"{b['status']}, {b['iterations']}",
                      _s(b["median_solve_s"]), f"{a['cost']:.8g} / {b['cost']:.8g}",
-                     "yes" if r["same_optimum"] else "no", f"{r['fatrop_over_ipopt']:.2f}"))
+                     ("yes" if r["same_optimum"] else "no") if both else "– (not both solved)",
+                     f"{r['fatrop_over_ipopt']:.2f}" if both else "–"))
     verdict = ("FATROP wins on every preset it can take" if d["fatrop_wins_everywhere"] else
                "FATROP does not win across the presets, so IPOPT stays the default")
     return [f"IPOPT against FATROP on every task preset, each planned as `twinplan plan` plans "
@@ -258,8 +260,16 @@ def goals(r: dict | None, s: dict | None) -> list[str]:
             rows.append(("function evaluations at most half of the solve time (every "
                          "stage-wise preset, either solver)", f"up to {worst[1]:.0%} ({worst[0]})",
                          "met" if worst[1] <= 0.5 else "not met"))
+    if r is None:
+        rows.append(("swing-up: at most 0.33× the best peer configuration", "not measured "
+                     "(`benchmarks/vs_rockit.py` has no results here)", "–"))
+    rows += [("compass gait: at most 0.25× Drake, every periodic preset", "not re-measured "
+              "with these solvers; the last measurement is on "
+              "[systems/compass_gait.md](systems/compass_gait.md)", "–"),
+             ("the chapter-4 study at N = 200 within 10 minutes on 2 cores", "not re-measured",
+              "–")]
     return ["Planning-speed goals beside the measurements above:", "",
-            *_table(("goal", "measured", ""), rows), ""]
+            *_table(("goal", "measured", "verdict"), rows), ""]
 
 
 def render() -> str:

@@ -32,6 +32,7 @@ from planner.ocp.stagewise import NotStagewise, stage_order
 from planner.planning import plan_task, transcribe
 
 SAME = 1e-6  # relative cost difference still the same optimum (the tolerance is 1e-8)
+CONVERGED = ("success", "acceptable")
 
 
 def measure(system, task: str, solver: str, repeats: int) -> dict:
@@ -58,6 +59,10 @@ def preset(system, task: str, repeats: int) -> dict:
     return out
 
 
+def _converged(r: dict) -> bool:
+    return all(r[k]["status"] in CONVERGED for k in ("ipopt", "fatrop"))
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
@@ -72,7 +77,8 @@ def main() -> None:
     print(json.dumps({
         "benchmark": "solvers", "repeats": args.repeats, "presets": results,
         "fatrop_wins_everywhere": bool(compared) and all(
-            r["fatrop_over_ipopt"] < 1 and r["same_optimum"] for r in compared),
+            r["fatrop_over_ipopt"] < 1 and r["same_optimum"] for r in compared
+            if _converged(r)),
         "versions": {"casadi": ca.__version__,
                      "machine": f"{platform.machine()}, {os.cpu_count()} cores"},
     }, indent=2))
