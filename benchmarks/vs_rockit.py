@@ -146,22 +146,29 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
     parser.add_argument("--no-fatrop-jit", action="store_true",
-                        help="leave out rockit's FATROP JIT configuration (its build compiles "
-                             "the expanded NLP's 450 MB of C: about half an hour here)")
+                        help="leave out rockit's FATROP JIT configuration")
+    parser.add_argument("--no-jit", action="store_true",
+                        help="leave out both of rockit's JIT configurations: each build "
+                             "compiles the expanded NLP's 452 MB of C (gcc -O1 had not "
+                             "finished after 42 min and 19 GB on a 2-core, 23 GB machine)")
     args = parser.parse_args()
     import rockit
 
+    runs = {"twinplan, IPOPT, interpreted": lambda: ours(False, args.repeats),
+            "twinplan, IPOPT, interpreted, 2 threads": lambda: ours(False, args.repeats, 2),
+            "twinplan, IPOPT, compiled": lambda: ours(True, args.repeats),
+            "twinplan, FATROP, interpreted": lambda: ours(False, args.repeats, solver="fatrop"),
+            "rockit, IPOPT, expanded": lambda: theirs("ipopt", False, args.repeats)}
+    if not args.no_jit:
+        runs["rockit, IPOPT, JIT"] = lambda: theirs("ipopt", True, args.repeats)
+    if not (args.no_jit or args.no_fatrop_jit):
+        runs["rockit, FATROP, JIT"] = lambda: theirs("fatrop", True, args.repeats)
+    configs = {}
     with tempfile.TemporaryDirectory() as cache:
         os.environ["TWINPLAN_CACHE"] = cache  # the build measured, not found in a cache
-        configs = {"twinplan, IPOPT, interpreted": ours(False, args.repeats),
-                   "twinplan, IPOPT, interpreted, 2 threads": ours(False, args.repeats, 2),
-                   "twinplan, IPOPT, compiled": ours(True, args.repeats),
-                   "twinplan, FATROP, interpreted": ours(False, args.repeats,
-                                                         solver="fatrop")}
-    configs["rockit, IPOPT, expanded"] = theirs("ipopt", False, args.repeats)
-    configs["rockit, IPOPT, JIT"] = theirs("ipopt", True, args.repeats)
-    if not args.no_fatrop_jit:
-        configs["rockit, FATROP, JIT"] = theirs("fatrop", True, args.repeats)
+        for name, run in runs.items():
+            configs[name] = run()
+            print(f"{name}: {json.dumps(configs[name])}", file=sys.stderr, flush=True)
     reference = configs["twinplan, IPOPT, interpreted"]["cost"]
     for c in configs.values():
         c["same_optimum"] = abs(c["cost"] - reference) <= SAME * abs(reference)
@@ -171,13 +178,10 @@ def main() -> None:
     peer_best = min(peers, key=lambda k: configs[k]["median_solve_s"]) if peers else None
     ratio = configs[ours_best]["median_solve_s"] / configs[peer_best]["median_solve_s"] \
         if peer_best else None
-    for k, c in configs.items():
-        print(f"{k}: {c['median_solve_s']:.3f} s, {c['iterations'][-1]} its, cost "
-              f"{c['cost']:.10f}", file=sys.stderr)
     print(json.dumps({
         "benchmark": "vs_rockit", "task": "swing_up", "overrides": SETS,
         "repeats": args.repeats, "configurations": configs,
-        "left_out": ["rockit, FATROP, JIT"] if args.no_fatrop_jit else [],
+        "left_out": [k for k in ("rockit, IPOPT, JIT", "rockit, FATROP, JIT") if k not in runs],
         "twinplan_best": ours_best,
         "peer_best": peer_best, "ratio_to_best_peer": ratio, "goal_ratio": 0.33,
         "goal_met": ratio is not None and ratio <= 0.33,
