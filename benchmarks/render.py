@@ -30,6 +30,16 @@ def _table(header: tuple[str, ...], rows) -> list[str]:
     return lines + ["| " + " | ".join(str(c) for c in row) + " |" for row in rows]
 
 
+def _section(intro: str, header: tuple[str, ...], rows, *after: str | None) -> list[str]:
+    """A section of the page: its introducing paragraph, its table, then each of the
+    paragraphs ``after`` that is there (a verdict the results may not support is None)."""
+    out = [intro, "", *_table(header, rows), ""]
+    for paragraph in after:
+        if paragraph:
+            out += [paragraph, ""]
+    return out
+
+
 def dynamics(d: dict) -> list[str]:
     us, ratio, v = d["us_per_state"], d["ratio_to_mj_forward"], d["versions"]
     return [
@@ -51,32 +61,26 @@ def dynamics(d: dict) -> list[str]:
 
 
 def planning(d: dict) -> list[str]:
-    rows = d["configurations"]
-    lines = [f"Planning the default swing-up from the naive guess, median of {d['repeats']} "
-             "solves (`python benchmarks/plan_cart_pendulum.py`; a fresh cache, so the first "
-             "compiled call builds):", ""]
-    lines += _table(("transcription", "NLP functions", "iterations", "solve time",
-                     "in function evaluations", "in IPOPT", "build"),
-                    [("/".join(label.split("/")[:-1]), label.split("/")[-1], r["iterations"],
-                      _s(r["median_solve_s"]), f"{r['eval_fraction']:.0%}",
-                      _s(r["median_ipopt_s"]), _s(r["build_s"]) if "build_s" in r else "–")
-                     for label, r in rows.items()])
-    lines += ["", f"Compiling makes the default multiple shooting {d['speedup_compiled']:.2g}× "
-              f"faster; the fastest configuration is {d['fastest']}, with "
-              f"{d['fastest_eval_fraction']:.0%} of its time in evaluating the NLP's functions. "
-              "The compiled library is cached by the hash of its C source (`$TWINPLAN_CACHE`, "
-              "default `~/.cache/twinplan`): a second process, and every task that differs "
-              "only in bounds and guess, reuses it.", ""]
-    return lines
+    rows = [("/".join(label.split("/")[:-1]), label.split("/")[-1], r["iterations"],
+             _s(r["median_solve_s"]), f"{r['eval_fraction']:.0%}", _s(r["median_ipopt_s"]),
+             _s(r["build_s"]) if "build_s" in r else "–")
+            for label, r in d["configurations"].items()]
+    return _section(
+        f"Planning the default swing-up from the naive guess, median of {d['repeats']} solves "
+        "(`python benchmarks/plan_cart_pendulum.py`; a fresh cache, so the first compiled call "
+        "builds):",
+        ("transcription", "NLP functions", "iterations", "solve time",
+         "in function evaluations", "in IPOPT", "build"), rows,
+        f"Compiling makes the default multiple shooting {d['speedup_compiled']:.2g}× faster; "
+        f"the fastest configuration is {d['fastest']}, with {d['fastest_eval_fraction']:.0%} "
+        "of its time in evaluating the NLP's functions. The compiled library is cached by the "
+        "hash of its C source (`$TWINPLAN_CACHE`, default `~/.cache/twinplan`): a second "
+        "process, and every task that differs only in bounds and guess, reuses it.")
 
 
 def matrix(d: dict) -> list[str]:
-    lines = ["The default swing-up from the naive guess with every transcription "
-             "(interpreted; the guess's rates per `guess_rates = auto`), "
-             "`python benchmarks/swing_up_matrix.py`:", ""]
-    lines += _table(("rotation", "transcription", "status", "iterations", "cost", "solve time"),
-                    [(r["rotation"], r["method"], r["status"], r["iterations"],
-                      f"{r['cost']:.6g}", _s(r["wall_s"])) for r in d["rows"]])
+    rows = [(r["rotation"], r["method"], r["status"], r["iterations"], f"{r['cost']:.6g}",
+             _s(r["wall_s"])) for r in d["rows"]]
     solved = [r for r in d["rows"] if r["status"] == "success"]
     groups: dict = {}  # costs within 0.01% of each other: one optimum
     for r in solved:
@@ -84,13 +88,16 @@ def matrix(d: dict) -> list[str]:
         groups.setdefault(key, []).append(r)
     common = max(groups.values(), key=len)
     costs = [r["cost"] for r in common]
-    lines += ["", f"{len(solved)} of {len(d['rows'])} transcriptions solve it; {len(common)} "
-              f"reach the same optimum (cost {min(costs):.6g} to {max(costs):.6g}), the "
-              f"other {len(solved) - len(common)} land in other local optima (3-D pumping ones of "
-              "higher cost, or another in-plane one). Warm-started from one solution, every "
-              "transcription converges to its own version of the same optimum "
-              "(`test_transcriptions_agree_on_the_optimal_cost`, `-m slow`).", ""]
-    return lines
+    return _section(
+        "The default swing-up from the naive guess with every transcription (interpreted; the "
+        "guess's rates per `guess_rates = auto`), `python benchmarks/swing_up_matrix.py`:",
+        ("rotation", "transcription", "status", "iterations", "cost", "solve time"), rows,
+        f"{len(solved)} of {len(d['rows'])} transcriptions solve it; {len(common)} reach the "
+        f"same optimum (cost {min(costs):.6g} to {max(costs):.6g}), the other "
+        f"{len(solved) - len(common)} land in other local optima (3-D pumping ones of higher "
+        "cost, or another in-plane one). Warm-started from one solution, every transcription "
+        "converges to its own version of the same optimum "
+        "(`test_transcriptions_agree_on_the_optimal_cost`, `-m slow`).")
 
 
 def resimulation(d: dict) -> list[str]:
@@ -122,19 +129,18 @@ def gaits(d: dict) -> list[str]:
                      if c else skipped,
                      f"{(c or w)['ratio_to_tropic']:.2f}" if (c or w) else "–"))
     v = d["versions"]
-    return [
+    return _section(
         f"The biped's gaits (`python benchmarks/biped_gaits.py --compiled`; casadi "
         f"{v['casadi']}, {v['machine']}): from the naive guess, the task's whole staged "
         f"pipeline at the speed {d['step_m_s']} m/s above; warm-started from that gait, the "
         f"last stage alone at the speed given, IPOPT with MUMPS, interpreted and compiled, "
         f"median of {d['repeats']}. The anchor is a published figure, not a run here: "
         f"TROPIC's {d['tropic_warm_s']} s per warm-started 7-DoF RABBIT gait (IPOPT with "
-        "MA57, a desktop CPU).", "",
-        *_table(("gait", "speed", "naive guess (last stage its, all stages)",
-                 "warm-started, interpreted", "function evaluations",
-                 "warm-started, compiled (first solve with the build)",
-                 "warm ÷ TROPIC (compiled where run)"), rows), "",
-        _tropic_verdict(d), ""]
+        "MA57, a desktop CPU).",
+        ("gait", "speed", "naive guess (last stage its, all stages)",
+         "warm-started, interpreted", "function evaluations",
+         "warm-started, compiled (first solve with the build)",
+         "warm ÷ TROPIC (compiled where run)"), rows, _tropic_verdict(d))
 
 
 def _tropic_verdict(d: dict) -> str:
@@ -165,7 +171,7 @@ def hopper(d: dict) -> list[str]:
                      _s(n["median_cpu_s"]), _s(n["median_wall_s"]), "(its own cost)",
                      f"{n['median_residual']:.1e}", "–"))
     t, v = d["task"], d["versions"]
-    out = [f"The hopper's {t['distance_m']} m hop in {t['horizon_s']} s "
+    intro = (f"The hopper's {t['distance_m']} m hop in {t['horizon_s']} s "
            f"(`python benchmarks/hopper_strategies.py --repeats {d['repeats']}`; casadi "
            f"{v['casadi']}, {v['machine']}): each strategy from standing still with no force "
            "known, median of the repeats; CPU is IPOPT's, summed over a strategy's solves; "
@@ -173,16 +179,15 @@ def hopper(d: dict) -> list[str]:
            "final plan's largest complementarity product (a hybrid plan's contacts are exact); "
            "“moved” is how far the hybrid stage moved the contact-implicit stage's touchdown "
            "and lift-off times. NOSNOC runs its own hopper model and tracking cost (its "
-           "example's), so its cost is not comparable.", "",
-           *_table(("strategy", "converged", "iterations", "CPU", "wall", "cost", "residual",
-                    "moved"), rows), ""]
+           "example's), so its cost is not comparable.")
     c = d.get("comparison")
-    if c:
-        out += [f"The fastest strategy, {c['best_strategy']}, takes {c['cpu_ratio_to_nosnoc']:.2f}"
-                f"× NOSNOC's CPU time ({c['wall_ratio_to_nosnoc']:.2f}× its wall time, setup "
-                f"included) to a residual of {c['residual']:.1e} against NOSNOC's "
-                f"{c['nosnoc_residual']:.1e}.", ""]
-    return out
+    verdict = (f"The fastest strategy, {c['best_strategy']}, takes "
+               f"{c['cpu_ratio_to_nosnoc']:.2f}× NOSNOC's CPU time "
+               f"({c['wall_ratio_to_nosnoc']:.2f}× its wall time, setup included) to a "
+               f"residual of {c['residual']:.1e} against NOSNOC's {c['nosnoc_residual']:.1e}."
+               if c else None)
+    return _section(intro, ("strategy", "converged", "iterations", "CPU", "wall", "cost",
+                            "residual", "moved"), rows, verdict)
 
 
 def rockit(d: dict) -> list[str]:
@@ -196,19 +201,19 @@ def rockit(d: dict) -> list[str]:
                      f"{c['median_solve_s'] / best:.2f}" if best else "–",
                      _s(c["build_s"]) if "build_s" in c else "–"))
     v = d["versions"]
-    out = [f"The cart-pendulum swing-up (RK4 multiple shooting, 50 intervals of 2 steps) planned "
-           f"by twinplan and by rockit {v['rockit']} from twinplan's own CasADi functions, guess "
-           f"and bounds, to the same tolerance (`python benchmarks/vs_rockit.py --repeats "
-           f"{d['repeats']}`; casadi {v['casadi']}, {v['machine']}); median solve time after a "
-           "first solve that builds, the build (compiled configurations) apart:", "",
-           *_table(("configuration", "iterations", "solve", "in function evaluations", "cost",
-                    "same optimum", "÷ best peer", "build"), rows), ""]
-    if d["ratio_to_best_peer"] is not None:
-        out += [f"twinplan's fastest configuration ({d['twinplan_best']}) takes "
-                f"{d['ratio_to_best_peer']:.2f}× the time of the fastest peer configuration "
-                f"({d['peer_best']}); the goal, at most {d['goal_ratio']}×, is "
-                f"{'met' if d['goal_met'] else 'not met'}.", ""]
-    return out
+    intro = (f"The cart-pendulum swing-up (RK4 multiple shooting, 50 intervals of 2 steps) "
+             f"planned by twinplan and by rockit {v['rockit']} from twinplan's own CasADi "
+             f"functions, guess and bounds, to the same tolerance (`python benchmarks/"
+             f"vs_rockit.py --repeats {d['repeats']}`; casadi {v['casadi']}, {v['machine']}); "
+             "median solve time after a first solve that builds, the build (compiled "
+             "configurations) apart:")
+    verdict = (f"twinplan's fastest configuration ({d['twinplan_best']}) takes "
+               f"{d['ratio_to_best_peer']:.2f}× the time of the fastest peer configuration "
+               f"({d['peer_best']}); the goal, at most {d['goal_ratio']}×, is "
+               f"{'met' if d['goal_met'] else 'not met'}."
+               if d["ratio_to_best_peer"] is not None else None)
+    return _section(intro, ("configuration", "iterations", "solve", "in function evaluations",
+                            "cost", "same optimum", "÷ best peer", "build"), rows, verdict)
 
 
 def solvers(d: dict) -> list[str]:
@@ -227,14 +232,14 @@ def solvers(d: dict) -> list[str]:
                      f"{r['fatrop_over_ipopt']:.2f}" if both else "–"))
     verdict = ("FATROP wins on every preset it can take" if d["fatrop_wins_everywhere"] else
                "FATROP does not win across the presets, so IPOPT stays the default")
-    return [f"IPOPT against FATROP on every task preset, each planned as `twinplan plan` plans "
-            f"it (`python benchmarks/solvers.py --repeats {d['repeats']}`; casadi "
-            f"{d['versions']['casadi']}, {d['versions']['machine']}; median solve):", "",
-            *_table(("preset", "stages", "IPOPT: status, iterations", "IPOPT solve",
-                     "FATROP: status, iterations", "FATROP solve", "cost IPOPT / FATROP",
-                     "same optimum", "FATROP ÷ IPOPT"), rows), "",
-            "FATROP takes only stage-wise NLPs; these presets have none:", "", *refused, "",
-            f"{verdict}.", ""]
+    intro = (f"IPOPT against FATROP on every task preset, each planned as `twinplan plan` "
+             f"plans it (`python benchmarks/solvers.py --repeats {d['repeats']}`; casadi "
+             f"{d['versions']['casadi']}, {d['versions']['machine']}; median solve):")
+    return _section(intro, ("preset", "stages", "IPOPT: status, iterations", "IPOPT solve",
+                            "FATROP: status, iterations", "FATROP solve",
+                            "cost IPOPT / FATROP", "same optimum", "FATROP ÷ IPOPT"), rows,
+                    "FATROP takes only stage-wise NLPs; these presets have none:",
+                    "\n".join(refused), f"{verdict}.")
 
 
 def goals(r: dict | None, s: dict | None) -> list[str]:
@@ -268,8 +273,8 @@ def goals(r: dict | None, s: dict | None) -> list[str]:
               "[systems/compass_gait.md](systems/compass_gait.md)", "–"),
              ("the chapter-4 study at N = 200 within 10 minutes on 2 cores", "not re-measured",
               "–")]
-    return ["Planning-speed goals beside the measurements above:", "",
-            *_table(("goal", "measured", "verdict"), rows), ""]
+    return _section("Planning-speed goals beside the measurements above:",
+                    ("goal", "measured", "verdict"), rows)
 
 
 def render() -> str:
