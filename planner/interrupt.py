@@ -39,13 +39,23 @@ def deferred():
     """SIGINT and SIGTERM held back while the block runs (where a library builds an object
     that an exception raised half-way would leave broken, e.g. a Rerun ``RecordingStream``
     whose destructor then prints a traceback); a signal that came meanwhile is delivered, and
-    its handler runs, as the block ends."""
-    held = {signal.SIGINT, signal.SIGTERM}
+    its handler runs, as the block ends.
+
+    The handlers are swapped for ones that only note the signal: Python runs every handler in
+    the main thread, whichever thread the process's signal reached. (Masking the signals in
+    the main thread is not enough: the kernel then hands them to another thread — Rerun's, a
+    worker pool's — and Python runs the handler at once.)"""
     if threading.current_thread() is not threading.main_thread():
         yield
         return
-    previous = signal.pthread_sigmask(signal.SIG_BLOCK, held)
+    pending: list[int] = []
+    previous = {s: signal.signal(s, lambda signum, _frame: pending.append(signum))
+                for s in (signal.SIGINT, signal.SIGTERM)}
     try:
         yield
     finally:
-        signal.pthread_sigmask(signal.SIG_SETMASK, previous)
+        for s, handler in previous.items():
+            # None: a handler installed outside Python, which cannot be put back
+            signal.signal(s, signal.SIG_DFL if handler is None else handler)
+        for s in dict.fromkeys(pending):
+            signal.raise_signal(s)
