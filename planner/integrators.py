@@ -124,7 +124,7 @@ def _rk4_step(f, x, u, h):
             if a:
                 xi = xi + h * a * k[j][0]
         k.append(f(xi, u))
-    dx = sum((b * ki[0] for b, ki in zip(RK4_B, k, strict=True)), ca.SX.zeros(x.shape))
+    dx = sum((b * ki[0] for b, ki in zip(RK4_B, k, strict=True)), type(x).zeros(x.shape))
     dq = sum(b * ki[1] for b, ki in zip(RK4_B, k, strict=True))
     return x + h * dx, h * dq
 
@@ -140,13 +140,14 @@ def _rkmk4_step(f, x, u, h, layout: StateLayout):
     vec = layout.vector_indices
     kz, kO, kq = [], [], []
     for i in range(4):
-        xi = ca.SX(x)
+        xi = type(x)(x)
         for j, a in enumerate(RK4_A[i]):
             if a:
                 xi[vec] = xi[vec] + h * a * kz[j]
         Omegas = []
         for bi, b in enumerate(layout.blocks):
-            Om = sum((h * a * kO[j][bi] for j, a in enumerate(RK4_A[i]) if a), ca.SX.zeros(3))
+            Om = sum((h * a * kO[j][bi] for j, a in enumerate(RK4_A[i]) if a),
+                     type(x).zeros(3))
             Omegas.append(Om)
             xi[b.coords] = _retract(x[b.coords], Om, layout.rotation)
         xdot, qdot = f(xi, u)
@@ -154,7 +155,7 @@ def _rkmk4_step(f, x, u, h, layout: StateLayout):
         kq.append(qdot)
         kO.append([so3.right_jacobian_inv(Om) @ xi[b.omega]
                    for Om, b in zip(Omegas, layout.blocks, strict=True)])
-    out = ca.SX(x)
+    out = type(x)(x)
     out[vec] = x[vec] + h * sum(b * k for b, k in zip(RK4_B, kz, strict=True))
     for bi, blk in enumerate(layout.blocks):
         Om = h * sum(b * k[bi] for b, k in zip(RK4_B, kO, strict=True))
@@ -170,11 +171,16 @@ def _retract(r, Omega, rotation: str):
 
 
 def integrator(method: Method, ode: ca.Function, layout: StateLayout, n_sub: int = 1,
-               kappa: float = 10.0, quadrature: ca.Function | None = None) -> ca.Function:
+               kappa: float = 10.0, quadrature: ca.Function | None = None,
+               calls: bool = False) -> ca.Function:
     """``step(x0, u, h) -> (xf, qf)``: ``n_sub`` sub-steps of ``method`` over ``h``.
 
     ``ode(x, u) -> ẋ`` and ``quadrature(x, u) -> l`` are CasADi Functions; the step is built
-    symbolically once (SX) and can be mapped over the intervals of a transcription.
+    symbolically once and can be mapped over the intervals of a transcription. By default
+    (``calls`` false) it is one SX expression with the ODE written out at every stage; with
+    ``calls`` it is an MX graph that calls the ODE (one SX Function) at each stage, so its
+    derivatives call the ODE's derivatives: the same values, generated as far less C
+    (benchmarks/step_form.py).
     """
     if method not in METHODS:
         raise ValueError(f"unknown integrator {method!r} (known: {', '.join(METHODS)})")
@@ -184,18 +190,19 @@ def integrator(method: Method, ode: ca.Function, layout: StateLayout, n_sub: int
         raise ValueError("semi_implicit_euler needs a state (q, v, rest) with q̇ = v: a layout "
                          "with positions and no rotation blocks")
     nx, nu = ode.size1_in(0), ode.size1_in(1)
-    x, u, h = ca.SX.sym("x0", nx), ca.SX.sym("u", nu), ca.SX.sym("h")
     xs, us = ca.SX.sym("x", nx), ca.SX.sym("u", nu)
     xdot = ode(xs, us)
     if method == "baumgarte":
         xdot = _baumgarte(ca.SX(xdot), xs, layout, kappa)
     l = quadrature(xs, us) if quadrature is not None else ca.SX(0)
-    f = ca.Function("f", [xs, us], [xdot, l])
+    f = ca.Function("f", [xs, us], [xdot, l], ["x", "u"], ["xdot", "l"])
+    sym = ca.MX if calls else ca.SX
+    x, u, h = sym.sym("x0", nx), sym.sym("u", nu), sym.sym("h")
 
     def call(x_, u_):
         return f(x_, u_)
 
-    xk, qk, dt = x, ca.SX(0), h / n_sub
+    xk, qk, dt = x, sym(0), h / n_sub
     for _ in range(n_sub):
         if method == "rkmk4":
             xk, dq = _rkmk4_step(call, xk, u, dt, layout)

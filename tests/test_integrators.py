@@ -147,3 +147,34 @@ def test_semi_implicit_euler_refuses_a_state_without_positions():
     ode, _ = _oscillator()
     with pytest.raises(ValueError, match="positions"):
         integrator("semi_implicit_euler", ode, StateLayout(3, "quat", ()))
+
+
+@pytest.mark.parametrize("rotation", ROTATIONS)
+@pytest.mark.parametrize("method", ROTATION_METHODS)
+def test_a_step_that_calls_the_ode_is_the_written_out_step(method, rotation):
+    ode, layout, x0, _ = pendulum(rotation)
+    x, u = ca.SX.sym("x", layout.nx), ca.SX.sym("u", 0)
+    cost = ca.Function("l", [x, u], [ca.sumsqr(x)])
+    inline = integrator(method, ode, layout, 3, 5.0, cost)
+    calls = integrator(method, ode, layout, 3, 5.0, cost, calls=True)
+    assert calls.is_a("MXFunction") and inline.is_a("SXFunction")
+    xr = x0 + 0.05 * np.random.default_rng(1).normal(size=layout.nx)  # off the manifold too
+    for a, b in zip(inline(xr, [], 0.02), calls(xr, [], 0.02), strict=True):
+        np.testing.assert_allclose(np.asarray(b), np.asarray(a), rtol=1e-13, atol=1e-14)
+    # and so are their second derivatives, what the NLP's Hessian is made of
+    hessians = []
+    for step in (inline, calls):
+        xs = ca.MX.sym("x", layout.nx)
+        lag = ca.dot(ca.MX(np.asarray(xr)), step(xs, ca.MX(0, 1), 0.02)[0])
+        hessians.append(ca.Function("H", [xs], [ca.hessian(lag, xs)[0]])(xr))
+    np.testing.assert_allclose(np.asarray(hessians[1]), np.asarray(hessians[0]), rtol=1e-11,
+                               atol=1e-11)
+
+
+def test_a_semi_implicit_euler_step_that_calls_the_ode_is_the_written_out_step():
+    ode, layout = _oscillator()
+    inline = integrator("semi_implicit_euler", ode, layout, 2)
+    calls = integrator("semi_implicit_euler", ode, layout, 2, calls=True)
+    x = np.array([0.3, -1.1, 0.2])
+    np.testing.assert_allclose(np.asarray(calls(x, [], 0.01)[0]),
+                               np.asarray(inline(x, [], 0.01)[0]), rtol=1e-14)

@@ -15,7 +15,11 @@ from planner.ocp.transcription import Mapping, Transcription, collocation, multi
 class TranscriptionConfig:
     """How the problem becomes an NLP. ``kappa`` (1/s) is Baumgarte's gain: keep κ h ≲ 1.
     ``threads`` evaluate the per-interval functions and their derivatives in parallel in an
-    interpreted NLP (1: serially; a compiled NLP runs serially)."""
+    interpreted NLP (1: serially; a compiled NLP runs serially). ``step``: a multiple-shooting
+    step written out as one expression (``inline``) or calling the ODE at each stage
+    (``calls``: the same values and derivatives; compiled, it builds several times faster
+    and runs slightly slower); ``auto`` calls when the NLP is
+    compiled and inlines otherwise (benchmarks/step_form.py)."""
 
     method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
     integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection",
@@ -27,6 +31,7 @@ class TranscriptionConfig:
     degree: int = 3
     scheme: Literal["legendre", "radau"] = "legendre"
     threads: int = 1
+    step: Literal["auto", "inline", "calls"] = "auto"
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -42,7 +47,9 @@ class TranscriptionConfig:
         mapped = Mapping(1 if compiled else self.threads)
         if self.method == "collocation":
             return collocation(problem, self.degree, self.scheme, mapped)
-        return multiple_shooting(problem, self.integrator, self.substeps, self.kappa, mapped)
+        calls = self.step == "calls" or (self.step == "auto" and compiled)
+        return multiple_shooting(problem, self.integrator, self.substeps, self.kappa, mapped,
+                                 calls)
 
     @property
     def label(self) -> str:

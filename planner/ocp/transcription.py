@@ -71,6 +71,7 @@ class Transcription:
     scheme: str = ""
     integrator: str = ""  # multiple shooting only
     substeps: int = 1
+    calls: bool = False  # multiple shooting: its step calls the ODE at each stage
 
     def duration(self, phase: Phase, w) -> float:
         if phase.free:
@@ -183,8 +184,10 @@ def _path(problem: Problem, nlp: NLP, p: Phase, X, V, mapped: Mapping) -> None:
 
 
 def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1,
-                      kappa: float = 10.0, mapped: Mapping = Mapping()) -> Transcription:
-    """Direct multiple shooting with the integrator ``method`` and ``n_sub`` sub-steps."""
+                      kappa: float = 10.0, mapped: Mapping = Mapping(),
+                      calls: bool = False) -> Transcription:
+    """Direct multiple shooting with the integrator ``method`` and ``n_sub`` sub-steps (its
+    step calling the ODE at each stage with ``calls``, ``planner.integrators.integrator``)."""
     nlp = NLP()
     phases, P = _variables(problem, nlp, 0)
     for p, X, U, Z, T, _ in phases:
@@ -192,13 +195,13 @@ def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1
         V = _inputs(U, Z, P, N)
         _path(problem, nlp, p, X, V, mapped)
         step = integrator(method, with_inputs(p.ode, p, problem, "xdot"), problem.state_layout,
-                          n_sub, kappa, with_inputs(p.running_cost, p, problem, "l"))
+                          n_sub, kappa, with_inputs(p.running_cost, p, problem, "l"), calls)
         Xf, Q = mapped(step, N)(X[:, :N], V, T / N)
         nlp.constrain(f"{p.name}.dyn_gap", Xf - X[:, 1:])
         nlp.minimize(ca.sum2(Q))
     _ends(problem, nlp, phases, P)
     return Transcription(problem, f"multiple_shooting/{method}", nlp, integrator=method,
-                         substeps=n_sub)
+                         substeps=n_sub, calls=calls)
 
 
 def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",

@@ -174,3 +174,26 @@ def test_threaded_maps_give_the_serial_solution_iteration_for_iteration(transcri
     assert threaded.status.value == "success"
     assert threaded.iterations == serial.iterations
     np.testing.assert_allclose(threaded.x, serial.x, rtol=0, atol=1e-12)
+
+
+def test_a_step_calling_the_ode_gives_the_written_out_steps_solution_iteration_for_iteration():
+    _, inline = _bouncing(multiple_shooting, method="rk4", n_sub=2)
+    calls_tr, calls = _bouncing(multiple_shooting, method="rk4", n_sub=2, calls=True)
+    assert calls_tr.calls
+    assert calls.status.value == "success"
+    assert calls.iterations == inline.iterations
+    np.testing.assert_allclose(calls.x, inline.x, rtol=0, atol=1e-12)
+
+
+@pytest.mark.parametrize(("step", "compiled", "calls"), [
+    ("auto", True, True), ("auto", False, False), ("inline", True, False),
+    ("calls", False, True)])
+def test_a_compiled_nlp_calls_the_ode_unless_told_to_inline(step, compiled, calls):
+    from planner.ocp.settings import TranscriptionConfig
+
+    ode, effort, *_ = _ball()
+    problem = Problem("ball", ("h", "v"), ("push",), (Phase(
+        "flight", ode, 10, 0.5, effort, np.zeros(1), np.zeros(1)),), np.full(2, -np.inf),
+        np.full(2, np.inf))
+    tr = TranscriptionConfig(integrator="rk4", step=step).apply(problem, compiled)
+    assert tr.calls is calls
