@@ -100,6 +100,12 @@ def _check_value(tp, value, where: str):
             raise ConfigError(f"{where}: expected {len(args)} values, got {len(value)}")
         return tuple(_check_value(a, v, f"{where}[{i}]")
                      for i, (a, v) in enumerate(zip(args, value, strict=True)))
+    if origin is dict:
+        key_type, value_type = typing.get_args(tp)
+        if not isinstance(value, dict):
+            raise ConfigError(f"{where}: expected a table, got {value!r}")
+        return {_check_value(key_type, k, where): _check_value(value_type, v, f"{where}.{k}")
+                for k, v in value.items()}
     if origin in (typing.Union, types.UnionType):
         args = typing.get_args(tp)
         if value is None and type(None) in args:

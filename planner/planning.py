@@ -113,7 +113,7 @@ def plan_task(system, config, log_path: Path | None = None, warm_start: Plan | N
     build = system.build(config)
     tr = transcribe(config, build, warm_start)
     result = solve_transcription(tr, config, log_path, progress)
-    return Outcome(plan_of(system, config, tr, result), result)
+    return Outcome(plan_of(system, config, tr, result, build.extra), result)
 
 
 def transcribe(config, build, warm_start: Plan | None = None):

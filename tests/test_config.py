@@ -71,3 +71,20 @@ def test_override_parsing():
     assert parse_override("a.b=[1, 2]") == (["a", "b"], [1, 2])
     assert parse_override("a=word") == (["a"], "word")
     assert apply_overrides({"a": {"b": 1}}, ["a.c=2"]) == {"a": {"b": 1, "c": 2}}
+
+
+def test_a_table_of_named_values_is_checked_value_by_value():
+    from dataclasses import dataclass, field
+
+    from planner.config import build
+
+    @dataclass(frozen=True)
+    class Named:
+        values: dict[str, float | tuple[float, ...]] = field(default_factory=dict)
+
+    assert build(Named, {"values": {"a": 1, "b": [1, 2]}}, "f").values == {"a": 1.0,
+                                                                           "b": (1.0, 2.0)}
+    with pytest.raises(ConfigError, match="f: values.b: expected a number"):
+        build(Named, {"values": {"b": "x"}}, "f")
+    with pytest.raises(ConfigError, match="f: values: expected a table"):
+        build(Named, {"values": [1.0]}, "f")

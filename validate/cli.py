@@ -30,13 +30,35 @@ def cmd_list(args: argparse.Namespace) -> int:
     return 0
 
 
+def _system_and_config(args: argparse.Namespace):
+    """The system named on the command line, or the one of ``--mjcf FILE``, and its task's
+    resolved configuration."""
+    if args.mjcf:
+        if args.system:
+            raise ConfigError(f"give a system or --mjcf FILE, not both (got {args.system!r} "
+                              f"and --mjcf {args.mjcf})")
+        from planner.systems import mjcf_model
+
+        system = mjcf_model.system_for(args.mjcf)
+        config = mjcf_model.load_config(args.mjcf, args.task, args.set, args.contacts)
+        warning = mjcf_model.contact_warning(config)
+        if warning:
+            print(f"warning: {warning}", file=sys.stderr)
+        return system, config
+    if not args.system:
+        raise ConfigError("give a system (twinplan list) or --mjcf FILE")
+    if args.contacts:
+        raise ConfigError("--contacts: applies to a model given with --mjcf")
+    system = systems.get(args.system)
+    return system, system.load_config(args.task, args.set)
+
+
 def cmd_plan(args: argparse.Namespace) -> int:
     from planner.ocp.plan import Plan
     from planner.planning import check_plan_fits
     from validate.plan_run import run_plan
 
-    system = systems.get(args.system)
-    config = system.load_config(args.task, args.set)
+    system, config = _system_and_config(args)
     warm = Plan.load(args.warm_start) if args.warm_start else None
     if warm is not None:
         check_plan_fits(warm, system, config, f"--warm-start {args.warm_start}")
@@ -76,7 +98,7 @@ def cmd_validate(args: argparse.Namespace) -> int:
 
     plan_path = find_plan(args.plan)
     plan = Plan.load(plan_path)
-    system = systems.get(plan.system)
+    system = systems.of_plan(plan)
     scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)
     check_campaign(system, scenario, args.seed, args.draws)
     check_plan_for(system, plan, plan_path, scenario)
@@ -106,7 +128,7 @@ def cmd_recovery(args: argparse.Namespace) -> int:
 
     plan_path = find_plan(args.plan)
     plan = Plan.load(plan_path)
-    system = systems.get(plan.system)
+    system = systems.of_plan(plan)
     scenario = scenario_mod.load(system, args.scenario or "pushes", args.disturbance,
                                  args.criterion)
     impulses = _numbers(args.impulses, "--impulses")
@@ -135,8 +157,7 @@ def cmd_run(args: argparse.Namespace) -> int:
     from validate.rundir import RunDir
     from validate.validate_run import check_campaign, validate_into
 
-    system = systems.get(args.system)
-    config = system.load_config(args.task, args.set)
+    system, config = _system_and_config(args)
     # checked before a long solve, and before the run directory exists
     scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)
     check_campaign(system, scenario, args.seed, args.draws, config)
@@ -315,9 +336,19 @@ def build_parser() -> argparse.ArgumentParser:
     sub = parser.add_subparsers(dest="command", required=True, parser_class=_Parser)
     sub.add_parser("list", help="list the registered systems").set_defaults(func=cmd_list)
 
+    def model_arguments(p) -> None:
+        p.add_argument("system", nargs="?", help="a registered system (twinplan list)")
+        p.add_argument("--mjcf", metavar="FILE",
+                       help="your own model instead of a system: states from its joints, "
+                            "controls from its actuators (docs/your_own_model.md)")
+        p.add_argument("--task", required=True,
+                       help="a task preset of the system, or with --mjcf a task file")
+        p.add_argument("--contacts", choices=("warn", "refuse"),
+                       help="with --mjcf: a twin that can make contacts is planned "
+                            "contact-free with a warning (default), or refused")
+
     p = sub.add_parser("plan", help="solve a task into a run directory")
-    p.add_argument("system")
-    p.add_argument("--task", required=True)
+    model_arguments(p)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE",
                    help="override a config key, e.g. --set transcription.intervals=80")
     p.add_argument("--out", default="logs", help="output root (default: logs)")
@@ -388,8 +419,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.set_defaults(draws=20, func=cmd_recovery)
 
     p = sub.add_parser("run", help="plan a task, then validate the plan in the twin")
-    p.add_argument("system")
-    p.add_argument("--task", required=True)
+    model_arguments(p)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     validation_options(p)
     p.set_defaults(func=cmd_run)

@@ -155,7 +155,7 @@ def resume_into(path: Path, jobs: int = 0, progress: bool | None = None,
     info = json.loads((path / CAMPAIGN).read_text())
     plan_path = path / info["plan"]
     plan = Plan.load(plan_path)
-    system = systems.get(plan.system)
+    system = systems.of_plan(plan)
     data = tomllib.loads((path / "scenario.toml").read_text())
     name = data.pop("name", "scenario")
     scenario = scenario_mod.from_dict(data, name, str(path / "scenario.toml"))
@@ -302,7 +302,7 @@ def _model_monte_carlo(plan, draws: int, scenario):
     from planner import systems
     from validate.scenario import for_plan
 
-    twin = systems.get(plan.system).twin("quat")
+    twin = systems.of_plan(plan).twin("quat")
     noise = [s for k, s in for_plan(scenario, plan).disturbances if k == "force_noise"]
     mc = twin.gait.model_monte_carlo if twin.gait else None
     if mc is None or len(noise) != 1 or len(set(noise[0].intensity)) != 1:

@@ -148,11 +148,12 @@ def result_from_json(d: dict) -> DrawResult:
 
 
 def _draw_job(args) -> DrawResult:
-    system_name, plan_path, scenario, seed, index, out_dir, mcap_name, rrd_name, meta = args
+    _, plan_path, scenario, seed, index, out_dir, mcap_name, rrd_name, meta = args
     from planner import systems
 
-    return run_draw(systems.get(system_name), Plan.load(plan_path), scenario, seed, index,
-                    Path(out_dir), mcap_name, rrd_name, meta)
+    plan = Plan.load(plan_path)
+    return run_draw(systems.of_plan(plan), plan, scenario, seed, index, Path(out_dir),
+                    mcap_name, rrd_name, meta)
 
 
 def campaign(system, plan_path: Path, scenario, seed: int, draws: int, out_dir: Path,

@@ -191,6 +191,7 @@ class Build:
 
     problem: Problem
     guess: dict[str, Guess]
+    extra: dict = field(default_factory=dict)  # what the plan records of the problem's origin
 
 
 def call(fn: ca.Function, **args):

@@ -172,6 +172,16 @@ def load_all() -> dict[str, System]:
     return REGISTRY
 
 
+def of_plan(plan) -> System:
+    """The system a plan was made with: a registered one by name, or an MJCF model's from the
+    file the plan records (``planner.systems.mjcf_model``)."""
+    if plan.system.startswith("mjcf."):
+        from planner.systems.mjcf_model import system_of_plan
+
+        return system_of_plan(plan)
+    return get(plan.system)
+
+
 def get(name: str) -> System:
     """The system called ``name``; an unknown name lists the known ones."""
     load_all()

@@ -1,0 +1,89 @@
+"""Any MJCF model with a task file, as a system: ``twinplan plan --mjcf FILE --task TASK.toml``.
+
+Not registered under a fixed name: ``system_for(path)`` makes the system of one file, named
+``mjcf.<file stem>``; a plan of it records the file's absolute path (``model.mjcf`` in its
+configuration) and its SHA-256 (``extra.mjcf_sha256``), and ``system_of_plan`` finds the system
+again from those — refusing a file that changed since the plan was made.
+"""
+
+from __future__ import annotations
+
+from functools import cache
+from pathlib import Path
+
+from planner.config import apply_overrides, build, load_toml
+from planner.errors import ConfigError, ModelError
+from planner.systems import System
+from planner.systems.mjcf_model.problem import Config, model_of
+from planner.systems.mjcf_model.problem import build as _build
+from planner.systems.mjcf_model.twin import twin_of
+
+PREFIX = "mjcf."
+
+
+@cache
+def _system(path: str, digest: str) -> System:
+    model = model_of(path)
+    return System(
+        name=PREFIX + Path(path).stem,
+        summary=f"{Path(path).name}: {len(model.joints)} joints, {len(model.actuators)} "
+                "actuators (--mjcf)",
+        config_class=Config, build=_build, mjcf=Path(path),
+        twin=lambda rotation="quat": twin_of(model_of(path)),
+        home=Path(__file__).parent)  # its scenarios: the generic ones beside this file
+
+
+def system_for(path: str | Path) -> System:
+    """The system of the MJCF file at ``path`` (exit 3 where MuJoCo or the reader refuse it)."""
+    model = model_of(path)
+    return _system(str(model.path), model.digest)
+
+
+def load_config(mjcf: str | Path, task: str | Path, overrides: list[str] = (),
+                contacts: str | None = None) -> Config:
+    """The resolved configuration of a task file for an MJCF model, with ``key=value``
+    overrides; a model whose twin can make contacts is refused (exit 3) with ``contacts =
+    refuse`` (``contact_warning``)."""
+    model = model_of(mjcf)
+    data = load_toml(task)
+    if "model" in data:
+        raise ConfigError(f"{task}: [model]: set by the command line (--mjcf, --contacts), "
+                          "not by the task file")
+    data["model"] = {"mjcf": str(model.path), **({"contacts": contacts} if contacts else {})}
+    data = apply_overrides(data, list(overrides))
+    source = str(task) + (" with --set " + " ".join(overrides) if overrides else "")
+    config = build(Config, data, source)
+    contact_warning(config)
+    return config
+
+
+def contact_warning(config: Config) -> str | None:
+    """What to tell a user whose twin can make contacts the plan does not know about (None
+    when it cannot); with ``model.contacts = refuse`` that is a ``ModelError``."""
+    model = model_of(config.model.mjcf)
+    if not model.contacts:
+        return None
+    a, b = model.contacts[0]
+    more = f" and {len(model.contacts) - 1} more pairs" if len(model.contacts) > 1 else ""
+    text = (f"{model.source}: geoms {a!r} and {b!r}{more} can touch in the twin; the plan "
+            "is contact-free")
+    if config.model.contacts == "refuse":
+        raise ModelError(text + " (--contacts refuse)")
+    return text
+
+
+def system_of_plan(plan) -> System:
+    """The system a saved plan of an MJCF model was made with, from its recorded file."""
+    path = (plan.config.get("model") or {}).get("mjcf")
+    if not path:
+        raise ConfigError(f"plan of {plan.system!r} names no MJCF file (model.mjcf)")
+    system = system_for(path)
+    recorded = plan.extra.get("mjcf_sha256")
+    if recorded and recorded != model_of(path).digest:
+        raise ModelError(f"{path}: the MJCF file changed since the plan was made "
+                         "(its SHA-256 differs from the plan's)")
+    return system
+
+
+__all__ = ["PREFIX", "Config", "contact_warning", "load_config", "system_for",
+           "system_of_plan"]

@@ -1,0 +1,281 @@
+"""Any MJCF model as an analytic model: states from its joints, controls from its actuators.
+
+The tree is the file's own, read by the MJCF reader (``planner.multibody``: every element it
+cannot represent is refused there, naming it). The state is (qpos, qvel) in MuJoCo's own layout —
+a ball joint's quaternion and its body-frame angular velocity, a free joint's position, its
+quaternion, its world-frame linear and body-frame angular velocity — so a plan's state maps onto
+the twin one for one. Quaternions stay on the manifold through the integrator's rotation blocks.
+
+The controls are the actuators' ``ctrl``, as the twin applies them. An actuator on a hinge or a
+slide with a fixed gain and no activation dynamics — a motor, a position or velocity servo, any
+``general`` actuator of that kind — produces MuJoCo's force
+
+    f = gain · ctrl + b₀ + b₁ · (gear · q) + b₂ · (gear · q̇),   τ = gear · f
+
+on its joint; anything else (activation dynamics, a length-dependent gain, muscles, tendon, site
+or body transmissions) is refused with the actuator named. A ``ctrlrange`` bounds the control; a
+``forcerange`` is a path constraint on f (the twin clips f to it; a plan that holds it is not
+clipped). A limited hinge or slide bounds its coordinate; a limited ball joint keeps its rotation
+angle within the range (|q_w| ≥ cos(r/2)).
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass
+from functools import cached_property
+from pathlib import Path
+
+import casadi as ca
+import mujoco
+import numpy as np
+
+from planner.errors import ModelError
+from planner.integrators import RotationBlock, StateLayout
+from planner.multibody.facade import Tree
+from planner.multibody.mjcf import compile_mjcf, tree_from_model
+
+GAIN_FIXED = int(mujoco.mjtGain.mjGAIN_FIXED)
+BIAS_KINDS = (int(mujoco.mjtBias.mjBIAS_NONE), int(mujoco.mjtBias.mjBIAS_AFFINE))
+DYN_NONE = int(mujoco.mjtDyn.mjDYN_NONE)
+TRN_JOINT = int(mujoco.mjtTrn.mjTRN_JOINT)
+CONTACT_OFF = int(mujoco.mjtDisableBit.mjDSBL_CONTACT) | int(mujoco.mjtDisableBit.mjDSBL_CONSTRAINT)
+FILTER_OFF = int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """One actuator as the planner sees it: f = gain u + b₀ + b₁ gear q + b₂ gear q̇ on the
+    coordinate ``qpos`` (velocity ``dof``), τ = gear f there."""
+
+    name: str
+    joint: str
+    qpos: int
+    dof: int
+    gear: float
+    gain: float
+    bias: tuple[float, float, float]
+    ctrlrange: tuple[float, float] | None
+    forcerange: tuple[float, float] | None
+
+
+def _name(m, obj, i: int, fallback: str) -> str:
+    return mujoco.mj_id2name(m, obj, i) or f"{fallback}{i}"
+
+
+def _actuator(m: mujoco.MjModel, i: int, source: str) -> Actuator:
+    name = _name(m, mujoco.mjtObj.mjOBJ_ACTUATOR, i, "actuator")
+
+    def refuse(why: str):
+        raise ModelError(f"{source}: actuator {name!r} {why}, which the planner cannot "
+                         "represent")
+
+    if m.actuator_dyntype[i] != DYN_NONE:
+        refuse(f"has activation dynamics ({mujoco.mjtDyn(m.actuator_dyntype[i]).name})")
+    if m.actuator_gaintype[i] != GAIN_FIXED:
+        refuse(f"has a {mujoco.mjtGain(m.actuator_gaintype[i]).name} gain")
+    if m.actuator_biastype[i] not in BIAS_KINDS:
+        refuse(f"has a {mujoco.mjtBias(m.actuator_biastype[i]).name} bias")
+    if m.actuator_trntype[i] != TRN_JOINT:
+        refuse(f"drives through a {mujoco.mjtTrn(m.actuator_trntype[i]).name} transmission")
+    j = int(m.actuator_trnid[i, 0])
+    kind = int(m.jnt_type[j])
+    if kind not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
+        refuse("drives a ball or free joint")
+    affine = m.actuator_biastype[i] == BIAS_KINDS[1]
+    return Actuator(
+        name=name, joint=_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint"),
+        qpos=int(m.jnt_qposadr[j]), dof=int(m.jnt_dofadr[j]), gear=float(m.actuator_gear[i, 0]),
+        gain=float(m.actuator_gainprm[i, 0]),
+        bias=tuple(float(b) for b in m.actuator_biasprm[i, :3]) if affine else (0.0, 0.0, 0.0),
+        ctrlrange=tuple(float(c) for c in m.actuator_ctrlrange[i])
+        if m.actuator_ctrllimited[i] else None,
+        forcerange=tuple(float(c) for c in m.actuator_forcerange[i])
+        if m.actuator_forcelimited[i] else None)
+
+
+def _may_touch(m: mujoco.MjModel) -> list[tuple[str, str]]:
+    """Pairs of geoms (of different bodies, not parent and child unless the parent is the
+    world, as MuJoCo filters them) whose contype and conaffinity let them collide, and the
+    explicit contact pairs: where the twin can make contacts that a contact-free plan does not
+    know about."""
+    if m.opt.disableflags & CONTACT_OFF:
+        return []
+    names = [_name(m, mujoco.mjtObj.mjOBJ_GEOM, g, "geom") for g in range(m.ngeom)]
+    pairs = [(names[m.pair_geom1[p]], names[m.pair_geom2[p]]) for p in range(m.npair)]
+    body, parent = m.geom_bodyid, m.body_parentid
+    filtered = not m.opt.disableflags & FILTER_OFF
+
+    def related(i, j):  # parent and child, the world excepted
+        return filtered and ((parent[i] == j and j != 0) or (parent[j] == i and i != 0))
+
+    for a in range(m.ngeom):
+        for b in range(a + 1, m.ngeom):
+            ba, bb = body[a], body[b]
+            if ba == bb or related(ba, bb):
+                continue
+            if m.body_weldid[ba] == m.body_weldid[bb]:
+                continue  # welded together: MuJoCo never checks them
+            if (m.geom_contype[a] & m.geom_conaffinity[b]) or \
+                    (m.geom_contype[b] & m.geom_conaffinity[a]):
+                pairs.append((names[a], names[b]))
+    return pairs
+
+
+class Model:
+    """An MJCF file's tree, its state and control layout, and its dynamics."""
+
+    def __init__(self, path: str | Path):
+        self.path = Path(path).resolve()
+        self.source = str(path)
+        m = compile_mjcf(self.path)
+        self.tree = Tree(tree_from_model(m, source=self.source))
+        self.joints = self.tree.spec.joints
+        if not self.joints:
+            raise ModelError(f"{self.source}: the model has no joints: nothing moves")
+        self.nq, self.nv = m.nq, m.nv
+        self.nx = m.nq + m.nv
+        self.qpos0 = np.array(m.qpos0, dtype=float)
+        self.actuators = tuple(_actuator(m, i, self.source) for i in range(m.nu))
+        if not self.actuators:
+            raise ModelError(f"{self.source}: the model has no actuators: nothing to plan")
+        self.keyframes = {_name(m, mujoco.mjtObj.mjOBJ_KEY, k, "key"):
+                          (np.array(m.key_qpos[k]), np.array(m.key_qvel[k]))
+                          for k in range(m.nkey)}
+        self.sites = tuple(s.name for s in self.tree.spec.sites)
+        self.bodies = tuple(_name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body")
+                            for b in range(1, m.nbody))
+        self.contacts = _may_touch(m)
+        self._ranges = {_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint"):
+                        tuple(float(r) for r in m.jnt_range[j])
+                        for j in range(m.njnt) if m.jnt_limited[j]}
+        self.digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
+
+    # --- layout -----------------------------------------------------------------------------
+
+    @cached_property
+    def slices(self) -> dict[str, tuple[slice, slice]]:
+        """Each joint's (position, velocity) slices of the state."""
+        out, iq, iv = {}, 0, 0
+        for j in self.joints:
+            nq, nv = j.nq("quat"), j.nv
+            out[j.name] = (slice(iq, iq + nq), slice(self.nq + iv, self.nq + iv + nv))
+            iq, iv = iq + nq, iv + nv
+        return out
+
+    @cached_property
+    def state_names(self) -> tuple[str, ...]:
+        pos, vel = [], []
+        for j in self.joints:
+            n = j.name
+            if j.kind in ("hinge", "slide"):
+                pos.append(n)
+                vel.append(f"{n}.vel")
+            else:
+                free = j.kind == "free"
+                pos += [*(f"{n}.{c}" for c in "xyz" if free), f"{n}.q_w", f"{n}.q_x",
+                        f"{n}.q_y", f"{n}.q_z"]
+                vel += [*(f"{n}.v_{c}" for c in "xyz" if free), f"{n}.w_x", f"{n}.w_y",
+                        f"{n}.w_z"]
+        return (*pos, *vel)
+
+    @property
+    def control_names(self) -> tuple[str, ...]:
+        return tuple(a.name for a in self.actuators)
+
+    @cached_property
+    def layout(self) -> StateLayout:
+        blocks = []
+        for j in self.joints:
+            sq, sv = self.slices[j.name]
+            if j.kind == "ball":
+                blocks.append(RotationBlock(sq, sv))
+            elif j.kind == "free":
+                blocks.append(RotationBlock(slice(sq.start + 3, sq.stop),
+                                            slice(sv.start + 3, sv.stop)))
+        return StateLayout(self.nx, "quat", tuple(blocks),
+                           positions=0 if blocks else self.nq)
+
+    def bounds(self) -> tuple[np.ndarray, np.ndarray]:
+        """State bounds: limited hinges and slides within their range; a quaternion's
+        components within ±1.2 (never active at a unit quaternion; it keeps iterates near the
+        sphere, as for the cart-pendulum)."""
+        lb, ub = np.full(self.nx, -np.inf), np.full(self.nx, np.inf)
+        for j in self.joints:
+            sq, _ = self.slices[j.name]
+            if j.kind in ("hinge", "slide") and j.name in self._ranges:
+                lb[sq], ub[sq] = self._ranges[j.name]
+            elif j.kind in ("ball", "free"):
+                rot = slice(sq.start + (3 if j.kind == "free" else 0), sq.stop)
+                lb[rot], ub[rot] = -1.2, 1.2
+        return lb, ub
+
+    def ball_limits(self) -> dict[str, float]:
+        """Limited ball joints: the largest rotation angle (rad) from the reference."""
+        return {j.name: self._ranges[j.name][1] for j in self.joints
+                if j.kind == "ball" and j.name in self._ranges}
+
+    # --- dynamics ---------------------------------------------------------------------------
+
+    def forces(self, x, u):
+        """Each actuator's force f (before MuJoCo's forcerange clipping)."""
+        out = []
+        for i, a in enumerate(self.actuators):
+            b0, b1, b2 = a.bias
+            out.append(a.gain * u[i] + b0 + b1 * a.gear * x[a.qpos]
+                       + b2 * a.gear * x[self.nq + a.dof])
+        return ca.vertcat(*out)
+
+    @cached_property
+    def force_fn(self) -> ca.Function:
+        x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", len(self.actuators))
+        return ca.Function("actuator_forces", [x, u], [self.forces(x, u)], ["x", "u"], ["f"])
+
+    @cached_property
+    def ode(self) -> ca.Function:
+        x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", len(self.actuators))
+        q, v = x[:self.nq], x[self.nq:]
+        f = self.forces(x, u)
+        tau = ca.SX.zeros(self.nv)
+        for i, a in enumerate(self.actuators):
+            tau[a.dof] += a.gear * f[i]
+        dyn = self.tree.dynamics
+        xdot = ca.vertcat(dyn.qdot(q, v), dyn.forward_dynamics(q, v, tau))
+        return ca.Function("mjcf_ode", [x, u], [ca.cse(xdot)], ["x", "u"], ["xdot"])
+
+    def site_position(self, name: str) -> ca.Function:
+        """p_world_site(x)."""
+        x = ca.SX.sym("x", self.nx)
+        fn = self.tree.dynamics.site(name)
+        p = fn(x[:self.nq], x[self.nq:])[0]
+        return ca.Function(f"p_{name}", [x], [p], ["x"], ["p"])
+
+    # --- states -----------------------------------------------------------------------------
+
+    def state(self, qpos, qvel) -> np.ndarray:
+        return np.concatenate([np.asarray(qpos, dtype=float), np.asarray(qvel, dtype=float)])
+
+    def joint_values(self, values: dict, qpos: np.ndarray, where: str) -> np.ndarray:
+        """``qpos`` with the joints named in ``values`` set (a number for a hinge or slide, a
+        quaternion wxyz for a ball, position and quaternion for a free joint); quaternions are
+        normalised. An unknown joint or a value of the wrong size is refused, named."""
+        from planner.errors import ConfigError
+
+        qpos = np.array(qpos, dtype=float)
+        known = {j.name: j for j in self.joints}
+        for name, value in values.items():
+            if name not in known:
+                raise ConfigError(f"{where}.{name}: no joint {name!r} in {self.source} "
+                                  f"(joints: {', '.join(known)})")
+            j, (sq, _) = known[name], self.slices[name]
+            v = np.atleast_1d(np.asarray(value, dtype=float))
+            if v.size != sq.stop - sq.start:
+                raise ConfigError(f"{where}.{name}: a {j.kind} joint takes "
+                                  f"{sq.stop - sq.start} values, got {v.size}")
+            if j.kind in ("ball", "free"):
+                r = v[-4:]
+                if np.linalg.norm(r) < 1e-9:
+                    raise ConfigError(f"{where}.{name}: the quaternion is zero")
+                v[-4:] = r / np.linalg.norm(r)
+            qpos[sq] = v
+        return qpos

@@ -1,0 +1,251 @@
+"""The task of a model given as an MJCF file: from a start to a goal, contact-free.
+
+A task file is TOML with the tables ``[task]``, ``[transcription]`` and ``[solver]`` of every
+preset (``docs/your_own_model.md``). ``[task]``:
+
+- ``start`` and ``goal``: joint values by name (a number for a hinge or slide, a quaternion
+  ``[w, x, y, z]`` for a ball joint, ``[x, y, z, w, x, y, z]`` for a free joint), or
+  ``start_keyframe`` / ``goal_keyframe``: a keyframe of the model by name. Joints the start does
+  not name sit at the model's reference (``qpos0``), at rest; joints the goal does not name are
+  free at the end. ``goal_at_rest`` (default true) stops every joint at the end.
+- ``horizon`` (s), fixed, or with ``free_time`` free within ``time_bounds``.
+- the cost, a weighted sum: ``effort_weight`` × ∫ Σ (u_i / u_max,i)² dt (u_max the larger end of
+  the actuator's ``ctrlrange``, 1 where it has none), ``time_weight`` × T, and
+  ``site_weight`` × ∫ |p_site − site_goal|² dt, the tracking of a goal position of the site
+  named ``site``; ``site_final`` puts the site at its goal at the end.
+
+The model table (``[model]``: ``mjcf``, the file; ``contacts``, what to do when the twin can
+make contacts) is set by the command line, not by the task file.
+"""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from functools import cache
+from pathlib import Path
+from typing import Literal
+
+import casadi as ca
+import numpy as np
+
+from planner.config import require
+from planner.errors import ConfigError, ModelError
+from planner.ocp import Constraint, Phase, Problem, orientation_equals, state_equals
+from planner.ocp.problem import Build, Guess
+from planner.ocp.settings import SolverConfig, TranscriptionConfig
+from planner.systems.mjcf_model.model import Model
+
+PHASE = "motion"
+JointValues = dict[str, float | tuple[float, ...]]
+
+
+@dataclass(frozen=True)
+class ModelTable:
+    """The MJCF file (an absolute path, set from ``--mjcf``) and what to do when its twin can
+    make contacts: plan contact-free and say so (``warn``), or stop (``refuse``)."""
+
+    mjcf: str = ""
+    contacts: Literal["warn", "refuse"] = "warn"
+
+    def check(self, where: str) -> None:
+        require(bool(self.mjcf), f"{where}.mjcf", "no MJCF file given (--mjcf FILE)")
+
+
+@dataclass(frozen=True)
+class Task:
+    kind: Literal["motion"] = "motion"
+    start: JointValues = field(default_factory=dict)
+    start_keyframe: str = ""
+    goal: JointValues = field(default_factory=dict)
+    goal_keyframe: str = ""
+    goal_at_rest: bool = True
+    horizon: float = 2.0
+    free_time: bool = False
+    time_bounds: tuple[float, float] = (0.1, 30.0)
+    effort_weight: float = 1.0
+    time_weight: float = 0.0
+    site: str = ""
+    site_goal: tuple[float, float, float] = (0.0, 0.0, 0.0)
+    site_weight: float = 0.0
+    site_final: bool = False
+
+    def check(self, where: str) -> None:
+        w = f"{where}." if where else ""
+        require(self.horizon > 0, f"{w}horizon", f"must be positive, got {self.horizon}")
+        lo, hi = self.time_bounds
+        require(0 < lo < hi, f"{w}time_bounds", f"need 0 < min < max, got {list(self.time_bounds)}")
+        if self.free_time:
+            require(lo <= self.horizon <= hi, f"{w}horizon",
+                    f"the initial horizon {self.horizon} lies outside time_bounds")
+        require(not (self.start and self.start_keyframe), f"{w}start",
+                "give start or start_keyframe, not both")
+        require(not (self.goal and self.goal_keyframe), f"{w}goal",
+                "give goal or goal_keyframe, not both")
+        for name in ("effort_weight", "time_weight", "site_weight"):
+            require(getattr(self, name) >= 0, f"{w}{name}", "must be non-negative")
+        require(bool(self.site) or not (self.site_weight or self.site_final), f"{w}site",
+                "site_weight and site_final need a site")
+        require(self.effort_weight > 0 or self.time_weight > 0 or self.site_weight > 0,
+                f"{w}effort_weight", "the cost is zero: give a positive weight")
+
+
+@dataclass(frozen=True)
+class Config:
+    """A resolved plan configuration: ``[model]``, ``[task]``, ``[transcription]``, ``[solver]``."""
+
+    model: ModelTable = field(default_factory=ModelTable)
+    task: Task = field(default_factory=Task)
+    transcription: TranscriptionConfig = field(default_factory=TranscriptionConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+
+
+@cache
+def _model(path: str, digest: str) -> Model:
+    return Model(path)
+
+
+def model_of(path: str | Path) -> Model:
+    """The model of a file, read once per file and content."""
+    path = Path(path)
+    if not path.is_file():
+        raise ModelError(f"{path}: no such MJCF file")
+    return _model(str(path.resolve()), hashlib.sha256(path.read_bytes()).hexdigest())
+
+
+def _keyframe(model: Model, name: str, where: str) -> tuple[np.ndarray, np.ndarray]:
+    if name not in model.keyframes:
+        known = ", ".join(model.keyframes) or "none"
+        raise ConfigError(f"{where}: no keyframe {name!r} in {model.source} (keyframes: {known})")
+    return model.keyframes[name]
+
+
+def endpoints(model: Model, task: Task) -> tuple[np.ndarray, np.ndarray, set[str]]:
+    """The start state, the goal configuration (qpos) and the joints the goal pins."""
+    if task.start_keyframe:
+        qpos, qvel = _keyframe(model, task.start_keyframe, "task.start_keyframe")
+    else:
+        qpos = model.joint_values(task.start, model.qpos0, "task.start")
+        qvel = np.zeros(model.nv)
+    if task.goal_keyframe:
+        goal = _keyframe(model, task.goal_keyframe, "task.goal_keyframe")[0]
+        pinned = {j.name for j in model.joints}
+    else:
+        goal = model.joint_values(task.goal, qpos, "task.goal")
+        pinned = set(task.goal)
+    return model.state(qpos, qvel), goal, pinned
+
+
+def _final(model: Model, task: Task, goal: np.ndarray, pinned: set[str]) -> tuple:
+    nx, out = model.nx, []
+    for j in model.joints:
+        if j.name not in pinned:
+            continue
+        sq, _ = model.slices[j.name]
+        if j.kind in ("hinge", "slide"):
+            out.append(state_equals(f"goal_{j.name}", nx, range(sq.start, sq.stop), goal[sq]))
+            continue
+        if j.kind == "free":
+            out.append(state_equals(f"goal_{j.name}_position", nx, range(sq.start, sq.start + 3),
+                                    goal[sq][:3]))
+        block = next(b for b in model.layout.blocks if b.coords.stop == sq.stop)
+        out.extend(orientation_equals(f"goal_{j.name}", nx, block, "quat", goal[sq][-4:]))
+    if task.goal_at_rest:
+        out.append(state_equals("goal_at_rest", nx, range(model.nq, nx), np.zeros(model.nv)))
+    if task.site_final:
+        x, T = ca.SX.sym("x", nx), ca.SX.sym("T")
+        p = model.site_position(task.site)(x)
+        out.append(Constraint(f"goal_{task.site}", ca.Function(
+            f"goal_{task.site}", [x, T], [p], ["x", "T"], ["p"]),
+            np.array(task.site_goal), np.array(task.site_goal)))
+    if not out:
+        raise ConfigError("task.goal: the goal pins nothing (name joints, a keyframe, "
+                          "goal_at_rest or site_final)")
+    return tuple(out)
+
+
+def _path(model: Model) -> tuple[Constraint, ...]:
+    x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u", len(model.actuators))
+    out = []
+    limited = [i for i, a in enumerate(model.actuators) if a.forcerange is not None]
+    if limited:
+        f = model.forces(x, u)
+        out.append(Constraint("actuator_forcerange", ca.Function(
+            "actuator_forcerange", [x, u], [ca.vertcat(*(f[i] for i in limited))],
+            ["x", "u"], ["f"]),
+            np.array([model.actuators[i].forcerange[0] for i in limited]),
+            np.array([model.actuators[i].forcerange[1] for i in limited]), nodes="both"))
+    for name, angle in model.ball_limits().items():
+        sq, _ = model.slices[name]
+        w = x[sq.start]
+        out.append(Constraint(f"{name}_range", ca.Function(
+            f"{name}_range", [x], [w ** 2 - np.cos(angle / 2) ** 2], ["x"], ["c"]),
+            np.zeros(1), np.full(1, np.inf), nodes="both"))
+    return tuple(out)
+
+
+def _scales(model: Model) -> np.ndarray:
+    return np.array([max(abs(a.ctrlrange[0]), abs(a.ctrlrange[1])) if a.ctrlrange else 1.0
+                     for a in model.actuators])
+
+
+def _running_cost(model: Model, task: Task) -> ca.Function:
+    x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u", len(model.actuators))
+    l = task.effort_weight * ca.sumsqr(u / ca.DM(_scales(model)))
+    if task.site_weight:
+        p = model.site_position(task.site)(x)
+        l += task.site_weight * ca.sumsqr(p - ca.DM(task.site_goal))
+    return ca.Function("cost", [x, u], [l], ["x", "u"], ["l"])
+
+
+def _guess(model: Model, x0: np.ndarray, goal: np.ndarray, N: int, horizon: float):
+    """Positions moved linearly from start to goal (quaternions normalised along the way),
+    hinges and slides at the matching constant rate, rotations at rest; no control."""
+    s = np.linspace(0.0, 1.0, N + 1)[:, None]
+    q = (1 - s) * x0[:model.nq] + s * goal
+    v = np.tile(x0[model.nq:], (N + 1, 1)) * 0.0
+    for j in model.joints:
+        sq, sv = model.slices[j.name]
+        if j.kind in ("hinge", "slide"):
+            v[:, sv] = (goal[sq] - x0[sq]) / horizon
+        else:
+            r = slice(sq.stop - 4, sq.stop)
+            q[:, r] /= np.linalg.norm(q[:, r], axis=1, keepdims=True)
+    return np.hstack([q, v]), np.zeros((N, len(model.actuators)))
+
+
+def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Model]:
+    task, tr = config.task, config.transcription
+    if tr.rotation != "quat":
+        raise ConfigError("transcription.rotation: an MJCF model's rotations are quaternions, "
+                          f"as MuJoCo's (got {tr.rotation!r})")
+    model = model_of(config.model.mjcf)
+    if task.site and task.site not in model.sites:
+        raise ConfigError(f"task.site: no site {task.site!r} in {model.source} "
+                          f"(sites: {', '.join(model.sites) or 'none'})")
+    x0, goal, pinned = endpoints(model, task)
+    N = tr.intervals
+    lb, ub = model.bounds()
+    ctrl = [a.ctrlrange or (-np.inf, np.inf) for a in model.actuators]
+    phase = Phase(PHASE, model.ode, N, task.horizon, _running_cost(model, task),
+                  u_lb=np.array([c[0] for c in ctrl]), u_ub=np.array([c[1] for c in ctrl]),
+                  duration_bounds=tuple(task.time_bounds) if task.free_time else None,
+                  path=_path(model))
+    problem = Problem(
+        name=f"{model.path.stem}/{task.kind}", state_names=model.state_names,
+        control_names=model.control_names, phases=(phase,), x_lb=lb, x_ub=ub,
+        layout=model.layout,
+        initial=(state_equals("initial_state", model.nx, range(model.nx), x0),),
+        final=_final(model, task, goal, pinned), time_weight=task.time_weight)
+    X, U = _guess(model, x0, goal, N, task.horizon)
+    return problem, X, U, model
+
+
+def build(config: Config) -> Build:
+    problem, X, U, model = build_problem(config)
+    extra = {"mjcf_sha256": model.digest}
+    if model.contacts:  # the twin can touch where the plan does not
+        extra["contact_free"] = {"pairs": len(model.contacts),
+                                 "example": list(model.contacts[0])}
+    return Build(problem, {PHASE: Guess(X, U, config.task.horizon)}, extra)
+

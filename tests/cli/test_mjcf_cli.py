@@ -1,0 +1,116 @@
+"""``twinplan plan|run --mjcf FILE --task TASK.toml``: your own model end to end, and its bad
+inputs as one line with their exit code and nothing under a final name."""
+
+import json
+from pathlib import Path
+
+import pytest
+
+from tests.cli.test_plan_cli import final_files, twinplan
+
+EXAMPLES = Path(__file__).parents[2] / "docs" / "examples"
+ACROBOT = str(EXAMPLES / "acrobot.xml")
+SWING_UP = str(EXAMPLES / "acrobot_swing_up.toml")
+
+
+@pytest.mark.parametrize(("model", "task"), [
+    ("acrobot.xml", "acrobot_swing_up.toml"),
+    ("floating_arm.xml", "floating_arm_fold.toml"),  # a free joint and a ball joint
+])
+def test_the_examples_plan_and_pass_in_their_twins(tmp_path, model, task):
+    r = twinplan("run", "--mjcf", str(EXAMPLES / model), "--task", str(EXAMPLES / task),
+                 "--out", str(tmp_path), "--run-id", "r")
+    assert r.returncode == 0, r.stderr
+    run = tmp_path / f"mjcf.{Path(model).stem}" / "r"
+    rep = json.loads((run / "report.json").read_text())
+    assert rep["exit_code"] == 0 and rep["validation"]["passed"]
+    assert rep["plan"]["status"] == "success"
+    assert {"plan.json", "replay.mcap", "view.rrd", "report.md"} <= {p.name for p in
+                                                                     run.iterdir()}
+    # a saved plan is validated again from its run directory alone
+    r = twinplan("validate", str(run), "--out", str(tmp_path), "--run-id", "again")
+    assert r.returncode == 0, r.stderr
+
+
+def test_a_plan_whose_model_file_changed_is_refused(tmp_path):
+    model = tmp_path / "acrobot.xml"
+    model.write_text(Path(ACROBOT).read_text())
+    r = twinplan("plan", "--mjcf", str(model), "--task", SWING_UP, "--out", str(tmp_path),
+                 "--run-id", "r", "--set", "transcription.intervals=20")
+    assert r.returncode == 0, r.stderr
+    model.write_text(model.read_text().replace('gear="10"', 'gear="12"'))
+    r = twinplan("validate", str(tmp_path / "mjcf.acrobot" / "r"), "--out", str(tmp_path))
+    assert r.returncode == 3
+    assert "changed since the plan was made" in r.stderr and len(r.stderr.splitlines()) == 1
+
+
+def _task(tmp_path, text: str) -> str:
+    path = tmp_path / "task.toml"
+    path.write_text(text)
+    return str(path)
+
+
+def _model(tmp_path, text: str) -> str:
+    path = tmp_path / "model.xml"
+    path.write_text(text)
+    return str(path)
+
+
+BAD = {
+    "malformed task": (lambda t: ACROBOT, lambda t: _task(t, "[task\nhorizon = 1"), 2,
+                       "invalid TOML"),
+    "unknown joint": (lambda t: ACROBOT, lambda t: _task(t, "[task]\ngoal = { knee = 1.0 }"),
+                      2, "no joint 'knee'"),
+    "unknown keyframe": (lambda t: ACROBOT, lambda t: _task(t, '[task]\nstart_keyframe = "x"'),
+                         2, "no keyframe 'x'"),
+    "unknown key": (lambda t: ACROBOT, lambda t: _task(t, "[task]\nhorizn = 1.0"), 2,
+                    "task.horizn: unknown key"),
+    "MuJoCo rejects it": (lambda t: _model(t, "<mujoco><worldbody><body>"), lambda t: SWING_UP,
+                          3, "model.xml"),
+    "a refused element": (lambda t: _model(t, Path(ACROBOT).read_text().replace(
+        "<actuator>", '<equality><joint joint1="shoulder" joint2="elbow"/></equality>'
+        "<actuator>")), lambda t: SWING_UP, 3, "equality"),
+    "no such model": (lambda t: str(t / "none.xml"), lambda t: SWING_UP, 3, "no such MJCF"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD))
+@pytest.mark.parametrize("command", ["plan", "run"])
+def test_bad_input_is_one_line_with_its_exit_code_and_writes_nothing(tmp_path, case, command):
+    model, task, code, message = BAD[case]
+    out = tmp_path / "logs"
+    r = twinplan(command, "--mjcf", model(tmp_path), "--task", task(tmp_path),
+                 "--out", str(out))
+    assert r.returncode == code, r.stderr
+    assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1
+    assert "Traceback" not in r.stderr
+    assert not out.exists() or final_files(out) == []
+
+
+def test_a_system_and_a_model_together_are_a_usage_error(tmp_path):
+    r = twinplan("plan", "cart_pendulum", "--mjcf", ACROBOT, "--task", SWING_UP,
+                 "--out", str(tmp_path))
+    assert r.returncode == 2 and "not both" in r.stderr
+
+
+CONTACT = """<mujoco><worldbody><geom name="floor" type="plane" size="2 2 0.1"/>
+  <body name="link" pos="0 0 0.5"><joint name="hinge" axis="0 1 0"/>
+  <geom name="link" type="capsule" fromto="0 0 0 0 0 -0.6" size="0.03" mass="1"/></body>
+  </worldbody><actuator><motor name="m" joint="hinge" ctrlrange="-5 5"/></actuator></mujoco>"""
+
+
+def test_a_model_that_can_touch_is_planned_contact_free_with_one_warning(tmp_path):
+    task = _task(tmp_path, "[task]\ngoal = { hinge = 0.5 }\nhorizon = 1.0\n"
+                           "[transcription]\nintervals = 20\n")
+    r = twinplan("plan", "--mjcf", _model(tmp_path, CONTACT), "--task", task,
+                 "--out", str(tmp_path / "logs"), "--run-id", "r")
+    assert r.returncode == 0, r.stderr
+    warnings = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
+    assert warnings == [f"warning: {tmp_path / 'model.xml'}: geoms 'floor' and 'link' can "
+                        "touch in the twin; the plan is contact-free"]
+    plan = json.loads((tmp_path / "logs" / "mjcf.model" / "r" / "plan.json").read_text())
+    assert plan["extra"]["contact_free"] == {"pairs": 1, "example": ["floor", "link"]}
+    r = twinplan("plan", "--mjcf", str(tmp_path / "model.xml"), "--task", task,
+                 "--out", str(tmp_path / "refused"), "--contacts", "refuse")
+    assert r.returncode == 3 and "(--contacts refuse)" in r.stderr
+    assert not (tmp_path / "refused").exists()

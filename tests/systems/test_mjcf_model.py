@@ -1,0 +1,131 @@
+"""Any MJCF model as a system (``--mjcf``): its dynamics are MuJoCo's with its actuators, what
+it cannot represent is refused by name, and its examples plan and pass in their twins."""
+
+from pathlib import Path
+
+import casadi as ca
+import mujoco
+import numpy as np
+import pytest
+
+from planner.errors import ConfigError, ModelError
+from planner.systems.mjcf_model import load_config, system_for
+from planner.systems.mjcf_model.model import Model
+
+FIXTURE = Path(__file__).parent / "fixtures" / "actuated.xml"
+EXAMPLES = Path(__file__).parents[2] / "docs" / "examples"
+
+
+def _random_state(model: Model, m: mujoco.MjModel, rng) -> np.ndarray:
+    d = mujoco.MjData(m)
+    d.qpos[:] = m.qpos0
+    mujoco.mj_integratePos(m, d.qpos, rng.normal(size=m.nv), 1.0)  # unit quaternions
+    return np.concatenate([d.qpos, rng.normal(size=m.nv)])
+
+
+def test_the_models_accelerations_are_mujocos_under_every_actuator_kind():
+    model = Model(FIXTURE)
+    m = mujoco.MjModel.from_xml_path(str(FIXTURE))
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(3)
+    assert model.control_names == ("shoulder", "extend", "wrist", "shoulder_assist")
+    for _ in range(5):
+        x = _random_state(model, m, rng)
+        lo = np.where(m.actuator_ctrllimited, m.actuator_ctrlrange[:, 0], -0.5)
+        hi = np.where(m.actuator_ctrllimited, m.actuator_ctrlrange[:, 1], 0.5)
+        u = rng.uniform(lo, hi)  # MuJoCo clamps ctrl to its range; the plan's bounds hold it
+        d.qpos[:], d.qvel[:], d.ctrl[:] = x[:m.nq], x[m.nq:], u
+        mujoco.mj_forward(m, d)
+        assert np.all(np.abs(d.actuator_force[3]) < 40)  # inside the forcerange: not clipped
+        np.testing.assert_allclose(np.asarray(model.force_fn(x, u)).ravel(), d.actuator_force,
+                                   rtol=1e-10, atol=1e-10)
+        xdot = np.asarray(model.ode(x, u)).ravel()
+        np.testing.assert_allclose(xdot[m.nq:], d.qacc, rtol=1e-8, atol=1e-8)
+
+
+def test_the_state_is_qpos_then_qvel_joint_by_joint():
+    model = Model(FIXTURE)
+    assert model.state_names[:7] == ("base.x", "base.y", "base.z", "base.q_w", "base.q_x",
+                                     "base.q_y", "base.q_z")
+    assert model.state_names[7:14] == ("tail.q_w", "tail.q_x", "tail.q_y", "tail.q_z",
+                                       "shoulder", "extend", "wrist")
+    assert model.state_names[14:20] == ("base.v_x", "base.v_y", "base.v_z", "base.w_x",
+                                        "base.w_y", "base.w_z")
+    assert [(b.coords, b.omega) for b in model.layout.blocks] == [
+        (slice(3, 7), slice(17, 20)), (slice(7, 11), slice(20, 23))]
+    assert model.keyframes["bent"][0][11] == 0.5
+
+
+def _with(tmp_path: Path, actuator: str, extra: str = "") -> Path:
+    path = tmp_path / "model.xml"
+    path.write_text(f"""<mujoco><worldbody><body name="b"><joint name="j" type="hinge"/>
+      <joint name="s" type="slide"/><geom size="0.1" mass="1"/>
+      <body name="c"><joint name="ball" type="ball"/><geom size="0.1" mass="1"/></body>
+      </body></worldbody>{extra}<actuator>{actuator}</actuator></mujoco>""")
+    return path
+
+
+@pytest.mark.parametrize(("actuator", "extra", "why"), [
+    ('<general name="a" joint="j" dyntype="integrator"/>', "", "activation dynamics"),
+    ('<general name="a" joint="j" gaintype="affine" gainprm="1 1 0"/>', "", "AFFINE gain"),
+    ('<motor name="a" tendon="t"/>',
+     '<tendon><fixed name="t"><joint joint="j" coef="1"/></fixed></tendon>', "TENDON"),
+    ('<motor name="a" joint="ball"/>', "", "ball or free joint"),
+])
+def test_an_actuator_the_planner_cannot_represent_is_refused_by_name(tmp_path, actuator,
+                                                                     extra, why):
+    with pytest.raises(ModelError, match=f"actuator 'a' .*{why}"):
+        Model(_with(tmp_path, actuator, extra))
+
+
+def test_a_task_naming_an_unknown_joint_keyframe_or_site_is_refused_by_name(tmp_path):
+    task = tmp_path / "task.toml"
+    for body, match in [('goal = { knee = 1.0 }', "task.goal.knee: no joint 'knee'"),
+                        ('goal_keyframe = "up"', "no keyframe 'up'"),
+                        ('goal = { shoulder = [1.0, 2.0] }', "a hinge joint takes 1 values"),
+                        ('site = "nose"\nsite_weight = 1.0', "no site 'nose'")]:
+        task.write_text(f"[task]\n{body}\n")
+        config = load_config(EXAMPLES / "acrobot.xml", task)
+        with pytest.raises(ConfigError, match=match):
+            system_for(EXAMPLES / "acrobot.xml").build(config)
+
+
+def test_a_task_file_cannot_choose_the_model(tmp_path):
+    task = tmp_path / "task.toml"
+    task.write_text('[model]\nmjcf = "other.xml"\n')
+    with pytest.raises(ConfigError, match=r"\[model\]: set by the command line"):
+        load_config(EXAMPLES / "acrobot.xml", task)
+
+
+def test_the_ball_joint_limit_and_the_forcerange_are_path_constraints(tmp_path):
+    path = _with(tmp_path, '<motor name="a" joint="j" forcerange="-2 2"/>')
+    text = path.read_text().replace('type="ball"', 'type="ball" range="0 60"')
+    path.write_text(text.replace("<mujoco>", '<mujoco><compiler angle="degree"/>'))
+    task = tmp_path / "task.toml"
+    task.write_text("[task]\ngoal = { j = 0.5 }\n")
+    config = load_config(path, task)
+    phase = system_for(path).build(config).problem.phases[0]
+    names = {c.name: c for c in phase.path}
+    assert set(names) == {"actuator_forcerange", "ball_range"}
+    assert list(names["actuator_forcerange"].lb) == [-2.0]
+    x = np.zeros(11)
+    x[2:6] = [np.cos(0.6), np.sin(0.6), 0, 0]  # 68.8° about x: outside the 60° cone
+    assert float(names["ball_range"].fn(x)) < 0
+    x[2:6] = [np.cos(0.4), np.sin(0.4), 0, 0]  # 45.8°: inside
+    assert float(names["ball_range"].fn(x)) > 0
+
+
+def test_a_plan_reaches_its_goal_exactly_where_the_goal_pins_it():
+    system = system_for(EXAMPLES / "acrobot.xml")
+    config = load_config(EXAMPLES / "acrobot.xml", EXAMPLES / "acrobot_swing_up.toml",
+                         ["transcription.intervals=40"])
+    from planner.planning import plan_task
+
+    out = plan_task(system, config)
+    assert out.result.status.value == "success"
+    np.testing.assert_allclose(out.plan.states[0], [np.pi, 0, 0, 0], atol=1e-9)
+    np.testing.assert_allclose(out.plan.states[-1], [0, 0, 0, 0], atol=1e-7)
+    assert np.all(np.abs(out.plan.controls) <= 1 + 1e-8)
+    assert out.plan.extra["mjcf_sha256"] == Model(EXAMPLES / "acrobot.xml").digest
+    assert ca.__version__  # the plan records casadi's version among its versions
+    assert out.plan.versions["casadi"] == ca.__version__
