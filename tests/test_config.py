@@ -84,7 +84,7 @@ def test_a_table_of_named_values_is_checked_value_by_value():
 
     assert build(Named, {"values": {"a": 1, "b": [1, 2]}}, "f").values == {"a": 1.0,
                                                                            "b": (1.0, 2.0)}
-    with pytest.raises(ConfigError, match="f: values.b: expected a number"):
+    with pytest.raises(ConfigError, match=r"f: values\.b: expected a number"):
         build(Named, {"values": {"b": "x"}}, "f")
     with pytest.raises(ConfigError, match="f: values: expected a table"):
         build(Named, {"values": [1.0]}, "f")
