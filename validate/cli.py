@@ -106,8 +106,16 @@ def cmd_validate(args: argparse.Namespace) -> int:
     code = validate_into(run, system, plan_path, scenario, args.seed, args.draws, args.jobs,
                          record=args.record, scheduler=args.scheduler)
     _spawn(args, run)
+    _junit(args, run)
     _say_verdict(run, code)
     return code
+
+
+def _junit(args, run) -> None:
+    if args.junit:
+        from validate import junit
+
+        junit.write(run.path, args.junit)
 
 
 def cmd_resume(args: argparse.Namespace) -> int:
@@ -169,11 +177,13 @@ def cmd_run(args: argparse.Namespace) -> int:
     if pr.exit_code:
         print(f"error: {pr.plan_path}: plan failed: {r.solver.upper()} {r.return_status}; "
               "not validated", file=sys.stderr)
+        _junit(args, run)
         return pr.exit_code
     _warn_integrator(pr)
     code = validate_into(run, system, pr.plan_path, scenario, args.seed, args.draws, args.jobs,
                          record=args.record, scheduler=args.scheduler)
     _spawn(args, run)
+    _junit(args, run)
     _say_verdict(run, code)
     return code
 
@@ -394,6 +404,9 @@ def build_parser() -> argparse.ArgumentParser:
                            help="run the draws on this Dask cluster (default: local processes)")
             p.add_argument("--spawn", action="store_true",
                            help="open the Rerun viewer afterwards")
+            p.add_argument("--junit", metavar="FILE",
+                           help="also write the verdict as a JUnit XML report (a test case "
+                                "per criterion and per draw) for a CI service to display")
 
     p = sub.add_parser("validate", help="replay a plan in its MuJoCo twin and judge it")
     p.add_argument("plan", metavar="PLAN_OR_RUN_DIR")
