@@ -214,6 +214,20 @@ def _spawn(args, run) -> None:
     rr.log_file_from_path(run.file("view.rrd"))
 
 
+def cmd_compare(args: argparse.Namespace) -> int:
+    from validate import compare
+
+    rows = compare.compare(args.run, args.baseline, compare.tolerances(args.tolerance))
+    print(compare.table(rows), end="")
+    worse = [r for r in rows if r.worse]
+    if worse:
+        what = ", ".join(f"{r.metric} ({compare._fmt(r.baseline)} → {compare._fmt(r.value)})"
+                         for r in worse)
+        print(f"error: {args.run}: worse than {args.baseline}: {what}", file=sys.stderr)
+        return 8
+    return 0
+
+
 def cmd_inspect(args: argparse.Namespace) -> int:
     from validate.record_mcap import summarize
 
@@ -436,6 +450,15 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
     validation_options(p)
     p.set_defaults(func=cmd_run)
+
+    p = sub.add_parser("compare", help="a run's report against a baseline run's: exit 8 when "
+                       "a metric is worse beyond its tolerance")
+    p.add_argument("run", metavar="RUN")
+    p.add_argument("baseline", metavar="BASELINE_RUN")
+    p.add_argument("--tolerance", action="append", default=[], metavar="NAME=REL",
+                   help="relative tolerance of a metric (default 0.01; '*' for every metric; "
+                        "plan.wall_s is judged only when given one)")
+    p.set_defaults(func=cmd_compare)
 
     p = sub.add_parser("inspect", help="summarise an MCAP file")
     p.add_argument("file")
