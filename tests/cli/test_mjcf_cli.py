@@ -44,6 +44,28 @@ def test_a_plan_whose_model_file_changed_is_refused(tmp_path):
     assert "changed since the plan was made" in r.stderr and len(r.stderr.splitlines()) == 1
 
 
+def test_a_plan_made_in_one_checkout_replays_in_another(tmp_path):
+    import shutil
+
+    first, second = tmp_path / "first", tmp_path / "second"
+    (first / "models").mkdir(parents=True)
+    shutil.copy(ACROBOT, first / "models" / "acrobot.xml")
+    shutil.copy(SWING_UP, first / "models" / "swing_up.toml")
+    r = twinplan("plan", "--mjcf", "models/acrobot.xml", "--task", "models/swing_up.toml",
+                 "--out", "logs", "--run-id", "r", cwd=first)
+    assert r.returncode == 0, r.stderr
+    plan = json.loads((first / "logs" / "mjcf.acrobot" / "r" / "plan.json").read_text())
+    assert plan["config"]["model"]["mjcf"] == "models/acrobot.xml"
+    shutil.copytree(first, second)
+    shutil.rmtree(first)
+    r = twinplan("validate", "logs/mjcf.acrobot/r", "--out", "logs", "--run-id", "v",
+                 cwd=second)
+    assert r.returncode == 0, r.stderr
+    r = twinplan("validate", str(second / "logs/mjcf.acrobot/r"), "--out", str(tmp_path),
+                 cwd=tmp_path)
+    assert r.returncode == 3 and "no such MJCF file (relative to" in r.stderr
+
+
 def _task(tmp_path, text: str) -> str:
     path = tmp_path / "task.toml"
     path.write_text(text)

@@ -1,8 +1,9 @@
 """Any MJCF model with a task file, as a system: ``twinplan plan --mjcf FILE --task TASK.toml``.
 
 Not registered under a fixed name: ``system_for(path)`` makes the system of one file, named
-``mjcf.<file stem>``; a plan of it records the file's absolute path (``model.mjcf`` in its
-configuration) and its SHA-256 (``extra.mjcf_sha256``), and ``system_of_plan`` finds the system
+``mjcf.<file stem>``; a plan of it records the file's path (``model.mjcf`` in its configuration:
+relative to the working directory when the file lies under it, so a plan committed with its
+model replays from any clone of the repository) and its SHA-256 (``extra.mjcf_sha256``), and ``system_of_plan`` finds the system
 again from those — refusing a file that changed since the plan was made.
 """
 
@@ -49,12 +50,23 @@ def load_config(mjcf: str | Path, task: str | Path, overrides: list[str] = (),
     if "model" in data:
         raise ConfigError(f"{task}: [model]: set by the command line (--mjcf, --contacts), "
                           "not by the task file")
-    data["model"] = {"mjcf": str(model.path), **({"contacts": contacts} if contacts else {})}
+    data["model"] = {"mjcf": recorded_path(model.path),
+                     **({"contacts": contacts} if contacts else {})}
     data = apply_overrides(data, list(overrides))
     source = str(task) + (" with --set " + " ".join(overrides) if overrides else "")
     config = build(Config, data, source)
     contact_warning(config)
     return config
+
+
+def recorded_path(path: Path) -> str:
+    """How a plan records its model: relative to the working directory when the file lies
+    under it (a repository's checkout: the plan replays from another clone of it), else
+    absolute."""
+    try:
+        return path.relative_to(Path.cwd().resolve()).as_posix()
+    except ValueError:
+        return str(path)
 
 
 def contact_warning(config: Config) -> str | None:
@@ -77,6 +89,10 @@ def system_of_plan(plan) -> System:
     path = (plan.config.get("model") or {}).get("mjcf")
     if not path:
         raise ConfigError(f"plan of {plan.system!r} names no MJCF file (model.mjcf)")
+    if not Path(path).is_file():
+        where = "" if Path(path).is_absolute() else f" (relative to {Path.cwd()})"
+        raise ModelError(f"{path}: no such MJCF file{where}, the model the plan was made "
+                         "with; run from the directory it was planned in")
     system = system_for(path)
     recorded = plan.extra.get("mjcf_sha256")
     if recorded and recorded != model_of(path).digest:
