@@ -1,10 +1,11 @@
 """Any MJCF model with a task file, as a system: ``twinplan plan --mjcf FILE --task TASK.toml``.
 
 Not registered under a fixed name: ``system_for(path)`` makes the system of one file, named
-``mjcf.<file stem>``; a plan of it records the file's path (``model.mjcf`` in its configuration:
-relative to the working directory when the file lies under it, so a plan committed with its
-model replays from any clone of the repository) and its SHA-256 (``extra.mjcf_sha256``), and ``system_of_plan`` finds the system
-again from those — refusing a file that changed since the plan was made.
+``mjcf.<file stem>``. A plan of it records the file's path (``model.mjcf`` in its
+configuration: relative to the working directory when the file lies under it, so a plan
+committed with its model replays from any clone of the repository) and its SHA-256
+(``extra.mjcf_sha256``); ``system_of_plan`` finds the system again from those, refusing a
+file that changed since the plan was made.
 """
 
 from __future__ import annotations
