@@ -15,7 +15,8 @@ the goal compares twinplan's degree-2 compiled configuration, the one of Drake's
 Drake. Needs the ``bench`` extra
 (``pip install '.[bench]'``).
 
-    python benchmarks/compass_gait_vs_drake.py [--repeats 5]
+    python benchmarks/compass_gait_vs_drake.py [--repeats 5] \
+        > benchmarks/results/compass_gait_vs_drake.json
 """
 
 from __future__ import annotations
@@ -42,6 +43,7 @@ X0 = np.array([0.2187, -0.3234, -1.0918, -0.3772])
 XT = np.array([-0.3234, 0.2187, -1.5, -1.8])
 T0 = 0.7
 TOL = 1e-8
+GOAL_RATIO = 0.25  # twinplan's solve at most this share of Drake's (the planning-speed goal)
 
 
 M_LEG, M_HIP, A, B, L, G = 5.0, 10.0, 0.5, 0.5, 1.0, 9.8  # REFERENCE.md, Goswami et al.
@@ -193,7 +195,8 @@ def main() -> None:
     out = {"benchmark": "compass_gait_vs_drake", "intervals": N, "tol": TOL,
            "drake": d, "twinplan": t,
            "time_ratio_twinplan_to_drake": ours["median_solve_s"] / d["median_solve_s"],
-           "goal_ratio_le_0.5": ours["median_solve_s"] <= 0.5 * d["median_solve_s"],
+           "goal_ratio": GOAL_RATIO,
+           "goal_met": ours["median_solve_s"] <= GOAL_RATIO * d["median_solve_s"],
            "fixed_point_difference": float(np.max(np.abs(np.subtract(d["fixed_point"],
                                                                      ours["fixed_point"])))),
            "step_time_difference_s": abs(d["step_s"] - ours["step_s"]),

@@ -212,8 +212,10 @@ def rockit(d: dict) -> list[str]:
                f"({d['peer_best']}); the goal, at most {d['goal_ratio']}×, is "
                f"{'met' if d['goal_met'] else 'not met'}."
                if d["ratio_to_best_peer"] is not None else None)
+    left = (f"Left out: {', '.join(d['left_out'])} — {d['left_out_reason']}."
+            if d.get("left_out") else None)
     return _section(intro, ("configuration", "iterations", "solve", "in function evaluations",
-                            "cost", "same optimum", "÷ best peer", "build"), rows, verdict)
+                            "cost", "same optimum", "÷ best peer", "build"), rows, verdict, left)
 
 
 def solvers(d: dict) -> list[str]:
@@ -242,7 +244,50 @@ def solvers(d: dict) -> list[str]:
                     "\n".join(refused), f"{verdict}.")
 
 
-def goals(r: dict | None, s: dict | None) -> list[str]:
+def step_form(d: dict) -> list[str]:
+    """A step written out against one that calls the ODE, per integrator."""
+    rows = []
+    for integrator, r in d["integrators"].items():
+        q = r["calls_over_inline"]
+        for form in ("inline", "calls"):
+            i, c = r[f"{form}, interpreted"], r[f"{form}, compiled"]
+            rows.append((integrator, form, i["iterations"], _s(i["median_solve_s"]),
+                         _s(c["build_s"]), f"{c['library_bytes'] / 1e6:.1f} MB",
+                         _s(c["median_solve_s"]), f"{c['eval_share']:.0%}"))
+        rows.append((integrator, "calls ÷ inline", "", f"{q['interpreted_solve']:.2f}",
+                     f"{q['build_s']:.2f}", "", f"{q['compiled_solve']:.2f}",
+                     "same optimum" if r["same_optimum"] else "different optima"))
+    v = d["versions"]
+    intro = (f"The swing-up's multiple-shooting step written out as one expression (`inline`) "
+             f"against one that calls the ODE at each stage (`calls`, `transcription.step`), "
+             f"per integrator (`python benchmarks/step_form.py --repeats {d['repeats']}`; "
+             f"casadi {v['casadi']}, {v['machine']}): interpreted solve, and compiled: the "
+             "build from an empty cache, the library, the solve; medians.")
+    return _section(intro, ("integrator", "step", "iterations", "interpreted solve", "build",
+                            "library", "compiled solve", "compiled: in evaluations"), rows,
+                    "`auto`, the default, calls when the NLP is compiled (the build several "
+                    "times faster) and inlines otherwise.")
+
+
+def drake(d: dict) -> list[str]:
+    """The passive compass gait by twinplan's collocation and by Drake's."""
+    rows = [("Drake, DirectCollocation + IPOPT", d["drake"]["iterations"],
+             _s(d["drake"]["median_solve_s"]), "–", "–")]
+    for name, r in d["twinplan"].items():
+        rows.append((f"twinplan, {name.replace('_', ', ')}", r["iterations"],
+                     _s(r["median_solve_s"]), _s(r["build_s"]) if r["build_s"] else "–",
+                     f"{d['fixed_point_difference_by_configuration'][name]:.1e}"))
+    intro = ("The passive compass gait's limit cycle by Drake's Hermite–Simpson collocation "
+             "and by twinplan's Gauss–Legendre collocation, 40 intervals, tol 1e-8, the same "
+             "guess (`python benchmarks/compass_gait_vs_drake.py`); medians:")
+    return _section(intro, ("configuration", "iterations", "solve", "build",
+                            "fixed point − Drake's"), rows,
+                    f"twinplan's degree-2 compiled collocation (Drake's order) takes "
+                    f"{d['time_ratio_twinplan_to_drake']:.2f}× Drake's time.")
+
+
+def goals(r: dict | None, s: dict | None, f: dict | None = None,
+          dk: dict | None = None) -> list[str]:
     """The planning-speed goals beside what the scripts measured."""
     rows = []
     if r is not None:
@@ -257,6 +302,13 @@ def goals(r: dict | None, s: dict | None) -> list[str]:
         if build is not None:
             rows.append(("a compiled build at most 20 s per NLP (swing-up)", _s(build),
                          "met" if build <= 20 else "not met"))
+    if f is not None:
+        builds = {k: v["calls, compiled"]["build_s"] for k, v in f["integrators"].items()}
+        worst = max(builds, key=builds.get)
+        rows.append(("a compiled build at most 20 s per NLP (the swing-up, every integrator, "
+                     "`step = calls`)", f"{_s(min(builds.values()))} to "
+                     f"{_s(builds[worst])} ({worst})",
+                     "met" if builds[worst] <= 20 else "not met"))
     if s is not None:
         shares = [(n, p[k]["eval_share"]) for n, p in s["presets"].items() if p["stagewise"]
                   for k in ("ipopt", "fatrop")]
@@ -268,10 +320,16 @@ def goals(r: dict | None, s: dict | None) -> list[str]:
     if r is None:
         rows.append(("swing-up: at most 0.33× the best peer configuration", "not measured "
                      "(`benchmarks/vs_rockit.py` has no results here)", "–"))
-    rows += [("compass gait: at most 0.25× Drake, every periodic preset", "not re-measured "
-              "with these solvers; the last measurement is on "
-              "[systems/compass_gait.md](systems/compass_gait.md)", "–"),
-             ("the chapter-4 study at N = 200 within 10 minutes on 2 cores", "not re-measured",
+    if dk is not None:
+        rows.append(("compass gait: at most 0.25× Drake (the passive gait; the robust presets "
+                     "have no Drake counterpart and are not measured)",
+                     f"{dk['time_ratio_twinplan_to_drake']:.2f}×",
+                     "met" if dk["goal_met"] else "not met"))
+    else:
+        rows.append(("compass gait: at most 0.25× Drake, every periodic preset",
+                     "not re-measured with these solvers; the last measurement is on "
+                     "[systems/compass_gait.md](systems/compass_gait.md)", "–"))
+    rows += [("the chapter-4 study at N = 200 within 10 minutes on 2 cores", "not re-measured",
               "–")]
     return _section("Planning-speed goals beside the measurements above:",
                     ("goal", "measured", "verdict"), rows)
@@ -297,8 +355,15 @@ def render() -> str:
         lines += rockit(r)
     if s is not None:
         lines += solvers(s)
+    f = _load("step_form") if (RESULTS / "step_form.json").is_file() else None
+    dk = _load("compass_gait_vs_drake") if (RESULTS / "compass_gait_vs_drake.json").is_file() \
+        else None
+    if f is not None:
+        lines += step_form(f)
+    if dk is not None:
+        lines += drake(dk)
     if r is not None or s is not None:
-        lines += goals(r, s)
+        lines += goals(r, s, f, dk)
     return "\n".join(lines).rstrip() + "\n"
 
 

@@ -42,6 +42,10 @@ SETS = ["transcription.integrator=rk4"]
 JIT = {"jit": True, "compiler": "shell", "jit_cleanup": True,
        "jit_options": {"flags": ["-O1"], "verbose": False}}
 SAME = 1e-6  # relative cost difference still the same optimum (the tolerance is 1e-8)
+# measured on a 2-core, 23 GB machine: why rockit's JIT configurations can be left out
+JIT_REASON = ("rockit's JIT builds compile the expanded NLP's 452 MB of C: gcc -O1 had not "
+              "finished after 42 min at 19 GB; gcc -O0 ran out of memory after 17 min under an "
+              "18 GB limit")
 
 
 def _config():
@@ -148,9 +152,7 @@ def main() -> None:
     parser.add_argument("--no-fatrop-jit", action="store_true",
                         help="leave out rockit's FATROP JIT configuration")
     parser.add_argument("--no-jit", action="store_true",
-                        help="leave out both of rockit's JIT configurations: each build "
-                             "compiles the expanded NLP's 452 MB of C (gcc -O1 had not "
-                             "finished after 42 min and 19 GB on a 2-core, 23 GB machine)")
+                        help="leave out both of rockit's JIT configurations: " + JIT_REASON)
     args = parser.parse_args()
     import rockit
 
@@ -182,6 +184,7 @@ def main() -> None:
         "benchmark": "vs_rockit", "task": "swing_up", "overrides": SETS,
         "repeats": args.repeats, "configurations": configs,
         "left_out": [k for k in ("rockit, IPOPT, JIT", "rockit, FATROP, JIT") if k not in runs],
+        "left_out_reason": JIT_REASON if "rockit, IPOPT, JIT" not in runs else "",
         "twinplan_best": ours_best,
         "peer_best": peer_best, "ratio_to_best_peer": ratio, "goal_ratio": 0.33,
         "goal_met": ratio is not None and ratio <= 0.33,
