@@ -28,6 +28,8 @@ def _head(system: str, plan, exit_code: int) -> dict:
         head["periodic"] = plan.extra["periodic"]
     if "energy_ledger" in plan.extra:
         head["energy_ledger"] = plan.extra["energy_ledger"]
+    if "contact_free" in plan.extra:  # an MJCF model planned without the contacts it can make
+        head["contact_free"] = plan.extra["contact_free"]
     for key in ("stages", "derived_from"):
         if key in plan.extra:
             head[key] = plan.extra[key]
@@ -135,6 +137,11 @@ def report_md(report: dict, first, summary: dict, figure: str | None) -> str:
     p = report["plan"]
     lines += [f"Plan: {p['status']} after {p['iterations']} iterations, cost {_fmt(p['cost'])}, "
               f"horizon {p['horizon_s']} s, hash `{p['hash'][:12]}`.", ""]
+    if "contact_free" in report:
+        c = report["contact_free"]
+        a, b = c["example"]
+        lines += [f"**Planned contact-free**: the twin can make contacts the plan does not know "
+                  f"about ({c['pairs']} geom pair(s), e.g. `{a}` and `{b}`).", ""]
     if "periodic" in report:
         o = report["periodic"]
         mults = ", ".join(f"{complex(*f['value']):.4g}" + (" (trivial)" if f["trivial"] else "")

@@ -132,6 +132,12 @@ def test_a_model_that_can_touch_is_planned_contact_free_with_one_warning(tmp_pat
                         "touch in the twin; the plan is contact-free"]
     plan = json.loads((tmp_path / "logs" / "mjcf.model" / "r" / "plan.json").read_text())
     assert plan["extra"]["contact_free"] == {"pairs": 1, "example": ["floor", "link"]}
+    r = twinplan("validate", str(tmp_path / "logs" / "mjcf.model" / "r"), "--out",
+                 str(tmp_path / "logs"), "--run-id", "v", cwd=tmp_path)
+    assert r.returncode in (0, 8), r.stderr  # the twin's floor is real; the verdict is its own
+    report = (tmp_path / "logs" / "mjcf.model" / "v" / "report.md").read_text()
+    assert "**Planned contact-free**: the twin can make contacts the plan does not know about " \
+           "(1 geom pair(s), e.g. `floor` and `link`)." in report
     r = twinplan("plan", "--mjcf", str(tmp_path / "model.xml"), "--task", task,
                  "--out", str(tmp_path / "refused"), "--contacts", "refuse")
     assert r.returncode == 3 and "(--contacts refuse)" in r.stderr
