@@ -176,3 +176,14 @@ def require(cond: bool, where: str, message: str) -> None:
     """Raise a ``ConfigError`` at ``where`` unless ``cond`` holds."""
     if not cond:  # a check of a top-level table is given where = "" and names ".key"
         raise ConfigError(f"{where.lstrip('.')}: {message}")
+
+
+def require_horizon(w: str, horizon: float, free_time: bool, bounds: tuple[float, float]) -> None:
+    """A task's horizon: positive; its ``time_bounds`` ordered and positive; a free horizon's
+    initial value within them (``w``: the table's dotted prefix)."""
+    require(horizon > 0, f"{w}horizon", f"must be positive, got {horizon}")
+    lo, hi = bounds
+    require(0 < lo < hi, f"{w}time_bounds", f"need 0 < min < max, got {list(bounds)}")
+    if free_time:
+        require(lo <= horizon <= hi, f"{w}horizon",
+                f"the initial horizon {horizon} lies outside time_bounds")

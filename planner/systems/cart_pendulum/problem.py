@@ -10,7 +10,7 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from planner.config import require
+from planner.config import require, require_horizon
 from planner.lie import quat
 from planner.ocp import Phase, Problem, axis_equals, state_equals
 from planner.ocp.problem import Build, Guess
@@ -48,12 +48,7 @@ class Task:
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
-        require(self.horizon > 0, f"{w}horizon", f"must be positive, got {self.horizon}")
-        lo, hi = self.time_bounds
-        require(0 < lo < hi, f"{w}time_bounds", f"need 0 < min < max, got {list(self.time_bounds)}")
-        if self.free_time:
-            require(lo <= self.horizon <= hi, f"{w}horizon",
-                    f"the initial horizon {self.horizon} lies outside time_bounds")
+        require_horizon(w, self.horizon, self.free_time, self.time_bounds)
         require(self.force_max > 0, f"{w}force_max", f"must be positive, got {self.force_max}")
         require(self.torque_max > 0, f"{w}torque_max", f"must be positive, got {self.torque_max}")
         require(self.force_weight >= 0 and self.torque_weight >= 0, f"{w}force_weight",

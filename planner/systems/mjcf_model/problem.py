@@ -29,7 +29,7 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
-from planner.config import require
+from planner.config import require, require_horizon
 from planner.errors import ConfigError, ModelError
 from planner.ocp import Constraint, Phase, Problem, orientation_equals, state_equals
 from planner.ocp.problem import Build, Guess
@@ -72,12 +72,7 @@ class Task:
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
-        require(self.horizon > 0, f"{w}horizon", f"must be positive, got {self.horizon}")
-        lo, hi = self.time_bounds
-        require(0 < lo < hi, f"{w}time_bounds", f"need 0 < min < max, got {list(self.time_bounds)}")
-        if self.free_time:
-            require(lo <= self.horizon <= hi, f"{w}horizon",
-                    f"the initial horizon {self.horizon} lies outside time_bounds")
+        require_horizon(w, self.horizon, self.free_time, self.time_bounds)
         require(not (self.start and self.start_keyframe), f"{w}start",
                 "give start or start_keyframe, not both")
         require(not (self.goal and self.goal_keyframe), f"{w}goal",
