@@ -15,6 +15,8 @@ SWING_UP = str(EXAMPLES / "acrobot_swing_up.toml")
 
 @pytest.mark.parametrize(("model", "task"), [
     ("acrobot.xml", "acrobot_swing_up.toml"),
+    ("cartpole.xml", "cartpole_swing_up.toml"),
+    ("arm.xml", "arm_reach.toml"),  # a site's goal position
     ("floating_arm.xml", "floating_arm_fold.toml"),  # a free joint and a ball joint
 ])
 def test_the_examples_plan_and_pass_in_their_twins(tmp_path, model, task):

@@ -129,3 +129,19 @@ def test_a_plan_reaches_its_goal_exactly_where_the_goal_pins_it():
     assert out.plan.extra["mjcf_sha256"] == Model(EXAMPLES / "acrobot.xml").digest
     assert ca.__version__  # the plan records casadi's version among its versions
     assert out.plan.versions["casadi"] == ca.__version__
+
+
+def test_the_arm_ends_with_its_hand_at_the_goal_and_a_plane_it_cannot_leave_is_refused(tmp_path):
+    from planner.planning import plan_task
+
+    arm = EXAMPLES / "arm.xml"
+    config = load_config(arm, EXAMPLES / "arm_reach.toml")
+    out = plan_task(system_for(arm), config)
+    assert out.result.status.value == "success"
+    hand = Model(arm).site_position("hand")
+    np.testing.assert_allclose(np.asarray(hand(out.plan.states[-1])).ravel(), [0.4, 0.0, 1.5],
+                               atol=1e-7)
+    task = tmp_path / "task.toml"
+    task.write_text('[task]\nsite = "hand"\nsite_goal = [0.4, 0.1, 1.5]\nsite_final = true\n')
+    with pytest.raises(ConfigError, match="holds site 'hand' at y = 0; it cannot reach 0.1"):
+        system_for(arm).build(load_config(arm, task))

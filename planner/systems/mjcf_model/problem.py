@@ -148,15 +148,29 @@ def _final(model: Model, task: Task, goal: np.ndarray, pinned: set[str]) -> tupl
     if task.goal_at_rest:
         out.append(state_equals("goal_at_rest", nx, range(model.nq, nx), np.zeros(model.nv)))
     if task.site_final:
-        x, T = ca.SX.sym("x", nx), ca.SX.sym("T")
-        p = model.site_position(task.site)(x)
-        out.append(Constraint(f"goal_{task.site}", ca.Function(
-            f"goal_{task.site}", [x, T], [p], ["x", "T"], ["p"]),
-            np.array(task.site_goal), np.array(task.site_goal)))
+        out.append(_site_goal(model, task))
     if not out:
         raise ConfigError("task.goal: the goal pins nothing (name joints, a keyframe, "
                           "goal_at_rest or site_final)")
     return tuple(out)
+
+
+def _site_goal(model: Model, task: Task) -> Constraint:
+    """The site at its goal at the end, over the coordinates the joints can move it along (a
+    planar arm's hand never leaves its plane: an equality on that coordinate would be a zero
+    row, which IPOPT reports as infeasible); a fixed coordinate off its goal is refused."""
+    x, T = ca.SX.sym("x", model.nx), ca.SX.sym("T")
+    p = model.site_position(task.site)(x)
+    goal = np.asarray(task.site_goal, dtype=float)
+    rows = [i for i in range(3) if ca.depends_on(p[i], x)]
+    for i in sorted(set(range(3)) - set(rows)):
+        fixed = float(ca.Function("p", [x], [p[i]])(np.zeros(model.nx)))
+        if abs(fixed - goal[i]) > 1e-9:
+            raise ConfigError(f"task.site_goal: the model holds site {task.site!r} at "
+                              f"{'xyz'[i]} = {fixed:g}; it cannot reach {goal[i]:g}")
+    return Constraint(f"goal_{task.site}", ca.Function(
+        f"goal_{task.site}", [x, T], [ca.vertcat(*(p[i] for i in rows))], ["x", "T"], ["p"]),
+        goal[rows], goal[rows])
 
 
 def _path(model: Model) -> tuple[Constraint, ...]:
