@@ -143,5 +143,5 @@ def test_the_arm_ends_with_its_hand_at_the_goal_and_a_plane_it_cannot_leave_is_r
                                atol=1e-7)
     task = tmp_path / "task.toml"
     task.write_text('[task]\nsite = "hand"\nsite_goal = [0.4, 0.1, 1.5]\nsite_final = true\n')
-    with pytest.raises(ConfigError, match="holds site 'hand' at y = 0; it cannot reach 0.1"):
+    with pytest.raises(ConfigError, match=r"holds site .hand. at y = 0; it cannot reach 0\.1"):
         system_for(arm).build(load_config(arm, task))
