@@ -144,3 +144,48 @@ def test_a_model_that_can_touch_is_planned_contact_free_with_one_warning(tmp_pat
                  "--out", str(tmp_path / "refused"), "--contacts", "refuse")
     assert r.returncode == 3 and "(--contacts refuse)" in r.stderr
     assert not (tmp_path / "refused").exists()
+
+
+def test_every_disturbance_kind_applies_to_an_mjcf_model(tmp_path):
+    arm, reach = str(EXAMPLES / "arm.xml"), str(EXAMPLES / "arm_reach.toml")
+    r = twinplan("plan", "--mjcf", arm, "--task", reach, "--out", str(tmp_path), "--run-id", "p")
+    assert r.returncode == 0, r.stderr
+    scenario = tmp_path / "all.toml"
+    scenario.write_text("""[scenario]
+description = "every kind at once"
+[[disturbance]]
+kind = "push"
+body = "fore"
+start = 0.2
+duration = 0.02
+force = [0.0, 0.0, 1.0]
+[[disturbance]]
+kind = "parameter"
+body = "fore"
+mass_scale = [0.95, 1.05]
+[[disturbance]]
+kind = "actuator"
+noise_std = [0.01, 0.01]
+[[disturbance]]
+kind = "initial_error"
+joints = ["shoulder"]
+qpos_std = [0.01]
+qvel_std = [0.0]
+[[disturbance]]
+kind = "force_noise"
+joints = ["elbow"]
+intensity = [0.001]
+""")
+    r = twinplan("validate", str(tmp_path / "mjcf.arm" / "p"), "--scenario", str(scenario),
+                 "--draws", "2", "--jobs", "1", "--out", str(tmp_path), "--run-id", "v")
+    assert r.returncode in (0, 8), r.stderr
+    draws = [json.loads(line) for line in
+             (tmp_path / "mjcf.arm" / "v" / "draws.jsonl").read_text().splitlines()]
+    for d in draws:
+        applied = d["disturbances"]
+        assert applied["parameters"][0]["body"] == "fore"
+        assert applied["initial"][0]["joint"] == "shoulder"
+        assert applied["pushes"] and applied["pushes"][0]["body"] == "fore"
+    bad = twinplan("validate", str(tmp_path / "mjcf.arm" / "p"), "--out", str(tmp_path),
+                   "--disturbance", "kind=push body=hip start=0.1 duration=0.1 force=[1,0,0]")
+    assert bad.returncode == 2 and "'hip'" in bad.stderr
