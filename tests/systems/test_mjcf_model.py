@@ -145,3 +145,30 @@ def test_the_arm_ends_with_its_hand_at_the_goal_and_a_plane_it_cannot_leave_is_r
     task.write_text('[task]\nsite = "hand"\nsite_goal = [0.4, 0.1, 1.5]\nsite_final = true\n')
     with pytest.raises(ConfigError, match=r"holds site .hand. at y = 0; it cannot reach 0\.1"):
         system_for(arm).build(load_config(arm, task))
+
+
+def test_a_free_horizon_and_a_weighted_sum_of_costs_trade_time_against_effort(tmp_path):
+    from planner.planning import plan_task
+
+    arm = EXAMPLES / "arm.xml"
+    task = tmp_path / "task.toml"
+    horizons = {}
+    for weight in (0.05, 0.5):
+        task.write_text(f"""[task]
+start = {{ shoulder = -1.5707963, elbow = 0.0 }}
+goal = {{ shoulder = 0.0, elbow = 0.0 }}
+free_time = true
+horizon = 1.0
+time_bounds = [0.3, 3.0]
+time_weight = {weight}
+site = "hand"
+site_goal = [1.0, 0.0, 1.0]
+site_weight = 0.1
+[transcription]
+integrator = "rk4"
+intervals = 30
+""")
+        out = plan_task(system_for(arm), load_config(arm, task))
+        assert out.result.status.value == "success"
+        horizons[weight] = out.plan.horizon
+    assert 0.3 < horizons[0.5] < horizons[0.05] < 3.0  # time dearer: a faster motion
