@@ -10,6 +10,13 @@ from planner.ocp.problem import Problem
 from planner.ocp.solve import SolverOptions
 from planner.ocp.transcription import Mapping, Transcription, collocation, multiple_shooting
 
+# where a compiled step that calls the ODE builds faster and runs no slower than the written-out
+# one (benchmarks/step_form.py, the swing-up: RK4 and Baumgarte-RK4 build in 25 s against
+# 96–99 s, and an iteration takes 0.84× and 0.79× as long); RKMK4's retractions between the
+# calls, left in the MX graph, made it worse (233 s against 123 s, the solve 2.8× slower);
+# semi-implicit Euler calls its ODE once per step, so there is nothing to share
+CALLS_PAY = ("rk4", "baumgarte", "rk4_projection")
+
 
 @dataclass(frozen=True)
 class TranscriptionConfig:
@@ -17,9 +24,8 @@ class TranscriptionConfig:
     ``threads`` evaluate the per-interval functions and their derivatives in parallel in an
     interpreted NLP (1: serially; a compiled NLP runs serially). ``step``: a multiple-shooting
     step written out as one expression (``inline``) or calling the ODE at each stage
-    (``calls``: the same values and derivatives; compiled, it builds several times faster
-    and runs slightly slower); ``auto`` calls when the NLP is
-    compiled and inlines otherwise (benchmarks/step_form.py)."""
+    (``calls``: the same values and derivatives); ``auto`` calls when the NLP is compiled and
+    its integrator is one where that pays (``CALLS_PAY``), and inlines otherwise."""
 
     method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
     integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection",
@@ -47,7 +53,8 @@ class TranscriptionConfig:
         mapped = Mapping(1 if compiled else self.threads)
         if self.method == "collocation":
             return collocation(problem, self.degree, self.scheme, mapped)
-        calls = self.step == "calls" or (self.step == "auto" and compiled)
+        calls = self.step == "calls" or (self.step == "auto" and compiled
+                                          and self.integrator in CALLS_PAY)
         return multiple_shooting(problem, self.integrator, self.substeps, self.kappa, mapped,
                                  calls)
 

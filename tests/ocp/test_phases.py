@@ -185,15 +185,15 @@ def test_a_step_calling_the_ode_gives_the_written_out_steps_solution_iteration_f
     np.testing.assert_allclose(calls.x, inline.x, rtol=0, atol=1e-12)
 
 
-@pytest.mark.parametrize(("step", "compiled", "calls"), [
-    ("auto", True, True), ("auto", False, False), ("inline", True, False),
-    ("calls", False, True)])
-def test_a_compiled_nlp_calls_the_ode_unless_told_to_inline(step, compiled, calls):
+@pytest.mark.parametrize(("step", "integrator", "compiled", "calls"), [
+    ("auto", "rk4", True, True), ("auto", "rk4", False, False), ("auto", "rkmk4", True, False),
+    ("inline", "rk4", True, False), ("calls", "rkmk4", False, True)])
+def test_a_compiled_nlp_calls_the_ode_where_that_pays(step, integrator, compiled, calls):
     from planner.ocp.settings import TranscriptionConfig
 
     ode, effort, *_ = _ball()
     problem = Problem("ball", ("h", "v"), ("push",), (Phase(
         "flight", ode, 10, 0.5, effort, np.zeros(1), np.zeros(1)),), np.full(2, -np.inf),
         np.full(2, np.inf))
-    tr = TranscriptionConfig(integrator="rk4", step=step).apply(problem, compiled)
+    tr = TranscriptionConfig(integrator=integrator, step=step).apply(problem, compiled)
     assert tr.calls is calls
