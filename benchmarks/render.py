@@ -265,8 +265,10 @@ def step_form(d: dict) -> list[str]:
              "build from an empty cache, the library, the solve; medians.")
     return _section(intro, ("integrator", "step", "iterations", "interpreted solve", "build",
                             "library", "compiled solve", "compiled: in evaluations"), rows,
-                    "`auto`, the default, calls when the NLP is compiled (the build several "
-                    "times faster) and inlines otherwise.")
+                    "`auto`, the default, calls where the compiled build was measured to pay "
+                    "(`planner.ocp.settings.CALLS_PAY`: RK4, Baumgarte-RK4, RK4 with "
+                    "projection) and writes the step out otherwise: RKMK4's retractions between "
+                    "the calls stay in the MX graph, which made its build and solve slower.")
 
 
 def drake(d: dict) -> list[str]:

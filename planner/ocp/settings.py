@@ -10,11 +10,12 @@ from planner.ocp.problem import Problem
 from planner.ocp.solve import SolverOptions
 from planner.ocp.transcription import Mapping, Transcription, collocation, multiple_shooting
 
-# where a compiled step that calls the ODE builds faster and runs no slower than the written-out
-# one (benchmarks/step_form.py, the swing-up: RK4 and Baumgarte-RK4 build in 25 s against
-# 96–99 s, and an iteration takes 0.84× and 0.79× as long); RKMK4's retractions between the
-# calls, left in the MX graph, made it worse (233 s against 123 s, the solve 2.8× slower);
-# semi-implicit Euler calls its ODE once per step, so there is nothing to share
+# where a compiled step that calls the ODE builds far faster and runs about as fast as the
+# written-out one (benchmarks/step_form.py, the swing-up: RK4, Baumgarte-RK4 and RK4 with
+# projection build in 25–29 s against 96–101 s, an iteration taking 0.84×, 0.79× and 1.05× as
+# long); RKMK4's retractions between the calls, left in the MX graph, made it worse (233 s
+# against 123 s, the solve 2.8× slower); semi-implicit Euler calls its ODE once per step, so
+# there is nothing to share
 CALLS_PAY = ("rk4", "baumgarte", "rk4_projection")
 
 
