@@ -12,6 +12,7 @@ import sys
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))  # planner's settings, where a figure follows from them
 RESULTS = ROOT / "benchmarks" / "results"
 PAGE = ROOT / "docs" / "benchmarks.md"
 
@@ -190,6 +191,11 @@ def hopper(d: dict) -> list[str]:
                             "residual", "moved"), rows, verdict)
 
 
+def _left_out_flag(d: dict) -> str:
+    left = d.get("left_out") or []
+    return " --no-jit" if len(left) == 2 else " --no-fatrop-jit" if left else ""
+
+
 def rockit(d: dict) -> list[str]:
     """The swing-up by twinplan and by rockit from the same functions, guess and bounds."""
     best = d["configurations"][d["peer_best"]]["median_solve_s"] if d["peer_best"] else None
@@ -204,13 +210,15 @@ def rockit(d: dict) -> list[str]:
     intro = (f"The cart-pendulum swing-up (RK4 multiple shooting, 50 intervals of 2 steps) "
              f"planned by twinplan and by rockit {v['rockit']} from twinplan's own CasADi "
              f"functions, guess and bounds, to the same tolerance (`python benchmarks/"
-             f"vs_rockit.py --repeats {d['repeats']}`; casadi {v['casadi']}, {v['machine']}); "
+             f"vs_rockit.py --repeats {d['repeats']}{_left_out_flag(d)}`; casadi "
+             f"{v['casadi']}, {v['machine']}); "
              "median solve time after a first solve that builds, the build (compiled "
              "configurations) apart:")
     verdict = (f"twinplan's fastest configuration ({d['twinplan_best']}) takes "
                f"{d['ratio_to_best_peer']:.2f}× the time of the fastest peer configuration "
                f"({d['peer_best']}); the goal, at most {d['goal_ratio']}×, is "
-               f"{'met' if d['goal_met'] else 'not met'}."
+               f"{'met' if d['goal_met'] else 'not met'}"
+               f"{' against the configurations measured here' if d.get('left_out') else ''}."
                if d["ratio_to_best_peer"] is not None else None)
     left = (f"Left out: {', '.join(d['left_out'])} — {d['left_out_reason']}."
             if d.get("left_out") else None)
@@ -294,9 +302,12 @@ def goals(r: dict | None, s: dict | None, f: dict | None = None,
     rows = []
     if r is not None:
         ours = r["configurations"][r["twinplan_best"]]
+        verdict = "met" if r["goal_met"] else "not met"
+        if r.get("left_out"):  # the best peer may be among them
+            verdict += f" against the peers measured; {' and '.join(r['left_out'])} not measured"
         rows.append(("swing-up: at most 0.33× the best peer configuration",
                      f"{r['ratio_to_best_peer']:.2f}× ({r['twinplan_best']} against "
-                     f"{r['peer_best']})", "met" if r["goal_met"] else "not met"))
+                     f"{r['peer_best']})", verdict))
         rows.append(("function evaluations at most half of the solve time (swing-up)",
                      f"{ours['eval_share']:.0%} ({r['twinplan_best']})",
                      "met" if ours["eval_share"] <= 0.5 else "not met"))
@@ -304,11 +315,14 @@ def goals(r: dict | None, s: dict | None, f: dict | None = None,
         if build is not None:
             rows.append(("a compiled build at most 20 s per NLP (swing-up)", _s(build),
                          "met" if build <= 20 else "not met"))
-    if f is not None:
-        builds = {k: v["calls, compiled"]["build_s"] for k, v in f["integrators"].items()}
+    if f is not None:  # the build of the step form `auto` picks for each integrator
+        from planner.ocp.settings import CALLS_PAY
+
+        builds = {k: v["calls, compiled" if k in CALLS_PAY else "inline, compiled"]["build_s"]
+                  for k, v in f["integrators"].items()}
         worst = max(builds, key=builds.get)
         rows.append(("a compiled build at most 20 s per NLP (the swing-up, every integrator, "
-                     "`step = calls`)", f"{_s(min(builds.values()))} to "
+                     "the step form `auto` picks)", f"{_s(min(builds.values()))} to "
                      f"{_s(builds[worst])} ({worst})",
                      "met" if builds[worst] <= 20 else "not met"))
     if s is not None:

@@ -19,6 +19,7 @@ with twinplan's interpreted solve.
 from __future__ import annotations
 
 import argparse
+import importlib.metadata
 import json
 import os
 import platform
@@ -154,7 +155,7 @@ def main() -> None:
     parser.add_argument("--no-jit", action="store_true",
                         help="leave out both of rockit's JIT configurations: " + JIT_REASON)
     args = parser.parse_args()
-    import rockit
+    rockit_version = importlib.metadata.version("rockit-meco")  # fails early without it
 
     runs = {"twinplan, IPOPT, interpreted": lambda: ours(False, args.repeats),
             "twinplan, IPOPT, interpreted, 2 threads": lambda: ours(False, args.repeats, 2),
@@ -188,7 +189,7 @@ def main() -> None:
         "twinplan_best": ours_best,
         "peer_best": peer_best, "ratio_to_best_peer": ratio, "goal_ratio": 0.33,
         "goal_met": ratio is not None and ratio <= 0.33,
-        "versions": {"casadi": ca.__version__, "rockit": getattr(rockit, "__version__", "?"),
+        "versions": {"casadi": ca.__version__, "rockit": rockit_version,
                      "machine": f"{platform.machine()}, {os.cpu_count()} cores"},
     }, indent=2))
 
