@@ -41,9 +41,10 @@ def _system_and_config(args: argparse.Namespace):
 
         system = mjcf_model.system_for(args.mjcf)
         config = mjcf_model.load_config(args.mjcf, args.task, args.set, args.contacts)
-        warning = mjcf_model.contact_warning(config)
-        if warning:
-            print(f"warning: {warning}", file=sys.stderr)
+        for warning in (mjcf_model.contact_warning(config),
+                        mjcf_model.stiffness_warning(config)):
+            if warning:
+                print(f"warning: {warning}", file=sys.stderr)
         return system, config
     if not args.system:
         raise ConfigError("give a system (twinplan list) or --mjcf FILE")

@@ -189,3 +189,14 @@ intensity = [0.001]
     bad = twinplan("validate", str(tmp_path / "mjcf.arm" / "p"), "--out", str(tmp_path),
                    "--disturbance", "kind=push body=hip start=0.1 duration=0.1 force=[1,0,0]")
     assert bad.returncode == 2 and "'hip'" in bad.stderr
+
+
+def test_a_joint_too_stiff_for_the_steps_is_one_warning_line(tmp_path):
+    damped = tmp_path / "floating_arm.xml"
+    damped.write_text((EXAMPLES / "floating_arm.xml").read_text().replace(
+        'type="ball" damping="0"', 'type="ball" damping="0.02"'))
+    r = twinplan("plan", "--mjcf", str(damped), "--task", str(EXAMPLES / "floating_arm_fold.toml"),
+                 "--out", str(tmp_path / "logs"), "--set", "solver.max_iter=1")
+    warnings = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
+    assert len(warnings) == 1 and "joint 'tail' is damped" in warnings[0]
+    assert warnings[0].endswith("transcription.substeps = 4 or more")

@@ -172,3 +172,22 @@ intervals = 30
         assert out.result.status.value == "success"
         horizons[weight] = out.plan.horizon
     assert 0.3 < horizons[0.5] < horizons[0.05] < 3.0  # time dearer: a faster motion
+
+
+def test_a_damped_joint_too_stiff_for_the_plans_steps_is_warned_of(tmp_path):
+    from planner.systems.mjcf_model import stiffness_warning
+
+    task = EXAMPLES / "floating_arm_fold.toml"
+    assert stiffness_warning(load_config(EXAMPLES / "floating_arm.xml", task)) is None
+    damped = tmp_path / "floating_arm.xml"  # the tail's 1e-4 kg m² axis under 0.02 N m s/rad
+    damped.write_text((EXAMPLES / "floating_arm.xml").read_text().replace(
+        'type="ball" damping="0"', 'type="ball" damping="0.02"'))
+    rates = Model(damped).damping_rates()
+    assert 150 < rates["tail"] < 250  # 1/s: a 5 ms mode
+    warning = stiffness_warning(load_config(damped, task))
+    assert "joint 'tail' is damped on a 0.00" in warning
+    assert warning.endswith("transcription.substeps = 4 or more")
+    assert stiffness_warning(load_config(damped, task, ["transcription.substeps=4"])) is None
+    for model, task in (("acrobot.xml", "acrobot_swing_up.toml"), ("arm.xml", "arm_reach.toml"),
+                        ("cartpole.xml", "cartpole_swing_up.toml")):
+        assert stiffness_warning(load_config(EXAMPLES / model, EXAMPLES / task)) is None

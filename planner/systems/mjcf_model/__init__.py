@@ -13,6 +13,8 @@ from __future__ import annotations
 from functools import cache
 from pathlib import Path
 
+import numpy as np
+
 from planner.config import apply_overrides, build, load_toml
 from planner.errors import ConfigError, ModelError
 from planner.systems import System
@@ -70,6 +72,32 @@ def recorded_path(path: Path) -> str:
         return str(path)
 
 
+# the largest |λ| h on the negative real axis each integrator is stable for (RK4's 2.785;
+# symplectic Euler's 2)
+STABLE = {"rk4": 2.785, "baumgarte": 2.785, "rkmk4": 2.785, "rk4_projection": 2.785,
+          "semi_implicit_euler": 2.0}
+
+
+def stiffness_warning(config: Config) -> str | None:
+    """What to tell a user whose plan's integrator steps are too long for a damped joint (the
+    plan then draws on the integrator's instability, as the floating arm's did: its tail spun
+    at 117 rad/s in the last interval): the first such joint and the substeps that would do."""
+    model = model_of(config.model.mjcf)
+    tr = config.transcription
+    if tr.method != "multiple_shooting":
+        return None
+    h = config.task.horizon / (tr.intervals * tr.substeps)
+    limit = STABLE[tr.integrator]
+    stiff = {n: r for n, r in model.damping_rates().items() if r * h > limit}
+    if not stiff:
+        return None
+    name = max(stiff, key=stiff.get)
+    need = int(np.ceil(config.task.horizon * stiff[name] / (limit * tr.intervals)))
+    return (f"{model.source}: joint {name!r} is damped on a {1 / stiff[name]:.3g} s time "
+            f"constant; steps of {h:.3g} s are past {tr.integrator}'s stability limit, and the "
+            f"plan may draw on the instability: transcription.substeps = {need} or more")
+
+
 def contact_warning(config: Config) -> str | None:
     """What to tell a user whose twin can make contacts the plan does not know about (None
     when it cannot); with ``model.contacts = refuse`` that is a ``ModelError``."""
@@ -102,5 +130,5 @@ def system_of_plan(plan) -> System:
     return system
 
 
-__all__ = ["PREFIX", "Config", "contact_warning", "load_config", "system_for",
-           "system_of_plan"]
+__all__ = ["PREFIX", "Config", "contact_warning", "load_config", "stiffness_warning",
+           "system_for", "system_of_plan"]

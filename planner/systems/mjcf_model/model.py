@@ -215,6 +215,26 @@ class Model:
         return {j.name: self._ranges[j.name][1] for j in self.joints
                 if j.kind == "ball" and j.name in self._ranges}
 
+    def damping_rates(self) -> dict[str, float]:
+        """Per joint, the fastest decay rate (1/s) its damping gives on its own degrees of
+        freedom: (joint damping + a velocity servo's gear² kv) over the diagonal of M at the
+        reference pose — the stiff modes an explicit integrator must resolve."""
+        d = np.zeros(self.nv)
+        for j in self.joints:
+            _, sv = self.slices[j.name]
+            d[sv.start - self.nq:sv.stop - self.nq] += j.damping
+        for a in self.actuators:
+            d[a.dof] += max(-a.bias[2], 0.0) * a.gear ** 2
+        M = np.asarray(self.tree.mass_matrix(self.qpos0))
+        rates = d / np.diag(M)
+        out = {}
+        for j in self.joints:
+            _, sv = self.slices[j.name]
+            r = float(rates[sv.start - self.nq:sv.stop - self.nq].max())
+            if r > 0:
+                out[j.name] = r
+        return out
+
     # --- dynamics ---------------------------------------------------------------------------
 
     def forces(self, x, u):
