@@ -191,3 +191,17 @@ def test_a_damped_joint_too_stiff_for_the_plans_steps_is_warned_of(tmp_path):
     for model, task in (("acrobot.xml", "acrobot_swing_up.toml"), ("arm.xml", "arm_reach.toml"),
                         ("cartpole.xml", "cartpole_swing_up.toml")):
         assert stiffness_warning(load_config(EXAMPLES / model, EXAMPLES / task)) is None
+
+
+def test_the_damping_rates_of_a_model_with_one_degree_of_freedom(tmp_path):
+    path = tmp_path / "one.xml"  # its mass matrix is 1 × 1
+    path.write_text("""<mujoco><worldbody><body name="link"><joint name="hinge" axis="0 1 0"
+      damping="0.5"/><geom type="capsule" fromto="0 0 0 0 0 -0.6" size="0.03" mass="1"/>
+      </body></worldbody><actuator><motor name="m" joint="hinge"/></actuator></mujoco>""")
+    rates = Model(path).damping_rates()
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    M = np.zeros((1, 1))
+    mujoco.mj_fullM(m, d, M)
+    assert rates == pytest.approx({"hinge": 0.5 / M[0, 0]})

@@ -225,7 +225,7 @@ class Model:
             d[sv.start - self.nq:sv.stop - self.nq] += j.damping
         for a in self.actuators:
             d[a.dof] += max(-a.bias[2], 0.0) * a.gear ** 2
-        M = np.asarray(self.tree.mass_matrix(self.qpos0))
+        M = np.atleast_2d(np.asarray(self.tree.mass_matrix(self.qpos0)))  # 1 × 1 comes back 0-d
         rates = d / np.diag(M)
         out = {}
         for j in self.joints:
