@@ -254,6 +254,8 @@ def solvers(d: dict) -> list[str]:
 
 def step_form(d: dict) -> list[str]:
     """A step written out against one that calls the ODE, per integrator."""
+    from planner.ocp.settings import CALLS_PAY
+
     rows = []
     for integrator, r in d["integrators"].items():
         q = r["calls_over_inline"]
@@ -274,9 +276,12 @@ def step_form(d: dict) -> list[str]:
     return _section(intro, ("integrator", "step", "iterations", "interpreted solve", "build",
                             "library", "compiled solve", "compiled: in evaluations"), rows,
                     "`auto`, the default, calls where the compiled build was measured to pay "
-                    "(`planner.ocp.settings.CALLS_PAY`: RK4, Baumgarte-RK4, RK4 with "
-                    "projection) and writes the step out otherwise: RKMK4's retractions between "
-                    "the calls stay in the MX graph, which made its build and solve slower.")
+                    f"(`planner.ocp.settings.CALLS_PAY`: {', '.join(CALLS_PAY)}) and writes "
+                    "the step out otherwise. RKMK4's step calls two SX Functions, a stage "
+                    "(the point x₀ ⊕ (Δz, ΔΩ), the ODE there and dexp⁻¹) and the landing "
+                    "retraction, so only linear combinations stay in the MX graph; with its "
+                    "retractions left in that graph its build and solve had been slower "
+                    "than the written-out step's.")
 
 
 def drake(d: dict) -> list[str]:

@@ -136,31 +136,39 @@ def _semi_implicit_euler_step(f, x, u, h, n: int):
     return out, h * l
 
 
-def _rkmk4_step(f, x, u, h, layout: StateLayout):
-    vec = layout.vector_indices
-    kz, kO, kq = [], [], []
+def _rkmk4_parts(f: ca.Function, layout: StateLayout) -> tuple[ca.Function, ca.Function]:
+    """RKMK4's two pieces as SX Functions of the step's start x₀ and an increment (Δz of the
+    vector part, ΔΩ of each rotation): ``stage(x0, dz, dO, u) -> (kz, kO, kq)``, the stage's
+    derivatives at x₀ ⊕ (Δz, ΔΩ) (ż, J_r(ΔΩ)⁻¹ ω_b per block, the quadrature), and
+    ``land(x0, dz, dO) -> x``, the point itself. A step is linear combinations between calls."""
+    vec, nb = layout.vector_indices, len(layout.blocks)
+    x, dz, dO = ca.SX.sym("x0", layout.nx), ca.SX.sym("dz", len(vec)), ca.SX.sym("dO", 3 * nb)
+    u = ca.SX.sym("u", f.size1_in(1))
+    xi = ca.SX(x)
+    xi[vec] = x[vec] + dz
+    Om = [dO[3 * i:3 * i + 3] for i in range(nb)]
+    for om, b in zip(Om, layout.blocks, strict=True):
+        xi[b.coords] = _retract(x[b.coords], om, layout.rotation)
+    xdot, qdot = f(xi, u)
+    kO = [so3.right_jacobian_inv(om) @ xi[b.omega] for om, b in zip(Om, layout.blocks,
+                                                                    strict=True)]
+    stage = ca.Function("rkmk4_stage", [x, dz, dO, u], [xdot[vec], ca.vertcat(*kO), qdot],
+                        ["x0", "dz", "dO", "u"], ["kz", "kO", "kq"])
+    land = ca.Function("rkmk4_land", [x, dz, dO], [xi], ["x0", "dz", "dO"], ["x"])
+    return stage, land
+
+
+def _rkmk4_step(parts, x, u, h):
+    stage, land = parts
+    nz, nO = stage.size1_in(1), stage.size1_in(2)
+    zeros = type(x).zeros
+    k = []
     for i in range(4):
-        xi = type(x)(x)
-        for j, a in enumerate(RK4_A[i]):
-            if a:
-                xi[vec] = xi[vec] + h * a * kz[j]
-        Omegas = []
-        for bi, b in enumerate(layout.blocks):
-            Om = sum((h * a * kO[j][bi] for j, a in enumerate(RK4_A[i]) if a),
-                     type(x).zeros(3))
-            Omegas.append(Om)
-            xi[b.coords] = _retract(x[b.coords], Om, layout.rotation)
-        xdot, qdot = f(xi, u)
-        kz.append(xdot[vec])
-        kq.append(qdot)
-        kO.append([so3.right_jacobian_inv(Om) @ xi[b.omega]
-                   for Om, b in zip(Omegas, layout.blocks, strict=True)])
-    out = type(x)(x)
-    out[vec] = x[vec] + h * sum(b * k for b, k in zip(RK4_B, kz, strict=True))
-    for bi, blk in enumerate(layout.blocks):
-        Om = h * sum(b * k[bi] for b, k in zip(RK4_B, kO, strict=True))
-        out[blk.coords] = _retract(x[blk.coords], Om, layout.rotation)
-    return out, h * sum(b * k for b, k in zip(RK4_B, kq, strict=True))
+        dz = sum((h * a * k[j][0] for j, a in enumerate(RK4_A[i]) if a), zeros(nz))
+        dO = sum((h * a * k[j][1] for j, a in enumerate(RK4_A[i]) if a), zeros(nO))
+        k.append(stage(x, dz, dO, u))
+    dz, dO, dq = (h * sum(b * ki[n] for b, ki in zip(RK4_B, k, strict=True)) for n in range(3))
+    return land(x, dz, dO), dq
 
 
 def _retract(r, Omega, rotation: str):
@@ -202,10 +210,11 @@ def integrator(method: Method, ode: ca.Function, layout: StateLayout, n_sub: int
     def call(x_, u_):
         return f(x_, u_)
 
+    parts = _rkmk4_parts(f, layout) if method == "rkmk4" else None
     xk, qk, dt = x, sym(0), h / n_sub
     for _ in range(n_sub):
         if method == "rkmk4":
-            xk, dq = _rkmk4_step(call, xk, u, dt, layout)
+            xk, dq = _rkmk4_step(parts, xk, u, dt)
         elif method == "semi_implicit_euler":
             xk, dq = _semi_implicit_euler_step(call, xk, u, dt, layout.positions)
         else:

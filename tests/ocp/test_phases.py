@@ -186,8 +186,9 @@ def test_a_step_calling_the_ode_gives_the_written_out_steps_solution_iteration_f
 
 
 @pytest.mark.parametrize(("step", "integrator", "compiled", "calls"), [
-    ("auto", "rk4", True, True), ("auto", "rk4", False, False), ("auto", "rkmk4", True, False),
-    ("inline", "rk4", True, False), ("calls", "rkmk4", False, True)])
+    ("auto", "rk4", True, True), ("auto", "rk4", False, False), ("auto", "rkmk4", True, True),
+    ("inline", "rk4", True, False),
+    ("calls", "rkmk4", False, True)])
 def test_a_compiled_nlp_calls_the_ode_where_that_pays(step, integrator, compiled, calls):
     from planner.ocp.settings import TranscriptionConfig
 
