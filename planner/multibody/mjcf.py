@@ -68,7 +68,9 @@ FIELDS_BY_ROLE: dict[str, tuple[str, ...]] = {
         "nmeshface", "nmeshgraph", "nmeshnormal", "nmeshpoly", "nmeshpolymap", "nmeshpolyvert",
         "nmeshtexcoord", "nmeshvert", "noct", "npair", "npolygonmax", "oct_", "pair_",
         "tendon_frictionloss", "tendon_limited", "tendon_margin", "tendon_range", "tendon_solimp",
-        "tendon_solref"
+        "tendon_solref",
+        # capstan friction of tendons' frictional bends (MuJoCo 4.2)
+        "cap_", "ncap", "tendon_capadr", "tendon_capnum", "tendon_slipadr", "tendon_tensionref"
     ),
     # actuator forces (the tree's generalized forces are inputs) and their dynamics
     "actuation": (
