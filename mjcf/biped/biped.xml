@@ -14,7 +14,7 @@
     <geom contype="0" conaffinity="0" mass="0"/>
     <joint axis="0 -1 0"/>
     <default class="foot">
-      <geom type="sphere" size="0.0282" contype="1" conaffinity="0" condim="3"
+      <geom type="sphere" size="0.0282" contype="1" conaffinity="0" condim="3" priority="1"
             friction="1.0 0.005 0.0001" solref="0.002 1" solimp="0.99 0.999 0.001 0.5 2"
             rgba="0.1 0.1 0.1 1"/>
     </default>

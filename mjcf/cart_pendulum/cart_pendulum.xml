@@ -8,7 +8,8 @@
     <geom contype="0" conaffinity="0" rgba="0.7 0.7 0.75 1"/>
     <default class="tyre">
       <geom type="sphere" size="0.1" mass="0" contype="1" conaffinity="1" group="3"
-            friction="1.0 0.005 0.0001" condim="3" solref="0.002 1" solimp="0.95 0.99 0.001"/>
+            friction="1.0 0.005 0.0001" condim="3" solref="0.002 1" solimp="0.95 0.99 0.001"
+            priority="1"/>
     </default>
     <default class="hub">
       <geom type="cylinder" size="0.1 0.02" euler="1.5707963267948966 0 0" mass="0.4"

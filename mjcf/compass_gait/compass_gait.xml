@@ -5,15 +5,17 @@
      m b² = 1.25 kg m² for a leg about the hip; the geoms are massless drawings. -->
 <mujoco model="compass_gait">
   <compiler angle="radian" autolimits="true"/>
-  <option timestep="0.0002" gravity="0 0 -9.8"/>
+  <option timestep="0.0001" gravity="0 0 -9.8"/>
   <default>
     <geom contype="0" conaffinity="0" mass="0"/>
     <default class="foot">
       <!-- a near-point foot: the analytic model's feet are points; a 1 mm sphere rolls 0.5 mm
-           per step. Stiff, critically damped contact for plastic heel strikes; μ = 1 keeps
-           the stance foot from slipping. -->
-      <geom type="sphere" size="0.001" contype="1" conaffinity="0" condim="3"
-            friction="1.0 0.005 0.0001" solref="0.001 1" solimp="0.99 0.999 0.001 0.5 2"
+           per step. Stiff, critically damped contact (2 ms, 20 timesteps) for heel strikes
+           close to plastic; priority 1, so that these parameters hold against the stepping
+           stones instead of a mix with theirs; μ = 1 keeps the stance foot from slipping.
+           README.md gives the measurements behind each number. -->
+      <geom type="sphere" size="0.001" contype="1" conaffinity="0" condim="3" priority="1"
+            friction="1.0 0.005 0.0001" solref="0.002 1" solimp="0.99 0.999 0.001 0.5 2"
             rgba="0.1 0.1 0.1 1"/>
     </default>
   </default>

@@ -28,6 +28,7 @@
           <geom name="shank" type="capsule" fromto="0 0 0 0 0 0.1" size="0.012"
                 rgba="0.9 0.4 0.2 1"/>
           <geom name="foot" type="sphere" size="0.02" contype="1" conaffinity="0" condim="3"
+                priority="1"
                 friction="0.45 0.005 0.0001" solref="0.001 1" solimp="0.99 0.999 0.001 0.5 2"
                 rgba="0.1 0.1 0.1 1"/>
           <site name="foot" pos="0 0 0"/>

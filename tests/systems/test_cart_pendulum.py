@@ -56,12 +56,12 @@ def test_twin_follows_the_analytic_model_under_the_actuator_map(force, yaw_torqu
     speed = d.qvel[0] * np.cos(yaw) + d.qvel[1] * np.sin(yaw)
     pivot = m.jnt_qposadr[m.joint("pivot").id]
     q_twin = d.qpos[pivot:pivot + 4]
-    # the twin's rolling radius is 0.2% short of the geometric one (contact penetration)
+    # the twin's rolling radius is 0.006% short of the geometric one (contact penetration)
     np.testing.assert_allclose([d.qpos[0], speed], [x[0], x[7]], rtol=0.01, atol=2e-4)
     np.testing.assert_allclose([yaw, d.qvel[2]], [x[2], x[8]], rtol=0.02, atol=2e-4)
     assert np.linalg.norm(quat.log(quat.product(quat.conjugate(x[3:7]), q_twin))) < 0.01
     lateral = -d.qvel[0] * np.sin(yaw) + d.qvel[1] * np.cos(yaw)
-    # the wheels barely slip sideways (soft friction: measured 1.9% of the speed when turning)
+    # the wheels barely slip sideways (soft friction: measured 0.35% of the speed when turning)
     assert abs(lateral) < 0.03 * abs(speed) + 2e-3
 
 

@@ -43,18 +43,18 @@ def test_controls_are_piecewise_constant_over_each_interval(nominal):
 
 
 def test_the_twin_follows_the_swing_up_until_the_unstable_top(nominal):
-    """The cart tracks within 2 cm; the rod within 5 mrad for the first 3 s (measured 3.4),
-    after which the upright equilibrium's instability amplifies the small model differences
-    (measured: 0.52 rad at 4 s)."""
+    """The cart tracks within 2 mm (measured 1.0); the rod within 5 mrad for the first 3.5 s
+    (measured 4.1), after which the upright equilibrium's instability amplifies the small
+    model differences (measured: 0.049 rad at 4 s, inside the 0.1 rad tolerance)."""
     plan, trace, _, X_sim, m = nominal
     assert trace.status == "completed"
-    assert m["max_position_error"] < 0.02 and m["max_heading_error"] < 1e-6
+    assert m["max_position_error"] < 0.002 and m["max_heading_error"] < 1e-6
     e = m["errors"]["rod_angle"]
-    assert 3.3 < e["divergence_time_s"] < 4.0
+    assert e["divergence_time_s"] is None and 0.02 < e["final"] < 0.1
     idx = np.arange(len(plan.t)) * trace.steps_per_interval
     rod = SYSTEM.twin("quat").errors["rod_angle"][0](plan.states, X_sim[idx])
-    assert rod[plan.t <= 3.0].max() < 0.005
-    assert rod[-1] > 30 * rod[plan.t <= 3.0].max()  # and the growth is real, not hidden
+    assert rod[plan.t <= 3.5].max() < 0.005
+    assert rod[-1] > 5 * rod[plan.t <= 3.5].max()  # and the growth is real, not hidden
     # both wheels carry load at every step after touchdown, as the plan assumes
     assert m["contacts"]["steps_missing_a_planned_contact"] <= 1
 
@@ -63,7 +63,7 @@ def test_default_criteria_hold_for_the_nominal_replay(nominal):
     *_, m = nominal
     verdict = metrics.judge(m, SYSTEM.twin("quat").criteria, {})
     assert verdict.passed, verdict.criteria
-    failed = metrics.judge(m, SYSTEM.twin("quat").criteria, {"final_rod_angle_error": 0.05})
+    failed = metrics.judge(m, SYSTEM.twin("quat").criteria, {"final_rod_angle_error": 0.02})
     assert not failed.passed and not failed.criteria["final_rod_angle_error"]["passed"]
 
 
