@@ -7,13 +7,23 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 
 
-def _render():
+def _module():
     spec = importlib.util.spec_from_file_location("render", ROOT / "benchmarks" / "render.py")
     module = importlib.util.module_from_spec(spec)
     spec.loader.exec_module(module)
-    return module.render()
+    return module
+
+
+def _render():
+    return _module().render()
 
 
 def test_the_benchmark_page_is_the_rendering_of_the_stored_results():
     assert (ROOT / "docs" / "benchmarks.md").read_text() == _render(), \
         "docs/benchmarks.md is stale: run python benchmarks/render.py"
+
+
+def test_the_compass_gaits_impact_table_is_the_rendering_of_the_stored_results():
+    page = (ROOT / "docs" / "systems" / "compass_gait.md").read_text()
+    assert page == _module().compass_page(page), \
+        "docs/systems/compass_gait.md's impact table is stale: run python benchmarks/render.py"

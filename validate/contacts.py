@@ -13,7 +13,7 @@ import numpy as np
 
 # what ``schedule_metrics`` measures, as criteria may name it
 SCHEDULE_METRICS = ("max_touchdown_time_error", "max_lift_off_time_error", "stance_count_error")
-DEBOUNCE_S = 0.002  # chosen: ten steps of the finest twin timestep (0.2 ms), below any gait phase
+DEBOUNCE_S = 0.002  # chosen: 20 steps of the finest twin timestep (0.1 ms), below any gait phase
 # chosen: a flight shorter than 10 ms is a bounce within a stance, not a hop (a planned phase
 # lasts at least 20 ms; a stiff foot contact bounces 2.6 ms at a 1.2 m/s touchdown)
 BOUNCE_S = 0.01

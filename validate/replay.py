@@ -4,10 +4,12 @@ The plan's first state is written to ``qpos/qvel`` through the system's twin map
 applied exactly as the plan defines it (piecewise constant over its interval), with the MuJoCo
 timestep set to the plan interval divided by a whole number of steps (the largest step no longer
 than the twin's own). Optionally a periodic plan's controls repeat for ``cycles`` and the replay
-runs on for ``run_on`` seconds with the actuators off. A walker's twin names the geoms whose
-touchdown starts the next cycle (``Gait.reset_geoms``: its heel strikes): the plan's control
-is then a function of the time since the last heel strike, as the plan defines it, held at its
-last value if the step runs long; the only thing the replay senses is that contact event.
+runs on for ``run_on`` seconds with the actuators off (a restarting gait's also for half a cycle
+more, ``GAIT_GRACE``, so that a twin walking slower than planned still makes its last strike). A
+walker's twin names the geoms whose touchdown starts the next cycle (``Gait.reset_geoms``: its
+heel strikes): the plan's control is then a function of the time since the last heel strike, as
+the plan defines it, held at its last value if the step runs long; the only thing the replay
+senses is that contact event.
 
 The stepping is ``mujoco.rollout``, in chunks: a chunk's controls, generalized-force noise and
 pushes are known before it starts (open loop), so MuJoCo steps it in C. A heel strike that
@@ -54,6 +56,11 @@ SENSOR_PREFIX = "twinplan/"
 # 0.5 % of the planned period (README, "compass gait"), so a strike usually lands in the second
 # chunk and at most one chunk (3 % of a cycle) is computed past it
 CHUNK_FRACTION = 0.03
+# a restarting gait's replay runs this fraction of a cycle past its planned length, with the
+# actuators off after its last cycle: chosen, so that a twin whose steps are slower than the
+# plan's (measured: 0.4 ms in 735 on the passive gait) still makes its last planned strike
+# inside the replay, half a step being far beyond any lag the criteria accept
+GAIT_GRACE = 0.5
 MAX_CHUNK_STEPS = 100_000  # chosen: bounds the input matrix built per chunk (~10 MB here)
 
 
@@ -255,9 +262,9 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     N = len(plan.controls)
     cycle_steps = int(nodes[-1])
     plan_steps = cycle_steps * cycles
-    K = plan_steps + round(run_on / dt)
-    disturbances.prepare(m, tmap, K)
     restarts = cycles > 1 and len(sens.resets) > 0
+    K = plan_steps + round(run_on / dt) + (round(GAIT_GRACE * cycle_steps) if restarts else 0)
+    disturbances.prepare(m, tmap, K)
     commands = np.array([[tmap.ctrl(spec.actuators_of_control(u, c)) for u in plan.controls]
                          for c in range(cycles)]).reshape(cycles, N, m.nu)
     ctrl_cmd = np.zeros((K, m.nu))

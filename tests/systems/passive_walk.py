@@ -26,8 +26,8 @@ def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, s
          max_time: float) -> Walk:
     """Step ``d`` with zero controls until ``steps`` heel strikes, a fall (hip lower than
     ``FALL_HEIGHT`` above the slope) or ``max_time``. A heel strike is a foot touching a stone
-    after more than 0.2 s in the air; the state is read at that step, in the convention of
-    ``planner.systems.compass_gait`` (θ = −hinge angle)."""
+    after more than 0.2 s in the air; the state is read before that step (the contact's impulse
+    acts within it), in the convention of ``planner.systems.compass_gait`` (θ = −hinge angle)."""
     feet = [m.geom("foot_a").id, m.geom("foot_b").id]
     hip = m.body("hip").id
     airborne_since = [None, 0.0]
@@ -38,6 +38,7 @@ def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, s
     anchor = [d.geom_xpos[feet[0]][[0, 2]] @ along, None]  # where each touching foot landed
     max_slip, bounces = 0.0, 0
     while d.time < max_time and len(times) < steps:
+        before = (d.qpos.copy(), d.qvel.copy())  # a heel strike's state: before its step
         mujoco.mj_step(m, d)
         touching = [False, False]
         for c in d.contact[:d.ncon]:
@@ -51,7 +52,7 @@ def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, s
                 here = d.geom_xpos[feet[i]][[0, 2]] @ along
                 if airborne_since[i] is not None and d.time - airborne_since[i] > 0.2:
                     stance = 1 - i  # the other leg carried the walker until now
-                    th, w = -d.qpos[2:4], -d.qvel[2:4]
+                    th, w = -before[0][2:4], -before[1][2:4]
                     times.append(d.time)
                     states.append([th[stance], th[i], w[stance], w[i]])
                     footholds.append(here)

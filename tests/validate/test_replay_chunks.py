@@ -9,7 +9,7 @@ from planner import systems
 from planner.planning import plan_task
 from validate import scenario as scenario_mod
 from validate.disturbances import Disturbances
-from validate.replay import build_twin, replay
+from validate.replay import GAIT_GRACE, build_twin, replay
 
 SYSTEM = systems.get("compass_gait")
 CYCLES = 4
@@ -40,7 +40,7 @@ def _stepwise(plan, dist):
     mujoco.mj_forward(m, d)
     spi = round((plan.t[1] - plan.t[0]) / m.opt.timestep)
     N = len(plan.controls)
-    K = spi * N * CYCLES
+    K = spi * N * CYCLES + round(GAIT_GRACE * spi * N)  # as the replay, half a step more
     dist.prepare(m, tw.map, K)
     feet = [m.geom("foot_a").id, m.geom("foot_b").id]
     since = [0.0, 0.0]
@@ -70,10 +70,9 @@ def test_the_chunked_replay_restarts_at_the_heel_strikes_a_stepwise_loop_finds(a
     assert trace.status == "completed" and len(strikes) >= CYCLES - 1
     assert trace.touchdowns == strikes
     # equal up to the contact solver's warm start, which a new chunk does not carry: measured
-    # 1.5e-7 after four steps of this gait (8e-14 for the passive gait, whose restarts change
-    # no control)
-    np.testing.assert_allclose(trace.qpos[-1], qpos, atol=1e-6)
-    np.testing.assert_allclose(trace.qvel[-1], qvel, atol=1e-5)
+    # 7e-6 (qpos) and 1.2e-5 (qvel) after four steps of this gait and half a step more
+    np.testing.assert_allclose(trace.qpos[-1], qpos, atol=5e-5)
+    np.testing.assert_allclose(trace.qvel[-1], qvel, atol=1e-4)
     k0 = strikes[0][0]
     assert trace.cycle[k0] == 0 and trace.cycle[k0 + 1] == 1  # the strike's state ends cycle 0
 
@@ -111,9 +110,10 @@ def test_a_twin_from_another_mjcf_file_is_compiled_anew(actuated, tmp_path):
 
     src = SYSTEM.mjcf.read_text()
     stiff = tmp_path / "compass_gait.xml"
-    stiff.write_text(src.replace('solref="0.001 1"', 'solref="0.0005 1"'))
+    assert 'solref="0.002 1"' in src
+    stiff.write_text(src.replace('solref="0.002 1"', 'solref="0.001 1"'))
     default = build_twin(SYSTEM, actuated, Disturbances((), 0), 2)
     other = build_twin(dataclasses.replace(SYSTEM, mjcf=stiff), actuated, Disturbances((), 0), 2)
     foot = default.m.geom("foot_a").id
-    assert default.m.geom_solref[foot][0] == 0.001
-    assert other.m.geom_solref[foot][0] == 0.0005
+    assert default.m.geom_solref[foot][0] == 0.002
+    assert other.m.geom_solref[foot][0] == 0.001
