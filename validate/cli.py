@@ -202,8 +202,14 @@ def _say_verdict(run, code: int) -> None:
         print(f"error: {run.file('replay.mcap')}: the twin diverged at t = "
               f"{dv.get('time_s', float('nan')):.4f} s ({dv.get('cause', '?')})", file=sys.stderr)
     elif code == 8:
-        print(f"error: {run.file('report.json')}: criteria not met: {', '.join(failed)}",
-              file=sys.stderr)
+        from validate.claims import failed as failed_claims
+
+        claims = failed_claims(v.get("claims") or [])
+        if failed and v.get("required_pass_rate", 1.0) > 0:  # criteria judged, not reported
+            print(f"error: {run.file('report.json')}: criteria not met: {', '.join(failed)}",
+                  file=sys.stderr)
+        for text in claims:
+            print(f"error: {run.file('report.json')}: claim not met: {text}", file=sys.stderr)
 
 
 def _spawn(args, run) -> None:

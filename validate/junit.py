@@ -2,9 +2,11 @@
 
 One ``<testsuite>`` (the strict Apache Ant form — ``properties``, the test cases, ``system-out``
 and ``system-err`` — that every consumer reads): a test case for the plan, one per criterion of
-the verdict and one per draw. A criterion that failed carries its measured value and its limit;
-a draw that failed names the criteria it missed, or how its replay ended (diverged, fell). The
-file is written under ``FILE.partial`` and renamed when complete.
+the verdict, one per claim a campaign judges (``validate.claims``) and one per draw. A criterion
+that failed carries its measured value and its limit, a claim its rate, interval and design;
+a draw that failed names the criteria it missed, or how its replay ended (diverged, fell). A
+scenario that requires no draw to pass marks its criteria and draws skipped (reported, not
+judged). The file is written under ``FILE.partial`` and renamed when complete.
 """
 
 from __future__ import annotations
@@ -22,9 +24,12 @@ def _g(v) -> str:
 
 
 def _case(suite: ET.Element, classname: str, name: str, seconds: float = 0.0,
-          failure: tuple[str, str, str] | None = None) -> bool:
+          failure: tuple[str, str, str] | None = None, skipped: str | None = None) -> bool:
     case = ET.SubElement(suite, "testcase", name=name, classname=classname,
                          time=f"{max(seconds, 0.0):.3f}")
+    if skipped:
+        ET.SubElement(case, "skipped", message=skipped)
+        return False
     if failure:
         kind, message, text = failure
         ET.SubElement(case, "failure", message=message, type=kind).text = text
@@ -80,17 +85,26 @@ def document(report: dict, draws: list[dict], run_dir: str) -> ET.Element:
                       ("plan", f"plan {status} after {plan.get('iterations')} iterations",
                        json.dumps(plan)))
     tests += 1
+    # a scenario requiring no draw to pass (pass_rate 0) reports its per-draw criteria only
+    reported = ("reported, not judged: the scenario requires no draw to pass"
+                if v.get("required_pass_rate") == 0 else None)
+    skipped = 0
     for name, c in (v.get("criteria") or {}).items():
-        failures += _case(suite, f"{prefix}.criteria", name, failure=_criterion_failure(name, c, v))
+        failures += _case(suite, f"{prefix}.criteria", name, failure=_criterion_failure(name, c, v),
+                          skipped=reported)
+        tests, skipped = tests + 1, skipped + bool(reported)
+    for c in v.get("claims") or []:
+        failures += _case(suite, f"{prefix}.claims", c["claim"], failure=None if c["passed"]
+                          else ("claim", c["text"], json.dumps(c)))
         tests += 1
     for d in draws:
         failures += _case(suite, f"{prefix}.draws", f"draw {d['index']} (seed {d['seed']})",
-                          failure=_draw_failure(d))
-        tests += 1
+                          failure=_draw_failure(d), skipped=reported)
+        tests, skipped = tests + 1, skipped + bool(reported)
     suite.set("tests", str(tests))
     suite.set("failures", str(failures))
     suite.set("errors", "0")
-    suite.set("skipped", "0")
+    suite.set("skipped", str(skipped))
     suite.set("time", f"{float(plan.get('wall_s') or 0.0):.3f}")
     ET.SubElement(suite, "system-out").text = f"report: {run_dir}/report.md"
     ET.SubElement(suite, "system-err").text = ""

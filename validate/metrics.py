@@ -150,4 +150,6 @@ def wilson(successes: int, n: int, z: float = 1.959963984540054) -> tuple[float,
     p = successes / n
     centre = (p + z * z / (2 * n)) / (1 + z * z / n)
     half = z * np.sqrt(p * (1 - p) / n + z * z / (4 * n * n)) / (1 + z * z / n)
-    return (float(max(centre - half, 0.0)), float(min(centre + half, 1.0)))
+    # the interval of no successes starts at 0 and of all at 1, exactly (not a rounding away)
+    return (0.0 if successes == 0 else float(max(centre - half, 0.0)),
+            1.0 if successes == n else float(min(centre + half, 1.0)))

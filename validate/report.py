@@ -71,6 +71,8 @@ def report_json(system: str, plan, exit_code: int, scenario, first, draws: int,
                        "passed": summary["criteria"][name]["passed"] == draws}
                 for name in first.criteria},
             "passed": summary["campaign_passed"],
+            **({"claims": summary["claims"]} if "claims" in summary else {}),
+            **({"required_pass_rate": summary["required_pass_rate"]} if draws > 1 else {}),
             "metrics": first.metrics if draws == 1 else summary,
         },
         "files": files,
@@ -219,6 +221,20 @@ def report_md(report: dict, first, summary: dict, figure: str | None) -> str:
             a, b = c["pass_rate_ci95"]
             lines.append(f"| {name} | {c['passed']} | [{a:.1%}, {b:.1%}] | {_fmt(c['median'])} "
                          f"| {_fmt(c['p95'])} | {_fmt(c['max'])} |")
+    if summary.get("claims") is not None:
+        judged = summary.get("required_pass_rate", 1.0) > 0
+        lines += ["", "The plan's claims under its noise (the campaign's verdict"
+                  + (", with the draws' pass rate" if judged else "; the per-draw criteria "
+                     "above are reported, not judged") + "):", "",
+                  "| claim | measured | 95% CI | limit | held |", "|---|---|---|---|---|"]
+        for c in summary["claims"]:
+            ci = "–" if c["ci95"] is None else f"[{c['ci95'][0]:.2%}, {c['ci95'][1]:.2%}]"
+            rate = c["claim"] != "spread" and c["measured"] is not None
+            fmt = (lambda v: f"{v:.2%}") if rate else _fmt
+            name = c["claim"] + (f" (worst node {c['node']})" if "node" in c else "")
+            lines.append(f"| {name} | {fmt(c['measured'])} | {ci} | "
+                         f"{'–' if c['limit'] is None else fmt(c['limit'])} | "
+                         f"{'yes' if c['passed'] else '**no**'} |")
     if "spread" in report:
         sp = report["spread"]
         lo, hi = sp["fall_rate_ci95"]

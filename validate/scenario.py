@@ -6,6 +6,9 @@
     run_on = 0.0        # s replayed past the plan's horizon with the actuators off
     cycles = 1          # a periodic plan's controls repeated this many times
     pass_rate = 1.0     # the fraction of a campaign's draws that must pass
+    claims = false      # also judge the plan's claims under its noise (validate.claims)
+    fall_rate = 0.0     # with claims: the fall rate claimed (fail when its 95% CI is above)
+    spread_tolerance = 0.25  # with claims: largest ‖P_twin − P‖/‖P‖
 
     [criteria]          # overrides of the system's default limits, by metric name
     final_rod_angle_error = 0.3
@@ -35,12 +38,18 @@ class Settings:
     run_on: float = 0.0
     cycles: int = 1
     pass_rate: float = 1.0  # a campaign passes when at least this fraction of draws pass
+    claims: bool = False  # and when the plan's claims under its noise hold (validate.claims)
+    fall_rate: float = 0.0
+    spread_tolerance: float = 0.25
 
     def check(self, where: str) -> None:
         require(self.seed >= 0, f"{where}.seed", f"must be non-negative, got {self.seed}")
         require(0 <= self.pass_rate <= 1, f"{where}.pass_rate", "need 0 <= pass_rate <= 1")
         require(self.run_on >= 0, f"{where}.run_on", f"must be non-negative, got {self.run_on}")
         require(self.cycles >= 1, f"{where}.cycles", f"need at least 1, got {self.cycles}")
+        require(0 <= self.fall_rate <= 1, f"{where}.fall_rate", "need 0 <= fall_rate <= 1")
+        require(self.spread_tolerance > 0, f"{where}.spread_tolerance",
+                f"must be positive, got {self.spread_tolerance}")
 
 
 @dataclass(frozen=True)

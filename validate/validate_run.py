@@ -83,6 +83,10 @@ def check_campaign(system, scenario, seed: int | None, draws: int, config=None) 
         rotation = getattr(getattr(config, "transcription", None), "rotation", "quat")
         driven = set(system.twin(rotation).joints_of_state(np.ones(nx)))  # names only
         specs = scenario.disturbances
+        if scenario.settings.claims and not _plans_noise(system, config):
+            raise ConfigError(f"{scenario.source}: claims: the task ({config.task.kind}) "
+                              "plans no noise model (it has no robust stage), so its plans make no "
+                              "claims under noise")
         for i, (kind, spec) in enumerate(specs):
             if kind == "force_noise" and spec.intensity == "plan" and not _plans_noise(system,
                                                                                          config):
@@ -90,6 +94,9 @@ def check_campaign(system, scenario, seed: int | None, draws: int, config=None) 
                                   f"but the task ({config.task.kind}) plans no noise model (it "
                                   "has no robust stage)")
         check_names(specs, compile_mjcf(system.mjcf), driven, scenario.source)
+    if scenario.settings.claims and draws < 2:
+        raise ConfigError(f"--draws: {scenario.source} judges the plan's claims from the "
+                          f"campaign's rates: need at least 2 draws, got {draws}")
     return seed
 
 
@@ -109,6 +116,9 @@ def check_plan_for(system, plan: Plan, plan_path: Path, scenario) -> None:
 
     config = config_of_plan(plan, system, str(plan_path))
     check_plan_fits(plan, system, config, str(plan_path))
+    if scenario.settings.claims and "covariance" not in plan.extra:
+        raise ConfigError(f"{scenario.source}: claims: {plan_path} has no noise model (it is "
+                          "not a robust plan or its companion), so it makes no claims to judge")
     specs = for_plan(scenario, plan).disturbances
     tw = build_twin(system, plan, Disturbances((), 0), scenario.settings.cycles)
     check_names(specs, tw.m, set(tw.map.joints), scenario.source)
@@ -230,13 +240,16 @@ def _campaign_into(run: RunDir, system, plan_path: Path, plan, scenario, seed: i
         for name in r["files"]:
             run.manifest["files"][name] = _entry(run.file(name))
     summary = tally.summary(run.file(DRAWS_LOG))
+    spread = _spread(run, plan, spread, scenario, draws)
     passed = summary["pass_rate"] >= scenario.settings.pass_rate
+    if scenario.settings.claims:
+        summary["claims"] = _claims(spread, scenario.settings)
+        passed = passed and all(c["passed"] for c in summary["claims"])
     summary["campaign_passed"] = passed
     summary["required_pass_rate"] = scenario.settings.pass_rate
     first = tally.first
     code = 6 if draws == 1 and first.status == "diverged" else 0 if passed else 8
     figure = "report.png" if "report.png" in first.files else None
-    spread = _spread(run, plan, spread, scenario, draws)
     files = sorted(set(run.manifest["files"]) | {"report.json", "report.md"})
     seeds = [draw_seed(seed, i, draws) for i in range(min(draws, SEEDS_LISTED))]
     rep = report_mod.report_json(system.name, plan, code, scenario, first, draws, seed, seeds,
@@ -275,6 +288,18 @@ def _read_log(log: Path, plan, draws: int) -> tuple:
         raise OutputError(f"{log}: holds {tally.draws} of the campaign's {draws} draws")
     recorded.sort(key=lambda e: e["index"])
     return tally, spread, recorded
+
+
+def _claims(spread: dict | None, settings) -> list[dict]:
+    """The plan's claims judged (``validate.claims``); a campaign whose draws measured no
+    heel-strike spread cannot confirm them, which fails it."""
+    from validate import claims
+
+    if spread is None:
+        return [{"claim": "measured", "measured": None, "ci95": None, "limit": None,
+                 "passed": False, "text": "the draws measured no heel-strike spread to judge "
+                                          "the plan's claims by"}]
+    return claims.judge(spread, settings.fall_rate, settings.spread_tolerance)
 
 
 MODEL_DRAWS_MAX = 10_000  # chosen: the analytic model's Monte Carlo holds all its strikes

@@ -60,13 +60,15 @@ def test_the_robust_gait_needs_multiple_shooting(tmp_path):
     assert len(r.stderr.strip().splitlines()) == 1
 
 
-def _noise_campaign(run, plan_name: str, draws: int, run_id: str) -> dict:
+def _noise_campaign(run, plan_name: str, draws: int, run_id: str, code: int = 0) -> dict:
+    """The ``noise`` scenario's campaign; ``code``: its exit code, the verdict on the plan's
+    claims (8: one failed)."""
     import json
 
     r = twinplan("validate", str(run / plan_name), "--scenario", "noise", "--draws", str(draws),
                  "--record", "none", "--jobs", "2", "--out", str(run.parent.parent),
                  "--run-id", run_id, timeout=60 + 2.0 * draws)
-    assert r.returncode == 0, r.stderr
+    assert r.returncode == code, r.stderr
     out = run.parent / run_id
     import tomllib
 
@@ -77,6 +79,26 @@ def _noise_campaign(run, plan_name: str, draws: int, run_id: str) -> dict:
     spread = json.loads((out / "report.json").read_text())["spread"]
     assert spread["model"]["samples"] > 500  # the analytic model's Monte Carlo beside the twin
     return spread
+
+
+def test_the_noise_scenario_fails_a_robust_plan_that_falls(robust_run, tmp_path):
+    """The scenario's verdict is the plan's claims: pushed over in every draw, the robust gait
+    breaks its claim of no falls (exit 8), whatever the per-draw criteria, which it only
+    reports."""
+    r = twinplan("validate", str(robust_run / "plan.json"), "--scenario", "noise",
+                 "--disturbance", "kind=push body=hip start=0.3 duration=0.2 magnitude=100 "
+                 "direction=[-1,0,0]", "--draws", "4", "--record", "none", "--jobs", "2",
+                 "--out", str(tmp_path), "--run-id", "f", "--junit", str(tmp_path / "j.xml"))
+    assert r.returncode == 8, r.stderr
+    assert "claim not met: fell in 4 of 4 draws (100.0%" in r.stderr
+    import xml.etree.ElementTree as ET
+
+    cases = {(c.get("classname"), c.get("name")): c
+             for c in ET.parse(tmp_path / "j.xml").getroot().iter("testcase")}
+    falls = cases["twinplan.compass_gait.noise.claims", "falls"]
+    assert "fell in 4 of 4 draws" in falls.find("failure").get("message")
+    skipped = cases["twinplan.compass_gait.noise.criteria", "max_heel_strike_angle_error"]
+    assert "reported, not judged" in skipped.find("skipped").get("message")
 
 
 @pytest.fixture(scope="module")
@@ -104,6 +126,9 @@ def test_the_nominal_gait_violates_the_clearance_the_robust_one_is_designed_for(
     assert design == pytest.approx(1 - 0.9772)
     lo, _ = nominal["chance"]["swing_clearance"]["worst_node_rate_ci95"]
     assert lo > design
+    # and the twin keeps the robust gait's design (measured K = 300: 2.32%, [1.84%, 2.93%]),
+    # where, before its feet's contact parameters took effect, it violated it in 7.7–7.9%
+    assert robust["chance"]["swing_clearance"]["worst_node_rate_ci95"][0] < design
     for s in (nominal, robust):
         for name in ("normal_force", "friction_downhill", "friction_uphill"):
             assert s["chance"][name]["overall_rate"] == 0.0
@@ -121,6 +146,8 @@ def test_noise_campaigns_of_a_thousand_draws(robust_run):
         assert s["fall_rate_ci95"][1] < 0.01
     assert robust["chance"]["swing_clearance"]["worst_node_rate"] < \
         nominal["chance"]["swing_clearance"]["worst_node_rate"]
+    assert robust["chance"]["swing_clearance"]["worst_node_rate_ci95"][0] <= \
+        robust["design_violation_rate"]
 
 
 def test_the_analytic_models_own_monte_carlo_spreads_as_predicted(robust_run):
@@ -163,17 +190,22 @@ def test_where_the_nominal_gait_is_unstable_the_robust_one_is_stable(steep_run):
 
 def test_under_noise_the_unstable_nominal_gait_falls_and_the_robust_one_walks(steep_run):
     """K = 100 in the twin (measured: the nominal fell in 22, 8.5 steps walked of 10 on
-    average; the robust gait in none)."""
+    average; the robust gait in none). The robust gait's verdict is exit 8 all the same: its
+    swing clearance is violated at its worst node in 3.9% of the steps [2.9%, 5.3%], above its
+    design's 2.28% — the one claim it fails."""
     import json
 
-    nominal = _noise_campaign(steep_run, "plan.nominal.json", 100, "noise-nominal")
-    robust = _noise_campaign(steep_run, "plan.json", 100, "noise-robust")
+    nominal = _noise_campaign(steep_run, "plan.nominal.json", 100, "noise-nominal", code=8)
+    robust = _noise_campaign(steep_run, "plan.json", 100, "noise-robust", code=8)
     assert nominal["P_plan"] is None and "std_ratio" not in nominal
     assert nominal["fall_rate_ci95"][0] > 0.1 and robust["fell"] == 0
     assert robust["steps_walked_ci95"][1] < 10.01
     assert nominal["steps_walked_ci95"][2] < robust["steps_walked_ci95"][1]
     report = json.loads((steep_run.parent / "noise-robust" / "report.json").read_text())
     assert report["robust"]["nominal"]["stable"] is False
+    claims = report["validation"]["claims"]
+    assert [c["claim"] for c in claims if not c["passed"]] == ["swing_clearance"]
+    assert {c["claim"] for c in claims} >= {"falls", "spread", "normal_force"}
     md = (steep_run.parent / "noise-robust" / "report.md").read_text()
     nominal_row = next(line for line in md.splitlines() if line.startswith("| nominal |"))
     assert "(unstable)" in nominal_row and "none: unstable open loop" in nominal_row
@@ -184,12 +216,17 @@ def test_under_noise_the_unstable_nominal_gait_falls_and_the_robust_one_walks(st
 def test_steep_noise_campaigns_of_a_thousand_draws(steep_run):
     """K = 1000 each on 3° at 0.8 m/s (measured: the unstable nominal gait fell in 250, the
     robust one in none)."""
-    nominal = _noise_campaign(steep_run, "plan.nominal.json", 1000, "noise-1000-nominal")
+    nominal = _noise_campaign(steep_run, "plan.nominal.json", 1000, "noise-1000-nominal",
+                              code=8)
     robust = _noise_campaign(steep_run, "plan.json", 1000, "noise-1000-robust")
     assert nominal["fall_rate_ci95"][0] > 0.1 and robust["fall_rate_ci95"][1] < 0.01
     assert all(0.8 < q < 1.4 for q in robust["std_ratio"])
+    assert robust["chance"]["swing_clearance"]["worst_node_rate_ci95"][0] <= \
+        robust["design_violation_rate"]
     assert robust["chance"]["swing_clearance"]["worst_node_rate"] < \
         nominal["chance"]["swing_clearance"]["worst_node_rate"]
+    assert robust["chance"]["swing_clearance"]["worst_node_rate_ci95"][0] <= \
+        robust["design_violation_rate"]
 
 
 def test_the_analytic_model_keeps_the_clearance_the_robust_design_promises(campaigns):

@@ -231,3 +231,10 @@ def test_noise_of_the_plan_for_a_task_without_a_robust_stage_exits_2_before_plan
                  str(tmp_path / "out"))
     assert r.returncode == 2 and "plans no noise model (it has no robust stage)" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
+
+
+def test_a_claims_campaign_of_one_draw_exits_2_before_planning(tmp_path):
+    r = twinplan("run", "compass_gait", "--task", "robust", "--scenario", "noise", "--out",
+                 str(tmp_path / "out"))
+    assert r.returncode == 2 and "need at least 2 draws, got 1" in r.stderr
+    assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
