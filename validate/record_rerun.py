@@ -4,7 +4,11 @@ Entities: ``world/plan/<body>`` (the planned motion, drawn as a translucent ghos
 ``world/sim/<body>`` (the twin), their geometry logged once in body coordinates; contact-force
 arrows at ``world/sim/contacts``; ``plots/<quantity>/{plan,sim}`` for every state, control and
 the total contact normal force (the plan's where it plans contact forces, ``contact_forces``),
-``plots/contact_force/<geom>/sim`` for each foot of a gait;
+``plots/contact_force/<geom>/sim`` for each foot of a gait; ``plots/errors/<signal>`` the
+twin's error signals at the plan's nodes, and for a gait ``plots/heel_strike_error/<state>``,
+a point per heel strike. A repeated plan is drawn on the twin's clock, restarted at the first
+state of every cycle the twin began (``validate.cycles``), its ghost standing on the twin's
+footholds. The 3-D view's eye follows the tracked body (a walker's trunk, else the first);
 for each spring tendon, ``plots/springs/<tendon>/{plan,sim}`` its deflection and
 ``plots/coupled/<tendon>/<joint>`` the angles of the joints it couples (a motor against its
 link); an ``events`` text log (disturbances, contact changes, the plan's phases per cycle,
@@ -108,13 +112,34 @@ def deflections(m: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
     return out
 
 
-def blueprint(state_names, control_names, feet=(), spring_names=(),
-              coupled=()) -> rrb.Blueprint:
+def eye(m: mujoco.MjModel, body: int, entity: str, start: np.ndarray) -> rrb.EyeControls3D:
+    """An eye that follows ``body`` (drawn at ``entity``) from its side (−y), framing the
+    system's size: the largest distance of a moving geom's bounding sphere from the body at
+    ``qpos0``."""
+    d = mujoco.MjData(m)
+    mujoco.mj_kinematics(m, d)
+    moving = np.flatnonzero(m.geom_bodyid != 0)
+    size = max(float(np.max(np.linalg.norm(d.geom_xpos[moving] - d.xpos[body], axis=1)
+                            + m.geom_rbound[moving])) if len(moving) else 1.0, 0.1)
+    target = np.asarray(start, dtype=float)
+    return rrb.EyeControls3D(position=target + size * np.array([0.6, -3.0, 0.9]),
+                             look_target=target, eye_up=[0, 0, 1],
+                             tracking_entity=entity)
+
+
+def blueprint(state_names, control_names, feet=(), spring_names=(), coupled=(),
+              errors=(), strikes=False, eye_controls=None) -> rrb.Blueprint:
     plots = [rrb.TimeSeriesView(name=n, origin=f"/plots/{n}") for n in state_names]
     controls = [rrb.TimeSeriesView(name=n, origin=f"/plots/{n}") for n in control_names]
     forces = [rrb.TimeSeriesView(name=f"{g} normal force", origin=f"/plots/contact_force/{g}")
               for g in feet]
     tabs = []
+    if errors or strikes:
+        tabs.append(rrb.Grid(*[rrb.TimeSeriesView(name=f"error: {n}", origin=f"/plots/errors/{n}")
+                               for n in errors],
+                             *([rrb.TimeSeriesView(name="heel-strike error per step",
+                                                   origin="/plots/heel_strike_error")]
+                               if strikes else []), name="errors"))
     if spring_names:
         tabs.append(rrb.Grid(*[rrb.TimeSeriesView(name=f"{n} deflection",
                                                   origin=f"/plots/springs/{n}")
@@ -124,7 +149,8 @@ def blueprint(state_names, control_names, feet=(), spring_names=(),
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(name="plan (ghost) and twin", origin="/world"),
+                rrb.Spatial3DView(name="plan (ghost) and twin", origin="/world",
+                                  eye_controls=eye_controls),
                 rrb.TextLogView(name="events", origin="/events"),
                 row_shares=[4, 1]),
             rrb.Tabs(
@@ -136,10 +162,14 @@ def blueprint(state_names, control_names, feet=(), spring_names=(),
         rrb.TimePanel(state="collapsed"), collapse_panels=True)
 
 
-def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, trace,
-          X_sim: np.ndarray, events: list, run_name: str, feet=()) -> Path:
-    """Write the recording to ``path`` (via ``.partial``); ``feet``: the geoms whose normal
-    forces are plotted one by one."""
+def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, track: dict, trace,
+          X_sim: np.ndarray, events: list, run_name: str, feet=(), signals=None,
+          strikes=None, tracked: str | None = None) -> Path:
+    """Write the recording to ``path`` (via ``.partial``). ``track``: the plan on the twin's
+    clock (``t``, ``states``, ``t_controls``, ``controls``, the ghost's ``xpos``/``xquat`` and
+    ``qpos`` at the nodes); ``feet``: the geoms whose normal forces are plotted one by one;
+    ``signals``: error signal name → (times, values); ``strikes``: (times, per-state errors,
+    state names) of a gait's heel strikes; ``tracked``: the body the eye follows."""
     path = Path(path)
     partial = path.with_name(path.name + ".partial")
     # The SDK reports a logging mistake (and an exception raised inside its calls, such as a
@@ -147,8 +177,8 @@ def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, 
     with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", rr.error_utils.RerunWarning)
         try:
-            _log_all(partial, m, body_ids, plan, plan_view, trace, X_sim, events, run_name,
-                     feet)
+            _log_all(partial, m, body_ids, plan, track, trace, X_sim, events, run_name,
+                     feet, signals or {}, strikes, tracked)
         except RuntimeError as e:  # the SDK's file writer failed (a full disk, a lost file)
             raise OutputError(f"{partial}: cannot write the Rerun recording "
                               f"({' '.join(str(e).split())}{_disk_hint(partial)})") from None
@@ -163,9 +193,9 @@ def write(path: Path, m: mujoco.MjModel, body_ids: dict, plan, plan_view: dict, 
     return path
 
 
-def _log_springs(rec, m, spring, plan, plan_view, trace, every) -> None:
+def _log_springs(rec, m, spring, track, trace, every) -> None:
     """Each spring's deflection, planned and simulated, and the joints it couples (sim)."""
-    for who, t, qpos in (("plan", plan.t, plan_view["qpos"]),
+    for who, t, qpos in (("plan", track["t"], track["qpos"]),
                          ("sim", trace.t[every], trace.qpos[every])):
         D = deflections(m, qpos)
         for i, (name, _, _) in enumerate(spring):
@@ -192,12 +222,16 @@ def _disk_hint(path: Path) -> str:
     return "; no space left on device" if st.f_bavail * st.f_frsize < (1 << 20) else ""
 
 
-def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,
-             run_name, feet) -> None:
+def _log_all(partial: Path, m, body_ids, plan, track, trace, X_sim, events,
+             run_name, feet, signals, strikes, tracked) -> None:
     spring = springs(m)
     coupled = [n for n, _, joints in spring if joints]
+    tracked = tracked if tracked in body_ids else next(iter(body_ids))
+    i_tracked = list(body_ids).index(tracked)
     bp = blueprint(plan.state_names, plan.control_names, feet, [n for n, _, _ in spring],
-                   coupled)
+                   coupled, list(signals), strikes is not None,
+                   eye(m, body_ids[tracked], f"/world/sim/{tracked}",
+                       trace.xpos[0, i_tracked]))
     with interrupt.deferred():  # a stream half built by a signal breaks in its destructor
         rec = rr.RecordingStream("twinplan", recording_id=run_name)
     try:
@@ -212,7 +246,7 @@ def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,
         stride = max(round(VIEW_PERIOD / trace.timestep), 1) if trace.timestep else 1
         every = np.arange(0, len(trace.t), stride)
         for i, name in enumerate(body_ids):
-            for who, t, xpos, xquat in (("plan", plan.t, plan_view["xpos"], plan_view["xquat"]),
+            for who, t, xpos, xquat in (("plan", track["t"], track["xpos"], track["xquat"]),
                                         ("sim", trace.t[every], trace.xpos[every],
                                          trace.xquat[every])):
                 rec.send_columns(
@@ -235,24 +269,37 @@ def _log_all(partial: Path, m, body_ids, plan, plan_view, trace, X_sim, events,
                 rec.log(f"plots/{name}/{who}", rr.SeriesLines(colors=[color], names=[who]),
                         static=True)
         for i, name in enumerate(plan.state_names):
-            _scalars(rec, f"plots/{name}/plan", plan.t, plan.states[:, i])
+            _scalars(rec, f"plots/{name}/plan", track["t"], track["states"][:, i])
             _scalars(rec, f"plots/{name}/sim", trace.t[every], X_sim[every, i])
         for i, name in enumerate(plan.control_names):
-            _scalars(rec, f"plots/{name}/plan", plan.t[:-1], plan.controls[:, i])
+            _scalars(rec, f"plots/{name}/plan", track["t_controls"], track["controls"][:, i])
             _scalars(rec, f"plots/{name}/sim", steps_t, trace.u_plan[steps, i])
+        for name, (t, values) in signals.items():
+            rec.log(f"plots/errors/{name}", rr.SeriesLines(colors=[SIM_COLOR[:3]],
+                                                           names=[name]), static=True)
+            _scalars(rec, f"plots/errors/{name}", t, values)
+        if strikes is not None:
+            times, errors, names = strikes
+            for j, name in enumerate(names):
+                entity = f"plots/heel_strike_error/{name}"
+                rec.log(entity, rr.SeriesPoints(names=[f"|twin − plan| {name}"],
+                                                markers=["circle"]), static=True)
+                _scalars(rec, entity, times, np.asarray(errors, dtype=float).reshape(
+                    len(times), -1)[:, j])
         normal = np.bincount(step_of, weights=trace.contact_force[:, 2], minlength=K)
         _scalars(rec, "plots/contact_normal_force/sim", steps_t, normal[steps])
         planned = plan.extra.get("contact_forces")
         if planned:
-            _scalars(rec, "plots/contact_normal_force/plan", plan.t[:-1],
-                     np.sum([c["normal"] for c in planned.values()], axis=0))
+            normal_plan = np.sum([c["normal"] for c in planned.values()], axis=0)
+            _scalars(rec, "plots/contact_normal_force/plan", track["t_controls"],
+                     np.tile(normal_plan, len(track["t_controls"]) // len(normal_plan)))
         for g in feet:
             rec.log(f"plots/contact_force/{g}/sim", rr.SeriesLines(colors=[SIM_COLOR[:3]],
                                                                    names=["sim"]), static=True)
             _scalars(rec, f"plots/contact_force/{g}/sim", steps_t,
                      normal_force_on(trace, m.geom(g).id)[steps])
         if spring:
-            _log_springs(rec, m, spring, plan, plan_view, trace, every)
+            _log_springs(rec, m, spring, track, trace, every)
         if events:
             times, levels, texts = zip(*events, strict=True)
             rec.send_columns("events", indexes=[rr.TimeColumn("sim_time", duration=times)],

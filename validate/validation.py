@@ -20,8 +20,8 @@ import numpy as np
 from planner import interrupt
 from planner.errors import ConfigError
 from planner.ocp.plan import Plan
+from validate import cycles, record_mcap, record_rerun
 from validate import metrics as metrics_mod
-from validate import record_mcap, record_rerun
 from validate import report as report_mod
 from validate.contacts import contact_events, phase_events
 from validate.disturbances import Disturbances
@@ -123,9 +123,18 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
                                                                verdict.criteria.items()}})
     files[mcap_name] = mcap_path
     if rrd_name:  # the first draw also gets the viewer recording and the report's figure
-        files[rrd_name] = record_rerun.write(out_dir / rrd_name, tw.m, tw.map.bodies, plan, pv,
-                                             trace, X_sim, events, f"{mcap_name}",
-                                             twin.gait.reset_geoms if twin.gait else ())
+        clock = cycles.on_twin_clock(plan, trace, scenario.settings.cycles)
+        track = {"t": clock.t, "states": clock.states, "t_controls": clock.t_controls,
+                 "controls": clock.controls, **cycles.ghost(system, plan, trace, tw, clock)}
+        signals = {name: (clock.t[clock.within],
+                          fn(clock.states[clock.within], X_sim[clock.rows[clock.within]]))
+                   for name, (fn, _, _) in twin.errors.items()}
+        strikes = ((metrics["heel_strike_times_s"], metrics["heel_strike_errors"],
+                    plan.state_names) if twin.gait else None)
+        files[rrd_name] = record_rerun.write(
+            out_dir / rrd_name, tw.m, tw.map.bodies, plan, track, trace, X_sim, events,
+            f"{mcap_name}", twin.reset_geoms, signals, strikes,
+            twin.gait.trunk if twin.gait else None)
         png = out_dir / "report.png"
         report_mod.figure(png.with_name("report.png.partial"), plan, trace.t, X_sim, twin,
                           metrics, scenario.settings.cycles)
