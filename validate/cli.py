@@ -7,6 +7,7 @@ import logging
 import os
 import signal
 import sys
+from pathlib import Path
 
 from planner import __version__, interrupt, systems
 from planner.errors import ConfigError, Interrupted, TwinplanError
@@ -219,6 +220,20 @@ def _spawn(args, run) -> None:
 
     rr.init("twinplan", spawn=True)
     rr.log_file_from_path(run.file("view.rrd"))
+
+
+def cmd_screenshot(args: argparse.Namespace) -> int:
+    from validate import screenshot
+
+    run = Path(args.run)
+    rrd = run / "view.rrd" if run.is_dir() else run
+    out = Path(args.out) if args.out else rrd.with_name("view.png")
+    r = screenshot.take(rrd, out, args.chromium, args.timeout)
+    print(f"{r['file']}: the viewer drew {rrd} in {r['seconds']:g} s (pixels {r['pixels']})")
+    if r["panics"]:
+        print(f"error: {rrd}: the viewer panicked: {r['panics'][0]}", file=sys.stderr)
+        return 7
+    return 0
 
 
 def cmd_compare(args: argparse.Namespace) -> int:
@@ -466,6 +481,15 @@ def build_parser() -> argparse.ArgumentParser:
                    help="relative tolerance of a metric (default 0.01; '*' for every metric; "
                         "plan.wall_s is judged only when given one)")
     p.set_defaults(func=cmd_compare)
+
+    p = sub.add_parser("screenshot", help="a run's view.rrd in Rerun's web viewer, in "
+                       "headless Chromium, to a PNG")
+    p.add_argument("run", metavar="RUN_OR_RRD")
+    p.add_argument("--out", help="the PNG (default: view.png beside the recording)")
+    p.add_argument("--chromium", help="the browser (default: chromium on the PATH)")
+    p.add_argument("--timeout", type=float, default=120.0,
+                   help="seconds to wait for the viewer to draw (default 120)")
+    p.set_defaults(func=cmd_screenshot)
 
     p = sub.add_parser("inspect", help="summarise an MCAP file")
     p.add_argument("file")

@@ -121,14 +121,12 @@ def eye(m: mujoco.MjModel, body: int, entity: str, start: np.ndarray) -> rrb.Eye
     moving = np.flatnonzero(m.geom_bodyid != 0)
     size = max(float(np.max(np.linalg.norm(d.geom_xpos[moving] - d.xpos[body], axis=1)
                             + m.geom_rbound[moving])) if len(moving) else 1.0, 0.1)
-    target = np.asarray(start, dtype=float)
-    return rrb.EyeControls3D(position=target + size * np.array([0.6, -3.0, 0.9]),
-                             look_target=target, eye_up=[0, 0, 1],
-                             tracking_entity=entity)
+    return rrb.EyeControls3D(position=size * np.array([0.5, -2.4, 0.6]),
+                             look_target=[0.0, 0.0, 0.0], eye_up=[0, 0, 1])
 
 
 def blueprint(state_names, control_names, feet=(), spring_names=(), coupled=(),
-              errors=(), strikes=False, eye_controls=None) -> rrb.Blueprint:
+              errors=(), strikes=False, eye_controls=None, tracked=None) -> rrb.Blueprint:
     plots = [rrb.TimeSeriesView(name=n, origin=f"/plots/{n}") for n in state_names]
     controls = [rrb.TimeSeriesView(name=n, origin=f"/plots/{n}") for n in control_names]
     forces = [rrb.TimeSeriesView(name=f"{g} normal force", origin=f"/plots/contact_force/{g}")
@@ -149,8 +147,8 @@ def blueprint(state_names, control_names, feet=(), spring_names=(), coupled=(),
     return rrb.Blueprint(
         rrb.Horizontal(
             rrb.Vertical(
-                rrb.Spatial3DView(name="plan (ghost) and twin", origin="/world",
-                                  eye_controls=eye_controls),
+                rrb.Spatial3DView(name="plan (ghost) and twin", origin=tracked or "/world",
+                                  contents="/world/**", eye_controls=eye_controls),
                 rrb.TextLogView(name="events", origin="/events"),
                 row_shares=[4, 1]),
             rrb.Tabs(
@@ -231,7 +229,7 @@ def _log_all(partial: Path, m, body_ids, plan, track, trace, X_sim, events,
     bp = blueprint(plan.state_names, plan.control_names, feet, [n for n, _, _ in spring],
                    coupled, list(signals), strikes is not None,
                    eye(m, body_ids[tracked], f"/world/sim/{tracked}",
-                       trace.xpos[0, i_tracked]))
+                       trace.xpos[0, i_tracked]), f"/world/sim/{tracked}")
     with interrupt.deferred():  # a stream half built by a signal breaks in its destructor
         rec = rr.RecordingStream("twinplan", recording_id=run_name)
     try:
