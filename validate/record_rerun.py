@@ -8,7 +8,8 @@ the total contact normal force (the plan's where it plans contact forces, ``cont
 twin's error signals at the plan's nodes, and for a gait ``plots/heel_strike_error/<state>``,
 a point per heel strike. A repeated plan is drawn on the twin's clock, restarted at the first
 state of every cycle the twin began (``validate.cycles``), its ghost standing on the twin's
-footholds. The 3-D view's eye follows the tracked body (a walker's trunk, else the first);
+footholds. The 3-D view's origin is the tracked body (a walker's trunk, else the first), so
+the eye follows it;
 for each spring tendon, ``plots/springs/<tendon>/{plan,sim}`` its deflection and
 ``plots/coupled/<tendon>/<joint>`` the angles of the joints it couples (a motor against its
 link); an ``events`` text log (disturbances, contact changes, the plan's phases per cycle,
@@ -112,10 +113,10 @@ def deflections(m: mujoco.MjModel, qpos: np.ndarray) -> np.ndarray:
     return out
 
 
-def eye(m: mujoco.MjModel, body: int, entity: str, start: np.ndarray) -> rrb.EyeControls3D:
-    """An eye that follows ``body`` (drawn at ``entity``) from its side (−y), framing the
-    system's size: the largest distance of a moving geom's bounding sphere from the body at
-    ``qpos0``."""
+def eye(m: mujoco.MjModel, body: int) -> rrb.EyeControls3D:
+    """The eye of a 3-D view whose origin is ``body`` (so the eye moves with it): from its
+    side (−y), framing the system's size, the largest distance of a moving geom's bounding
+    sphere from the body at ``qpos0``."""
     d = mujoco.MjData(m)
     mujoco.mj_kinematics(m, d)
     moving = np.flatnonzero(m.geom_bodyid != 0)
@@ -225,11 +226,9 @@ def _log_all(partial: Path, m, body_ids, plan, track, trace, X_sim, events,
     spring = springs(m)
     coupled = [n for n, _, joints in spring if joints]
     tracked = tracked if tracked in body_ids else next(iter(body_ids))
-    i_tracked = list(body_ids).index(tracked)
     bp = blueprint(plan.state_names, plan.control_names, feet, [n for n, _, _ in spring],
                    coupled, list(signals), strikes is not None,
-                   eye(m, body_ids[tracked], f"/world/sim/{tracked}",
-                       trace.xpos[0, i_tracked]), f"/world/sim/{tracked}")
+                   eye(m, body_ids[tracked]), f"/world/sim/{tracked}")
     with interrupt.deferred():  # a stream half built by a signal breaks in its destructor
         rec = rr.RecordingStream("twinplan", recording_id=run_name)
     try:
