@@ -18,6 +18,14 @@ def swing_up_plan(tmp_path_factory):
     return outcome.plan.save(tmp_path_factory.mktemp("plan") / "plan.json")
 
 
+def compass_gait_plan(task: str):
+    """A compass gait task's plan, solved (the converged outcome's plan)."""
+    system = systems.get("compass_gait")
+    outcome = plan_task(system, system.load_config(task))
+    assert outcome.result.status.converged
+    return outcome.plan
+
+
 def start_campaign(plan, out, run_id: str, *args: str, **popen) -> subprocess.Popen:
     """``twinplan validate PLAN ARGS --out OUT --run-id RUN_ID`` started in the background."""
     return subprocess.Popen([sys.executable, "-m", "validate.cli", "validate", str(plan), *args,

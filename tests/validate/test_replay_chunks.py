@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planner import systems
-from planner.planning import plan_task
+from tests.validate.conftest import compass_gait_plan
 from validate import scenario as scenario_mod
 from validate.disturbances import Disturbances
 from validate.replay import GAIT_GRACE, build_twin, replay
@@ -17,9 +17,7 @@ CYCLES = 4
 
 @pytest.fixture(scope="module")
 def actuated():
-    outcome = plan_task(SYSTEM, SYSTEM.load_config("actuated"))
-    assert outcome.result.status.converged
-    return outcome.plan
+    return compass_gait_plan("actuated")
 
 
 def _noise(plan, seed):

@@ -7,8 +7,8 @@ import numpy as np
 import pytest
 
 from planner import systems
-from planner.planning import plan_task
 from tests.cli.test_plan_cli import twinplan
+from tests.validate.conftest import compass_gait_plan
 from validate import cycles
 from validate.disturbances import Disturbances
 from validate.replay import replay
@@ -19,9 +19,7 @@ STEPS = 6
 
 @pytest.fixture(scope="module")
 def passive():
-    outcome = plan_task(SYSTEM, SYSTEM.load_config("passive"))
-    assert outcome.result.status.converged
-    return outcome.plan
+    return compass_gait_plan("passive")
 
 
 def test_each_cycle_of_the_plan_starts_where_the_twin_began_it(passive):
