@@ -55,6 +55,12 @@ def main() -> None:
         "planned_pre_impact_state": x_minus.tolist(),
         "last_pre_impact_state": w.pre_impact_states[-1].tolist() if len(drift) else None,
         "max_stance_foot_slip_m": w.max_slip, "bounces": w.bounces,
+        "bounces_per_step": w.bounces / max(len(w.strike_times), 1),
+        # the struck foot leaving the stone again: when after its strike, for how long
+        "rebounds_over_1ms": len(w.rebounds),
+        "rebound_left_after_strike_s": [min(r[0] for r in w.rebounds),
+                                        max(r[0] for r in w.rebounds)] if w.rebounds else None,
+        "rebound_longest_s": max(r[1] for r in w.rebounds) if w.rebounds else None,
         "timestep_s": m.opt.timestep, "mujoco": mujoco.__version__,
     }
     print(json.dumps(out, indent=2))

@@ -20,6 +20,7 @@ class Walk:
     fell_at: float | None
     max_slip: float = 0.0  # m: largest drift of a foot along the slope while it touches
     bounces: int = 0  # touch-downs after less than 0.2 s in the air (not heel strikes)
+    rebounds: tuple = ()  # (s after the foot's strike, s in the air) of bounces over 1 ms
 
 
 def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, steps: int,
@@ -36,7 +37,8 @@ def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, s
     normal = np.array([np.sin(slope), np.cos(slope)])
     fell = None
     anchor = [d.geom_xpos[feet[0]][[0, 2]] @ along, None]  # where each touching foot landed
-    max_slip, bounces = 0.0, 0
+    max_slip, bounces, rebounds = 0.0, 0, []
+    struck = [0.0, 0.0]  # each foot's last heel strike
     while d.time < max_time and len(times) < steps:
         before = (d.qpos.copy(), d.qvel.copy())  # a heel strike's state: before its step
         mujoco.mj_step(m, d)
@@ -57,8 +59,12 @@ def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, s
                     states.append([th[stance], th[i], w[stance], w[i]])
                     footholds.append(here)
                     anchor[i] = here
+                    struck[i] = d.time
                 elif airborne_since[i] is not None and anchor[i] is not None:
                     bounces += 1
+                    if d.time - airborne_since[i] > 1e-3:
+                        rebounds.append((airborne_since[i] - struck[i],
+                                         d.time - airborne_since[i]))
                 if anchor[i] is not None:
                     max_slip = max(max_slip, abs(here - anchor[i]))
                 airborne_since[i] = None
@@ -66,4 +72,4 @@ def walk(m: mujoco.MjModel, d: mujoco.MjData, slope: float, leg_length: float, s
             fell = float(d.time)
             break
     return Walk(np.array(times), np.array(states).reshape(-1, 4), np.array(footholds), fell,
-                max_slip, bounces)
+                max_slip, bounces, tuple(rebounds))

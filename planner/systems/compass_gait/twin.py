@@ -57,8 +57,8 @@ def twin(rotation: str = "quat") -> Twin:
         "leg_angles": (lambda Xp, Xs: np.abs(Xs[:, :2] - Xp[:, :2]).max(axis=1), 0.01, "rad"),
     }
     # chosen: every planned step walked; heel strikes within 10 mrad and 0.2 rad/s of the plan
-    # (measured on the passive gait: 4.0 mrad, 0.097 rad/s over 60 steps); the period within
-    # 2 ms (measured 0.5 ms)
+    # (measured on the passive gait, `twinplan run compass_gait --task passive`: 1.8 mrad,
+    # 0.034 rad/s over 50 steps); the period within 2 ms (measured 0.96 ms)
     criteria = (Criterion("missing_steps", 0.0, "steps"),
                 Criterion("max_heel_strike_angle_error", 0.01, "rad"),
                 Criterion("max_heel_strike_rate_error", 0.2, "rad/s"),
