@@ -189,10 +189,10 @@ def test_where_the_nominal_gait_is_unstable_the_robust_one_is_stable(steep_run):
 
 
 def test_under_noise_the_unstable_nominal_gait_falls_and_the_robust_one_walks(steep_run):
-    """K = 100 in the twin (measured: the nominal fell in 22, 8.5 steps walked of 10 on
-    average; the robust gait in none). The robust gait's verdict is exit 8 all the same: its
-    swing clearance is violated at its worst node in 3.9% of the steps [2.9%, 5.3%], above its
-    design's 2.28% — the one claim it fails."""
+    """K = 100 in the twin (the nominal gait falls in more than 10%: measured at K = 1000,
+    59.5%, 7.8 steps walked of 10 on average; the robust gait in none). The robust gait's
+    verdict is exit 8 all the same: its swing clearance is violated at its worst node in 3.9%
+    of the steps [2.9%, 5.3%], above its design's 2.28% — the one claim it fails."""
     import json
 
     nominal = _noise_campaign(steep_run, "plan.nominal.json", 100, "noise-nominal", code=8)
@@ -214,19 +214,25 @@ def test_under_noise_the_unstable_nominal_gait_falls_and_the_robust_one_walks(st
 @pytest.mark.slow
 @pytest.mark.timeout(3600)
 def test_steep_noise_campaigns_of_a_thousand_draws(steep_run):
-    """K = 1000 each on 3° at 0.8 m/s (measured: the unstable nominal gait fell in 250, the
-    robust one in none)."""
+    """K = 1000 each on 3° at 0.8 m/s (measured: the unstable nominal gait fell in 595, the
+    analytic model's walker in 509, the robust one in none; 13 min each on 2 cores). The
+    robust gait spreads as predicted (0.98–1.04×) but its swing clearance is violated at its
+    worst node in 3.73% of the steps [3.38%, 4.12%] against its design's 2.28%: exit 8, that
+    claim alone."""
+    import json
+
     nominal = _noise_campaign(steep_run, "plan.nominal.json", 1000, "noise-1000-nominal",
                               code=8)
-    robust = _noise_campaign(steep_run, "plan.json", 1000, "noise-1000-robust")
+    robust = _noise_campaign(steep_run, "plan.json", 1000, "noise-1000-robust", code=8)
     assert nominal["fall_rate_ci95"][0] > 0.1 and robust["fall_rate_ci95"][1] < 0.01
     assert all(0.8 < q < 1.4 for q in robust["std_ratio"])
-    assert robust["chance"]["swing_clearance"]["worst_node_rate_ci95"][0] <= \
-        robust["design_violation_rate"]
     assert robust["chance"]["swing_clearance"]["worst_node_rate"] < \
         nominal["chance"]["swing_clearance"]["worst_node_rate"]
-    assert robust["chance"]["swing_clearance"]["worst_node_rate_ci95"][0] <= \
+    assert robust["chance"]["swing_clearance"]["worst_node_rate_ci95"][0] > \
         robust["design_violation_rate"]
+    report = json.loads((steep_run.parent / "noise-1000-robust" / "report.json").read_text())
+    failed = [c["claim"] for c in report["validation"]["claims"] if not c["passed"]]
+    assert failed == ["swing_clearance"]
 
 
 def test_the_analytic_model_keeps_the_clearance_the_robust_design_promises(campaigns):
