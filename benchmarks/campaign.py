@@ -32,7 +32,7 @@ from planner import systems
 from planner.planning import plan_task
 from validate import scenario as scenario_mod
 from validate.disturbances import Disturbances
-from validate.replay import build_twin, replay
+from validate.replay import replay
 from validate.validation import draw_seeds, sweep
 
 W = 3e-3  # (N m)² s, the robust task's noise
@@ -64,7 +64,7 @@ def main() -> None:
                 ours[jobs].append(args.draws / (time.perf_counter() - t0))
                 theirs[jobs].append(raw.rate(jobs))
         rollout.shutdown_persistent_pool()
-        agree = raw.agreement(system, plan, scenario, seeds[0])
+        agree = raw.agreement()
     med = {k: float(np.median(v)) for k, v in ours.items()}
     raw_med = {k: float(np.median(v)) for k, v in theirs.items()}
     ratio = {k: float(np.median(np.array(ours[k]) / np.array(theirs[k]))) for k in ours}
@@ -84,11 +84,12 @@ class _Rollout:
     """The same draws as fixed input sequences through ``mujoco.rollout``."""
 
     def __init__(self, system, plan, scenario, seeds):
-        dist0 = Disturbances(scenario.disturbances, seeds[0])
-        tw = build_twin(system, plan, dist0, scenario.settings.cycles)
+        # the campaign's own replay of the first draw: its length (the planned steps and the
+        # gait's grace) is rollout's, and its final state is compared with rollout's
+        self.trace, tw = replay(system, plan, Disturbances(scenario.disturbances, seeds[0]),
+                                0.0, scenario.settings.cycles, contacts=False)
         m = self.m = tw.m
-        spi = round((plan.t[1] - plan.t[0]) / m.opt.timestep)
-        K = spi * len(plan.controls) * scenario.settings.cycles
+        K = self.trace.steps
         d = mujoco.MjData(m)
         tw.map.set_state(d, system.twin("quat").joints_of_state(plan.states[0]))
         mujoco.mj_forward(m, d)
@@ -111,14 +112,11 @@ class _Rollout:
                                         control_spec=self.spec, persistent_pool=threads > 1)
         return len(self.X0) / (time.perf_counter() - t0)
 
-    def agreement(self, system, plan, scenario, seed) -> float:
+    def agreement(self) -> float:
         """The campaign's own replay of the first draw ends where rollout's does."""
-        trace, _ = replay(system, plan, Disturbances(scenario.disturbances, seed), 0.0,
-                          scenario.settings.cycles, contacts=False)
-        m = self.m
+        m, trace = self.m, self.trace
         final = self.state[0, -1, 1:1 + m.nq + m.nv]
         return float(np.max(np.abs(final - np.concatenate([trace.qpos[-1], trace.qvel[-1]]))))
-
 
 if __name__ == "__main__":
     main()

@@ -1,8 +1,9 @@
 """The passive compass gait replayed open-loop in its MuJoCo twin on two-lane stepping stones
 (``tests/systems/passive_walk.py``). Prints JSON: steps walked, step period, foothold drift per
-step, and the largest heel-strike state error against the planned pre-impact state.
+step, the largest heel-strike state error against the planned pre-impact state, and the struck
+foot's rebounds. ``--damping-ratio`` replaces the feet's contact damping ratio (shipped: 1).
 
-    python benchmarks/twin_compass_gait.py [--steps 60]
+    python benchmarks/twin_compass_gait.py [--steps 60] [--damping-ratio 2]
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from validate.terrain import stepping_stones
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--steps", type=int, default=60)
+    parser.add_argument("--damping-ratio", type=float, default=None)
     args = parser.parse_args()
     cg = Model()
     x_star, T = cg.passive_gait([0.2187, -0.3234, -1.0918, -0.3772, 0.735])
@@ -34,6 +36,9 @@ def main() -> None:
     step = 2 * l * np.sin((x_minus[1] - x_minus[0]) / 2)  # chord between the feet at strike
     spec = mujoco.MjSpec.from_file(str(MJCF))
     stepping_stones(spec, cg.slope, step, args.steps, STONES)
+    if args.damping_ratio is not None:
+        for foot in ("foot_a", "foot_b"):
+            spec.geom(foot).solref[1] = args.damping_ratio
     m = spec.compile()
     d = mujoco.MjData(m)
     q, v = (np.array(ca.DM(a)).ravel() for a in cg.floating(ca.DM(x_star)))
@@ -61,6 +66,7 @@ def main() -> None:
         "rebound_left_after_strike_s": [min(r[0] for r in w.rebounds),
                                         max(r[0] for r in w.rebounds)] if w.rebounds else None,
         "rebound_longest_s": max(r[1] for r in w.rebounds) if w.rebounds else None,
+        "foot_solref": m.geom_solref[m.geom("foot_a").id].tolist(),
         "timestep_s": m.opt.timestep, "mujoco": mujoco.__version__,
     }
     print(json.dumps(out, indent=2))

@@ -23,7 +23,8 @@ def test_the_benchmark_page_is_the_rendering_of_the_stored_results():
         "docs/benchmarks.md is stale: run python benchmarks/render.py"
 
 
-def test_the_compass_gaits_impact_table_is_the_rendering_of_the_stored_results():
+def test_the_compass_gaits_generated_tables_are_the_rendering_of_the_stored_results():
+    """The impact table and the campaign throughput."""
     page = (ROOT / "docs" / "systems" / "compass_gait.md").read_text()
     assert page == _module().compass_page(page), \
-        "docs/systems/compass_gait.md's impact table is stale: run python benchmarks/render.py"
+        "docs/systems/compass_gait.md's generated tables are stale: run python benchmarks/render.py"

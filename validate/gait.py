@@ -149,23 +149,15 @@ def _schedule(plan, trace, m: mujoco.MjModel, gait, strikes) -> dict:
 
 def _cost_of_transport(plan, trace, m: mujoco.MjModel, twin, strikes) -> dict:
     """The cost of transport the twin spends over the whole steps it walked (from the start to
-    its last heel strike): the actuators' positive work, Σ max(force × velocity, 0) dt as
-    MuJoCo computes them, over the weight times the trunk's forward travel; beside the plan's
-    own (its energy ledger's), where it has one."""
+    its last heel strike): the actuators' positive work, Σ max(force × velocity, 0) dt from
+    MuJoCo's actuator sensors (``Trace.actuator_power``), over the weight times the trunk's
+    forward travel; beside the plan's own (its energy ledger's), where it has one."""
     planned = (plan.extra.get("energy_ledger") or {}).get("cot_positive_work")
     out = {"planned_cot": planned, "twin_cot": None}
     if not strikes or m.nu == 0:
         return out
     last = strikes[-1][0]
-    d = mujoco.MjData(m)
-    work = 0.0
-    for k in range(last):
-        d.qpos[:], d.qvel[:], d.ctrl[:] = trace.qpos[k], trace.qvel[k], trace.ctrl[k]
-        mujoco.mj_fwdPosition(m, d)
-        mujoco.mj_fwdVelocity(m, d)
-        mujoco.mj_fwdActuation(m, d)
-        work += float(np.maximum(d.actuator_force * d.actuator_velocity, 0).sum()) * \
-            (trace.t[k + 1] - trace.t[k])
+    work = float(trace.actuator_power[:last] @ np.diff(trace.t[:last + 1]))
     trunk = trace.xpos[:, twin.bodies.index(twin.gait.trunk), 0]
     travel = float(trunk[last] - trunk[0])
     weight = float(m.body_mass.sum() * np.linalg.norm(m.opt.gravity))

@@ -94,6 +94,9 @@ class Trace:
     contact_geoms: np.ndarray  # (M, 2)
     xfrc: dict  # body name -> (K, 6) applied (force, torque)
     qfrc: np.ndarray  # (K, nv) generalized-force noise applied
+    # (K,) Σ max(force × velocity, 0) over the actuators at each step, W: their positive power
+    # as MuJoCo computes it (``actuatorfrc`` and ``actuatorvel`` sensors)
+    actuator_power: np.ndarray | None = None
     status: str = "completed"
     divergence: dict | None = None
     events: list = field(default_factory=list)  # (t, level, text)
@@ -121,6 +124,8 @@ class Sensors:
     contact_geoms: np.ndarray  # ids of the colliding geoms of moving bodies
     contacts: np.ndarray  # the 'found' address of each
     resets: np.ndarray  # indices into ``contact_geoms`` of the twin's phase-reset geoms
+    actuators: np.ndarray = field(default_factory=lambda: np.zeros((0, 2), np.int64))
+    # (nu, 2): the ``actuatorfrc`` then ``actuatorvel`` address of each actuator
 
 
 @dataclass
@@ -229,6 +234,13 @@ def _add_sensors(spec: mujoco.MjSpec, bodies) -> list[str]:
                         type=mujoco.mjtSensor.mjSENS_CONTACT, objtype=mujoco.mjtObj.mjOBJ_GEOM,
                         objname=g.name, intprm=[found, 0, 1])  # data, reduce (none), num
         geoms.append(g.name)
+    for i, a in enumerate(spec.actuators):
+        if not a.name:
+            a.name = f"{SENSOR_PREFIX}actuator{i}"
+        for kind in ("frc", "vel"):
+            spec.add_sensor(name=f"{SENSOR_PREFIX}actuator{kind}/{a.name}",
+                            type=getattr(mujoco.mjtSensor, f"mjSENS_ACTUATOR{kind.upper()}"),
+                            objtype=mujoco.mjtObj.mjOBJ_ACTUATOR, objname=a.name)
     return geoms
 
 
@@ -242,7 +254,10 @@ def _sensors(m: mujoco.MjModel, bodies, geoms: list[str], resets) -> Sensors:
     return Sensors(poses=poses,
                    contact_geoms=np.array([m.geom(g).id for g in geoms], dtype=np.int64),
                    contacts=np.array([adr(f"contacts/{g}") for g in geoms], dtype=np.int64),
-                   resets=np.array([geoms.index(g) for g in resets], dtype=np.int64))
+                   resets=np.array([geoms.index(g) for g in resets], dtype=np.int64),
+                   actuators=np.array([[adr(f"actuator{k}/{m.actuator(i).name}")
+                                        for k in ("frc", "vel")] for i in range(m.nu)],
+                                      dtype=np.int64).reshape(-1, 2))
 
 
 def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
@@ -350,6 +365,8 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
         bodies = list(tmap.bodies.values())
         xpos[K], xquat[K] = d.xpos[bodies], d.xquat[bodies]
     counts = sensordata[:n_steps, sens.contacts].sum(axis=1).round().astype(np.int64)
+    power = np.maximum(sensordata[:n_steps, sens.actuators[:, 0]] *
+                       sensordata[:n_steps, sens.actuators[:, 1]], 0).sum(axis=1)
     c_pos, c_force, c_geoms = np.zeros((0, 3)), np.zeros((0, 3)), np.zeros((0, 2), np.int64)
     if contacts:
         counts, c_pos, c_force, c_geoms = _contacts(m, states, ctrl, inputs, n_steps, sens)
@@ -364,7 +381,8 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
         xpos=xpos, xquat=xquat, contact_counts=counts,
         contact_pos=c_pos, contact_force=c_force, contact_geoms=c_geoms,
         xfrc={body_names[b]: disturbances.xfrc[b][:n_steps] for b in xfrc_bodies},
-        qfrc=disturbances.qfrc[:n_steps], status=status, divergence=divergence,
+        qfrc=disturbances.qfrc[:n_steps], actuator_power=power, status=status,
+        divergence=divergence,
         events=sorted(events), timestep=dt, steps_per_interval=spi, plan_steps=plan_steps,
         node_steps=nodes,
         cycle=cycle_of[:n_states], touchdowns=[(s, i) for s, i in touchdowns if s < n_steps],

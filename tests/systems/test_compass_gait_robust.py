@@ -126,7 +126,7 @@ def test_the_nominal_gait_violates_the_clearance_the_robust_one_is_designed_for(
     assert design == pytest.approx(1 - 0.9772)
     lo, _ = nominal["chance"]["swing_clearance"]["worst_node_rate_ci95"]
     assert lo > design
-    # and the twin keeps the robust gait's design (measured K = 300: 2.32%, [1.84%, 2.93%]),
+    # and the twin keeps the robust gait's design (measured K = 1000: 2.20%, [1.93%, 2.51%]),
     # where, before its feet's contact parameters took effect, it violated it in 7.7–7.9%
     assert robust["chance"]["swing_clearance"]["worst_node_rate_ci95"][0] < design
     for s in (nominal, robust):
@@ -137,8 +137,9 @@ def test_the_nominal_gait_violates_the_clearance_the_robust_one_is_designed_for(
 @pytest.mark.slow
 @pytest.mark.timeout(5400)
 def test_noise_campaigns_of_a_thousand_draws(robust_run):
-    """K = 1000 each (measured: 3.4 min each on 2 cores, the analytic model's Monte Carlo
-    included): the same comparisons with tighter intervals."""
+    """K = 1000 each (measured: 15 and 14 min on 2 cores, the analytic model's Monte Carlo
+    included): the same comparisons with tighter intervals; the robust gait keeps its design
+    (2.20% [1.93%, 2.51%] against 2.28%), the nominal one does not and claims none (9.88%)."""
     nominal = _noise_campaign(robust_run, "plan.nominal.json", 1000, "noise-1000-nominal")
     robust = _noise_campaign(robust_run, "plan.json", 1000, "noise-1000-robust")
     for s in (nominal, robust):

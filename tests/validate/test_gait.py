@@ -29,6 +29,7 @@ def _trace(hip_height: np.ndarray, touchdowns) -> Trace:
                  xpos=xpos, xquat=np.zeros((K + 1, 3, 4)), contact_counts=np.zeros(K),
                  contact_pos=np.zeros((0, 3)), contact_force=np.zeros((0, 3)),
                  contact_geoms=np.zeros((0, 2)), xfrc={}, qfrc=np.zeros((K, 4)),
+                 actuator_power=np.zeros(K),
                  timestep=0.01, steps_per_interval=10, plan_steps=40 * 5,
                  node_steps=np.arange(5) * 10, touchdowns=touchdowns)
 

@@ -78,6 +78,21 @@ def test_poses_recorded_after_a_step_belong_to_the_state_before_it(nominal):
                                    atol=1e-12)
 
 
+def test_actuator_power_is_mujocos_force_times_velocity_at_the_state_before_the_step(nominal):
+    """The actuator sensors of step k: MuJoCo's actuator force and velocity at qpos_k, qvel_k
+    and ctrl_k (the cost of transport sums them; a Python loop over the steps did before)."""
+    _, trace, tw, _, _ = nominal
+    m, d = tw.m, mujoco.MjData(tw.m)
+    assert trace.actuator_power.shape == (trace.steps,) and trace.actuator_power.max() > 0
+    for k in (0, 1234, 3999):
+        d.qpos[:], d.qvel[:], d.ctrl[:] = trace.qpos[k], trace.qvel[k], trace.ctrl[k]
+        mujoco.mj_fwdPosition(m, d)
+        mujoco.mj_fwdVelocity(m, d)
+        mujoco.mj_fwdActuation(m, d)
+        power = np.maximum(d.actuator_force * d.actuator_velocity, 0).sum()
+        assert trace.actuator_power[k] == pytest.approx(power, rel=1e-12, abs=1e-15)
+
+
 def test_a_dcm_plan_maps_to_the_same_twin_state(swing_up_plan):
     from planner.systems import cart_pendulum as cp
 
