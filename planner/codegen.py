@@ -5,7 +5,10 @@ is built once per hash into a cache directory (``$TWINPLAN_CACHE`` or ``~/.cache
 under a file lock, so concurrent processes asking for the same code build it once and every
 later process reuses it. ``compiled(f)`` does this for a Function (loaded back with
 ``casadi.external``); ``compiled_nlp(solver)`` for all the functions an ``nlpsol`` evaluates
-(loaded back with ``nlpsol(name, plugin, library)``). Without a C compiler the interpreted
+(loaded back with ``nlpsol(name, plugin, library)``); within a process, an NLP whose graph
+was compiled before (the same serialized functions, as a study's tasks that differ only in
+parameters, bounds and guess have) reuses that library without generating its source again.
+Without a C compiler the interpreted
 objects are returned and the fallback is logged; so they are when an NLP's generated source
 is larger than ``max_nlp_source()`` (``NotCompiled`` says why).
 """
@@ -96,15 +99,37 @@ def compiled(f: ca.Function) -> ca.Function:
     return ca.external(f.name(), str(target))
 
 
-def compiled_nlp(solver: ca.Function, plugin: str, options: dict) -> tuple[ca.Function, bool]:
+# libraries built or found in this process, by the NLP's key, cache directory and size limit
+_LIBRARIES: dict[tuple[str, str, float], Path] = {}
+
+
+def nlp_key(functions: ca.Function, plugin: str, options: dict) -> str:
+    """A key for the code an ``nlpsol`` of ``plugin`` generates from the NLP ``functions``
+    (x, p) -> (f, g) with ``options``: the serialized graph and the options that shape the
+    generated functions (the solver's own ``<plugin>.*`` settings and the iteration callback
+    do not)."""
+    shaping = {k: v for k, v in options.items()
+               if "." not in k and k != "iteration_callback"}
+    digest = hashlib.sha256(functions.serialize().encode())
+    digest.update(f"{plugin} {sorted(shaping.items())!r}".encode())
+    return digest.hexdigest()
+
+
+def compiled_nlp(solver: ca.Function, plugin: str, options: dict,
+                 key: str | None = None) -> tuple[ca.Function, bool]:
     """A solver like ``solver`` whose NLP functions (objective, constraints, gradient,
     Jacobian, Lagrangian Hessian) run as native code, and whether the library had to be built.
     NLPs that differ only in bounds and initial guess share one library. Raises
     ``NotCompiled`` (the caller keeps ``solver``) without a compiler or when the generated
-    source is over ``max_nlp_source()``."""
+    source is over ``max_nlp_source()``. ``key`` (``nlp_key``): where this process compiled
+    the same NLP before, its library is loaded without generating the source again."""
     cc = compiler()
     if cc is None:
         raise NotCompiled("no C compiler found")
+    memo = (key, str(cache_dir()), max_nlp_source()) if key is not None else None
+    known = _LIBRARIES.get(memo) if memo is not None else None
+    if known is not None and known.exists():
+        return ca.nlpsol(solver.name(), plugin, str(known), options), False
     with tempfile.TemporaryDirectory() as tmp:
         source = Path(tmp) / "twinplan_nlp.c"
         cwd = os.getcwd()
@@ -119,4 +144,6 @@ def compiled_nlp(solver: ca.Function, plugin: str, options: dict) -> tuple[ca.Fu
                               f"{max_nlp_source() / 1e6:g} MB limit "
                               "($TWINPLAN_MAX_NLP_SOURCE_MB)")
         target, built = shared_library(source, "nlp", cc, NLP_FLAGS)
+    if memo is not None:
+        _LIBRARIES[memo] = target
     return ca.nlpsol(solver.name(), plugin, str(target), options), built

@@ -61,6 +61,35 @@ def test_compiled_nlps_differing_only_in_bounds_share_one_library(tmp_path, monk
     assert native.summary["compiled"] == "native" and "compiled" not in plain.summary
 
 
+def test_a_process_compiles_an_nlp_of_the_same_graph_once(tmp_path, monkeypatch):
+    """A study's tasks build the same NLP graph with other bounds and guesses: after the
+    first, a compiled solve loads the library without generating the NLP's C source again
+    (the generation took 0.34 s of a 0.84 s task, profiled), and still solves its own
+    problem."""
+    from planner.ocp import SolverOptions, solve
+
+    monkeypatch.setenv("TWINPLAN_CACHE", str(tmp_path))
+    generated = []
+    original = ca.Function.generate_dependencies
+
+    def counting(self, *args, **kwargs):
+        generated.append(self.name())
+        return original(self, *args, **kwargs)
+
+    monkeypatch.setattr(ca.Function, "generate_dependencies", counting)
+    first = solve(_bounded_nlp(10.0), SolverOptions(compiled=True, tol=1e-9))
+    second = solve(_bounded_nlp(1.5), SolverOptions(compiled=True))
+    assert len(generated) == 1
+    assert first.summary["compiled"] == second.summary["compiled"] == "native"
+    assert second.x.max() == pytest.approx(1.5)
+    plain = solve(_bounded_nlp(1.5), SolverOptions())
+    np.testing.assert_allclose(second.x, plain.x, rtol=1e-10, atol=1e-12)
+    other = _bounded_nlp(1.5)
+    other.minimize(ca.sum1(other.x) ** 2)  # another graph: generated anew
+    solve(other, SolverOptions(compiled=True))
+    assert len(generated) == 2
+
+
 def test_an_nlp_whose_generated_source_is_over_the_limit_is_solved_interpreted(tmp_path,
                                                                              monkeypatch):
     """A source gcc would take too long (or too much memory) to build is not compiled: the

@@ -268,7 +268,9 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
     if options.compiled:
         t0 = time.perf_counter()
         try:
-            solver, built = codegen.compiled_nlp(solver, options.name, opts)
+            key = codegen.nlp_key(ca.Function("nlp", [x, nlp.p], [objective, g]), options.name,
+                                  opts)
+            solver, built = codegen.compiled_nlp(solver, options.name, opts, key)
             native = "native"
             if built:
                 log.info("compiled the NLP's functions in %.1f s", time.perf_counter() - t0)
