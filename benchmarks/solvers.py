@@ -1,9 +1,10 @@
 """IPOPT against FATROP on every task preset of every system, as ``twinplan plan`` solves it.
 Prints JSON.
 
-Per preset, its NLP (from the preset's own guess) is first put in stage-wise order
-(``planner.ocp.stagewise``); where it has none — a free duration, periodicity, collocation — the
-reason is recorded and nothing is solved (FATROP cannot take the problem, so there is no
+Per preset, its NLP as FATROP is given it (from the preset's own guess, multiple shooting in
+carried form) is first put in stage-wise order (``planner.ocp.stagewise``); where it has none —
+collocation, covariance constraints, a constraint at an interval's end — the reason is recorded
+and nothing is solved (FATROP cannot take the problem, so there is no
 comparison to make). Otherwise the preset is planned ``--repeats`` times with each solver through
 the whole pipeline (``planning.plan_task``): iterations, median wall time, the share spent in
 function evaluations, the cost, and whether FATROP reached IPOPT's optimum (relative difference
@@ -28,6 +29,7 @@ sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 import casadi as ca
 
 from planner import systems
+from planner.errors import ConfigError
 from planner.ocp.stagewise import NotStagewise, stage_order
 from planner.planning import plan_task, transcribe
 
@@ -45,14 +47,18 @@ def measure(system, task: str, solver: str, repeats: int) -> dict:
 
 
 def preset(system, task: str, repeats: int) -> dict:
-    config = system.load_config(task, [])
+    config = system.load_config(task, ["solver.name=fatrop"])
     try:
         order = stage_order(transcribe(config, system.build(config)).nlp)
     except NotStagewise as e:
         return {"stagewise": False, "reason": str(e)}
+    try:  # a staged task's later stage may have no stage-wise form (covariance constraints)
+        fatrop = measure(system, task, "fatrop", repeats)
+    except ConfigError as e:
+        return {"stagewise": False, "reason": str(e).removeprefix(
+            "solver.name = fatrop needs a stage-wise NLP: ")}
     out = {"stagewise": True, "stages": order.stages,
-           "ipopt": measure(system, task, "ipopt", repeats),
-           "fatrop": measure(system, task, "fatrop", repeats)}
+           "ipopt": measure(system, task, "ipopt", repeats), "fatrop": fatrop}
     a, b = out["ipopt"]["cost"], out["fatrop"]["cost"]
     out["same_optimum"] = bool(abs(a - b) <= SAME * abs(a))
     out["fatrop_over_ipopt"] = out["fatrop"]["median_solve_s"] / out["ipopt"]["median_solve_s"]

@@ -119,7 +119,7 @@ def plan_task(system, config, log_path: Path | None = None, warm_start: Plan | N
 def transcribe(config, build, warm_start: Plan | None = None):
     """The problem of ``build`` transcribed as ``config`` says, started from its guess or
     from a saved plan (resampled onto the problem's grid)."""
-    tr = config.transcription.apply(build.problem, config.solver.compiled)
+    tr = config.transcription.apply(build.problem, config.solver.compiled, config.solver.name)
     for phase in build.problem.phases:
         g = build.guess[phase.name]
         X, U, T, Z = g.states, g.controls, g.duration, g.algebraic
@@ -134,6 +134,9 @@ def solve_transcription(tr, config, log_path: Path | None = None, progress: bool
     from planner.ocp import solve
     from planner.ocp.stagewise import NotStagewise
 
+    if config.solver.name == "fatrop" and tr.degree:
+        raise ConfigError("solver.name = fatrop needs a stage-wise NLP: collocation has states "
+                          "inside its intervals (transcription.method = multiple_shooting is)")
     try:
         return solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
     except NotStagewise as e:

@@ -109,7 +109,8 @@ def _phases(tr, robust: Robust, n_sub: int, values=None) -> tuple[list, list[int
         S = ca.Function("S", [x, u], [saltation(p, x, u)[keep, keep]])
         if values is None:
             X, U = (_symbol(nlp, f"{p.name}.{v}") for v in ("x", "u"))
-            T = _symbol(nlp, f"{p.name}.T") if p.free else p.duration
+            # a carried duration's first copy (the carried form keeps them equal)
+            T = _symbol(nlp, f"{p.name}.T")[:, 0] if p.free else p.duration
         else:
             X, U = (ca.DM(nlp.value(f"{p.name}.{v}", values)) for v in ("x", "u"))
             T = tr.duration(p, values)

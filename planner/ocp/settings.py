@@ -48,16 +48,18 @@ class TranscriptionConfig:
         require(self.kappa >= 0, f"{w}kappa", f"must be non-negative, got {self.kappa}")
         require(self.threads >= 1, f"{w}threads", f"need at least 1, got {self.threads}")
 
-    def apply(self, problem: Problem, compiled: bool = False) -> Transcription:
+    def apply(self, problem: Problem, compiled: bool = False,
+              solver: str = "ipopt") -> Transcription:
         """The transcription; ``compiled`` when its NLP will run as native code (whose maps
-        run serially, so threads are not asked for)."""
+        run serially, so threads are not asked for); for FATROP (``solver``) a multiple-shooting
+        NLP in carried form, FATROP's stage-wise form."""
         mapped = Mapping(1 if compiled else self.threads)
         if self.method == "collocation":
             return collocation(problem, self.degree, self.scheme, mapped)
         calls = self.step == "calls" or (self.step == "auto" and compiled
                                           and self.integrator in CALLS_PAY)
         return multiple_shooting(problem, self.integrator, self.substeps, self.kappa, mapped,
-                                 calls)
+                                 calls, carried=solver == "fatrop")
 
     @property
     def label(self) -> str:
@@ -69,7 +71,8 @@ class TranscriptionConfig:
 @dataclass(frozen=True)
 class SolverConfig:
     """Solver settings. ``name``: IPOPT, or FATROP for a stage-wise NLP (multiple shooting,
-    fixed durations, no periodicity; ``planner.ocp.stagewise``). ``strict`` rejects a solve
+    in carried form when a duration is free or the problem periodic;
+    ``planner.ocp.stagewise``). ``strict`` rejects a solve
     that met only the acceptable tolerances; ``time_limit`` is wall-clock seconds;
     ``compiled`` JIT-compiles the NLP's functions; ``mu_init`` is the first barrier parameter
     (0 for the solver's default, 0.1): small for a solve started at a point that is already

@@ -9,7 +9,7 @@ built as F − x_{k+1} has its sign turned). Which rows are which is read from t
 Jacobian's sparsity and its value at the guess, so any transcription whose variables carry
 stages can be ordered; an NLP with a variable of no stage (a free duration shared by all its
 intervals) or with a row that couples non-neighbouring stages (periodicity, first to last) is
-refused, naming it.
+refused, naming it; a multiple-shooting transcription in carried form has neither.
 """
 
 from __future__ import annotations
@@ -76,7 +76,7 @@ def stage_order(nlp: NLP) -> StageOrder:
     lo[hi < 0] = 0  # a row on no variable: a path row of the first stage
     hi[hi < 0] = 0
     lbg, ubg = nlp.lbg, nlp.ubg
-    kind = np.zeros(ng, int)  # 0 path, 1 gap
+    kind = np.ones(ng, int)  # 1 path, 0 gap: a stage's gap rows lead its rows
     sign = np.ones(ng)
     for r in np.flatnonzero(hi - lo > 1)[:1]:
         raise NotStagewise(f"constraint {nlp.describe_row(int(r))} couples stages {lo[r]} and "
@@ -87,7 +87,7 @@ def stage_order(nlp: NLP) -> StageOrder:
         if later.size != 1 or lbg[r] != ubg[r]:
             raise NotStagewise(f"constraint {nlp.describe_row(int(r))} couples stages {lo[r]} "
                                f"and {hi[r]} but is not a gap x_(k+1) − F(x_k, u_k) = 0")
-        kind[r] = 1
+        kind[r] = 0
         sign[r] = 1.0 if float(J[int(r), int(later[0])]) > 0 else -1.0
     g_order = np.lexsort((np.arange(ng), kind, lo))
     return StageOrder(x_order, g_order, sign[g_order], int(stage.max()) + 1 if n else 0)

@@ -13,6 +13,14 @@ Runge–Kutta method); Radau does not. A phase's end meets its guard (``<phase>.
 jump lands on the next phase's first state (``<phase>.jump``); a periodic problem's last jump
 lands on the first state (``periodicity``). The NLP parameters are the problem's.
 
+A multiple-shooting NLP can be written in *carried* form, the stage-wise form a
+structure-exploiting solver (FATROP, ``planner.ocp.stagewise``) reads: each free duration is a
+state of every stage (``<phase>.T``, one column per stage, kept equal by the gaps
+``<phase>.T.carried``) and a periodic problem carries a copy of its first state along the stages
+(``periodic.start``, equal to the first state at stage 0, ``periodic.carried`` between stages),
+which the last jump lands on. The optimum is the same; no row then couples the first stage with
+the last.
+
 The per-interval functions (integrator step, path constraints, collocation ODE and cost) are
 mapped over the intervals once, and so are their derivatives; with ``Mapping(threads)`` > 1 the
 interpreted maps are evaluated in that many threads.
@@ -72,6 +80,7 @@ class Transcription:
     integrator: str = ""  # multiple shooting only
     substeps: int = 1
     calls: bool = False  # multiple shooting: its step calls the ODE at each stage
+    carried: bool = False  # multiple shooting in carried (stage-wise) form
 
     def duration(self, phase: Phase, w) -> float:
         if phase.free:
@@ -102,6 +111,8 @@ class Transcription:
             Xc = np.concatenate([X[k] + np.outer(tau, X[k + 1] - X[k])
                                  for k in range(len(X) - 1)])
             self.nlp.set_guess(f"{phase}.xc", Xc.T)
+        if self.carried and self.problem.periodic and phase == self.problem.phases[0].name:
+            self.nlp.set_guess("periodic.start", X[0, _kept(self.problem)])
         if U is not None:
             self.nlp.set_guess(f"{phase}.u", np.asarray(U, dtype=float).T)
         if T is not None and self.problem.phase(phase).free:
@@ -110,20 +121,53 @@ class Transcription:
             self.nlp.set_guess(f"{phase}.z", np.asarray(Z, dtype=float).T)
 
 
-def _variables(problem: Problem, nlp: NLP, collocated: int):
+def _kept(problem: Problem) -> list[int]:
+    """The state coordinates periodicity holds."""
+    return [k for k in range(problem.nx) if k not in set(problem.periodic_skip)]
+
+
+def _carried(problem: Problem, nlp: NLP) -> tuple[dict, ca.MX | None]:
+    """The carried form's variables, ahead of the phases' so that they lead each stage: per
+    free phase its duration at every stage, and the copy of the first state."""
+    stages = sum(p.intervals + 1 for p in problem.phases)
+    durations = {}
+    for p in problem.phases:
+        if p.free:
+            T = nlp.variable(f"{p.name}.T", 1, stages, p.duration_bounds[0],
+                             p.duration_bounds[1], p.duration, stage=0)
+            nlp.constrain(f"{p.name}.T.carried", T[:, 1:] - T[:, :-1])
+            durations[p.name] = T
+    start = None
+    if problem.periodic:
+        keep = _kept(problem)
+        start = nlp.variable("periodic.start", len(keep), stages,
+                             np.asarray(problem.x_lb)[keep, None],
+                             np.asarray(problem.x_ub)[keep, None], stage=0)
+        nlp.constrain("periodic.carried", start[:, 1:] - start[:, :-1])
+    return durations, start
+
+
+def _variables(problem: Problem, nlp: NLP, collocated: int, carried: bool = False):
     """Per phase (X, U, Z, T, Xc) and the NLP parameters; the boundary constraints, time
-    weight and terminal cost."""
+    weight and terminal cost. In carried form a free phase's T is its row of durations (one
+    column per stage), and the copy of the first state is returned too."""
     lb, ub = np.asarray(problem.x_lb)[:, None], np.asarray(problem.x_ub)[:, None]
     P = ca.vertcat(*[nlp.parameter(q.name, q.value) for q in problem.parameters]) \
         if problem.parameters else ca.MX(0, 1)
+    durations, start = _carried(problem, nlp) if carried else ({}, None)
     out, stage = [], 0
     for p in problem.phases:
         N = p.intervals
         X = nlp.variable(f"{p.name}.x", problem.nx, N + 1, lb, ub, stage=stage)
         U = nlp.variable(f"{p.name}.u", problem.nu, N, np.asarray(p.u_lb)[:, None],
                          np.asarray(p.u_ub)[:, None], stage=stage)
-        T = nlp.variable(f"{p.name}.T", 1, 1, p.duration_bounds[0], p.duration_bounds[1],
-                         p.duration) if p.free else p.duration
+        if p.name in durations:
+            T = durations[p.name]
+        elif p.free:
+            T = nlp.variable(f"{p.name}.T", 1, 1, p.duration_bounds[0], p.duration_bounds[1],
+                             p.duration)
+        else:
+            T = p.duration
         # collocation states are left out of the stages: FATROP's structure detection reads
         # the collocation equations inside an interval as gaps between stages (measured)
         Xc = nlp.variable(f"{p.name}.xc", problem.nx, N * collocated, lb, ub) \
@@ -135,17 +179,23 @@ def _variables(problem: Problem, nlp: NLP, collocated: int):
             Z = nlp.variable(f"{p.name}.z", p.nz, N, *bounds, stage=stage)
         out.append((p, X, U, Z, T, Xc))
         stage += N + 1
-    total = sum((T for *_, T, _ in out), 0)
+
+    def total(column: int):  # the total duration, read at the first or the last stage
+        return sum((T[:, column] if isinstance(T, ca.MX) and T.shape[1] > 1 else T
+                    for *_, T, _ in out), 0)
+
     if problem.time_weight:
-        nlp.minimize(problem.time_weight * total)
+        nlp.minimize(problem.time_weight * total(0))
     x_first, x_last = out[0][1][:, 0], out[-1][1][:, -1]
     for c in problem.initial:
-        nlp.constrain(c.name, call(c.fn, x=x_first, T=total, p=P), c.lb, c.ub)
+        nlp.constrain(c.name, call(c.fn, x=x_first, T=total(0), p=P), c.lb, c.ub)
     for c in problem.final:
-        nlp.constrain(c.name, call(c.fn, x=x_last, T=total, p=P), c.lb, c.ub)
+        nlp.constrain(c.name, call(c.fn, x=x_last, T=total(-1), p=P), c.lb, c.ub)
     if problem.terminal_cost is not None:
-        nlp.minimize(call(problem.terminal_cost, x=x_last, T=total, p=P))
-    return out, P
+        nlp.minimize(call(problem.terminal_cost, x=x_last, T=total(-1), p=P))
+    if start is not None:
+        nlp.constrain("periodic.start", start[:, 0] - x_first[_kept(problem)])
+    return out, P, start
 
 
 def _inputs(U, Z, P, N: int):
@@ -153,9 +203,9 @@ def _inputs(U, Z, P, N: int):
     return ca.vertcat(U, Z, ca.repmat(P, 1, N))
 
 
-def _ends(problem: Problem, nlp: NLP, phases: list, P) -> None:
+def _ends(problem: Problem, nlp: NLP, phases: list, P, start=None) -> None:
     """Guards (at the phase's last state, under its last interval's inputs), jumps between
-    phases, periodicity."""
+    phases, periodicity (onto the carried copy of the first state, when there is one)."""
     previous = None
     for p, X, U, Z, *_ in phases:
         if previous is not None:
@@ -166,8 +216,9 @@ def _ends(problem: Problem, nlp: NLP, phases: list, P) -> None:
                                                   p=P))
         previous = (p.name, p.jump(x_end) if p.jump is not None else x_end)
     if problem.periodic:
-        keep = [k for k in range(problem.nx) if k not in set(problem.periodic_skip)]
-        nlp.constrain("periodicity", previous[1][keep] - phases[0][1][keep, 0])
+        keep = _kept(problem)
+        first = phases[0][1][keep, 0] if start is None else start[:, -1]
+        nlp.constrain("periodicity", previous[1][keep] - first)
 
 
 def _path(problem: Problem, nlp: NLP, p: Phase, X, V, mapped: Mapping) -> None:
@@ -185,23 +236,28 @@ def _path(problem: Problem, nlp: NLP, p: Phase, X, V, mapped: Mapping) -> None:
 
 def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1,
                       kappa: float = 10.0, mapped: Mapping = Mapping(),
-                      calls: bool = False) -> Transcription:
+                      calls: bool = False, carried: bool = False) -> Transcription:
     """Direct multiple shooting with the integrator ``method`` and ``n_sub`` sub-steps (its
-    step calling the ODE at each stage with ``calls``, ``planner.integrators.integrator``)."""
+    step calling the ODE at each stage with ``calls``, ``planner.integrators.integrator``);
+    in carried form with ``carried``."""
     nlp = NLP()
-    phases, P = _variables(problem, nlp, 0)
+    phases, P, start = _variables(problem, nlp, 0, carried)
+    stage = 0
     for p, X, U, Z, T, _ in phases:
         N = p.intervals
         V = _inputs(U, Z, P, N)
         _path(problem, nlp, p, X, V, mapped)
         step = integrator(method, with_inputs(p.ode, p, problem, "xdot"), problem.state_layout,
                           n_sub, kappa, with_inputs(p.running_cost, p, problem, "l"), calls)
-        Xf, Q = mapped(step, N)(X[:, :N], V, T / N)
+        # carried: interval k's length from its own stage's copy of the duration
+        h = T[:, stage:stage + N] / N if isinstance(T, ca.MX) and T.shape[1] > 1 else T / N
+        stage += N + 1
+        Xf, Q = mapped(step, N)(X[:, :N], V, h)
         nlp.constrain(f"{p.name}.dyn_gap", Xf - X[:, 1:])
         nlp.minimize(ca.sum2(Q))
-    _ends(problem, nlp, phases, P)
+    _ends(problem, nlp, phases, P, start)
     return Transcription(problem, f"multiple_shooting/{method}", nlp, integrator=method,
-                         substeps=n_sub, calls=calls)
+                         substeps=n_sub, calls=calls, carried=carried)
 
 
 def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
@@ -211,7 +267,7 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
         raise ValueError(f"unknown collocation scheme {scheme!r}")
     nlp = NLP()
     d = degree
-    phases, P = _variables(problem, nlp, d)
+    phases, P, _ = _variables(problem, nlp, d)
     tau = ca.collocation_points(d, scheme)
     C, D, B = (np.asarray(m) for m in ca.collocation_coeff(tau))
     for p, X, U, Z, T, Xc in phases:

@@ -107,8 +107,9 @@ def test_iteration_limit_exits_5(tmp_path):
     (["plan", "cart_pendulum", "--task", "swing_up", "--warm-start", "missing.json"],
      "no such plan file"),
     (["plan", "cart_pendulum"], "--task"),
-    (["plan", "compass_gait", "--task", "passive", "--set", "solver.name=fatrop"],
-     "solver.name = fatrop needs a stage-wise NLP: variable 'stance.T'"),
+    (["plan", "compass_gait", "--task", "passive", "--set", "solver.name=fatrop", "--set",
+      "transcription.method=collocation"],
+     "solver.name = fatrop needs a stage-wise NLP: collocation has states inside"),
     (["plan", "compass_gait", "--task", "passive", "--set", "solver.name=snopt"],
      "solver.name"),
 ])

@@ -1,6 +1,6 @@
 """FATROP on the stage-wise order of an NLP: the optimum IPOPT finds (and the closed form), on
-one phase and on two joined by a jump, shooting and collocation; the NLPs it cannot take are
-refused naming what is in the way."""
+one phase and on two joined by a jump, a free duration and periodicity in carried form; the
+NLPs it cannot take are refused naming what is in the way."""
 
 import casadi as ca
 import numpy as np
@@ -54,10 +54,43 @@ def test_fatrop_solves_two_phases_joined_by_a_jump():
     np.testing.assert_allclose(b.states[0], [a.states[-1][0], -a.states[-1][1]], atol=1e-9)
 
 
-def test_a_free_duration_is_refused_naming_its_variable():
+def test_a_free_duration_outside_the_carried_form_is_refused_naming_its_variable():
     tr, _ = _bouncing(multiple_shooting, method="rk4", n_sub=1)
     with pytest.raises(NotStagewise, match=r"'flight\.T' is no stage's state or control"):
         solve(tr.nlp, SolverOptions(name="fatrop"))
+
+
+def test_the_carried_form_of_a_free_duration_and_periodicity_is_stagewise_and_same_optimum():
+    """The bouncing ball (free flight time, periodic through its bounce) in carried form: its
+    duration a state of every stage, its first state carried to the last; stage-wise, and the
+    same flight as the plain NLP's."""
+    plain, r_plain = _bouncing(multiple_shooting, method="rk4", n_sub=1)
+    carried, r_carried = _bouncing(multiple_shooting, method="rk4", n_sub=1, carried=True)
+    order = stage_order(carried.nlp)
+    assert order.stages == 21
+    assert r_plain.status.value == r_carried.status.value == "success"
+    a, b = plain.unpack(r_plain.x)[0], carried.unpack(r_carried.x)[0]
+    assert b.duration == pytest.approx(a.duration, abs=1e-10)
+    np.testing.assert_allclose(b.states, a.states, atol=1e-9)
+    copies = carried.nlp.value("flight.T", r_carried.x)
+    np.testing.assert_allclose(copies, b.duration, atol=1e-12)
+
+
+def test_fatrop_plans_the_compass_gaits_limit_cycle_in_carried_form():
+    """The passive compass gait (free step time, periodic through the heel strike) planned by
+    FATROP reaches the fixed point and step time IPOPT finds."""
+    from planner import systems
+    from planner.planning import plan_task
+
+    system = systems.get("compass_gait")
+    plans = {name: plan_task(system, system.load_config("passive", [f"solver.name={name}"]))
+             for name in ("ipopt", "fatrop")}
+    assert plans["fatrop"].result.status.value == "success"
+    assert plans["fatrop"].result.solver == "fatrop"
+    np.testing.assert_allclose(plans["fatrop"].plan.states, plans["ipopt"].plan.states,
+                               atol=1e-7)
+    assert plans["fatrop"].plan.horizon == pytest.approx(plans["ipopt"].plan.horizon,
+                                                         abs=1e-9)
 
 
 def test_collocation_states_are_refused():
@@ -66,7 +99,7 @@ def test_collocation_states_are_refused():
         stage_order(tr.nlp)
 
 
-def test_periodicity_is_refused_naming_the_row_that_couples_the_first_and_last_stage():
+def test_periodicity_outside_the_carried_form_is_refused_naming_its_row():
     ode = _double_integrator().phases[0].ode
     x, u = ca.SX.sym("x", 2), ca.SX.sym("u", 1)
     effort = ca.Function("l", [x, u], [ca.sumsqr(x) + u[0] ** 2], ["x", "u"], ["l"])
