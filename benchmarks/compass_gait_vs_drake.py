@@ -12,8 +12,11 @@ twinplan's is Gauss–Legendre of degree 2 (also fourth order: the same resoluti
 degree 3 (sixth order), with interpreted and with compiled NLP functions (built once into a
 fresh cache, the build reported apart). Each solve is repeated ``--repeats`` times; medians;
 the goal compares twinplan's degree-2 compiled configuration, the one of Drake's order, with
-Drake. Needs the ``bench`` extra
-(``pip install '.[bench]'``).
+Drake. Every compass-gait preset is also planned as ``twinplan plan`` plans it (its own
+transcription, each of its stages: a robust gait's nominal optimum, then the robust one), with
+IPOPT and with FATROP where FATROP can take it, the solve times beside Drake's passive solve
+(Drake has no robust counterpart) and beside twinplan's own passive solve. Needs the ``bench``
+extra (``pip install '.[bench]'``).
 
     python benchmarks/compass_gait_vs_drake.py [--repeats 5] \
         > benchmarks/results/compass_gait_vs_drake.json
@@ -181,6 +184,38 @@ def twinplan(slope: float, repeats: int, compiled: bool, degree: int) -> dict:
             "fixed_point": seg.states[0].tolist(), "step_s": seg.duration}
 
 
+def presets(repeats: int) -> dict:
+    """Each compass-gait preset planned as ``twinplan plan`` plans it: per solver, its stages'
+    iterations and median solve times, and the cost reached."""
+    from planner import systems
+    from planner.errors import ConfigError
+    from planner.planning import plan_task
+
+    system = systems.get("compass_gait")
+    out = {}
+    for task in system.tasks():
+        out[task] = {}
+        for name in ("ipopt", "fatrop"):
+            config = system.load_config(task, [f"solver.name={name}"])
+            try:
+                runs = [plan_task(system, config) for _ in range(repeats)]
+            except ConfigError as e:
+                out[task][name] = {"refused": str(e)}
+                continue
+            stages = [o.plan.extra.get("stages") or [{"stage": task, "iterations":
+                                                      o.result.iterations,
+                                                      "wall_s": o.result.wall_s,
+                                                      "status": o.result.status.value}]
+                      for o in runs]
+            out[task][name] = {
+                "status": runs[-1].result.status.value, "cost": runs[-1].result.cost,
+                "stages": [s["stage"] for s in stages[-1]],
+                "iterations": [s["iterations"] for s in stages[-1]],
+                "median_solve_s": float(np.median([sum(s["wall_s"] for s in st)
+                                                   for st in stages]))}
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=5)
@@ -192,8 +227,15 @@ def main() -> None:
         t = {f"legendre{k}_{how}": twinplan(slope, args.repeats, how == "compiled", k)
              for k in (2, 3) for how in ("interpreted", "compiled")}
     ours = t["legendre2_compiled"]
+    planned = presets(args.repeats)
+    passive = planned["passive"]["ipopt"]["median_solve_s"]
+    for task in planned.values():
+        for r in task.values():
+            if "median_solve_s" in r:
+                r["ratio_to_drake"] = r["median_solve_s"] / d["median_solve_s"]
+                r["ratio_to_passive"] = r["median_solve_s"] / passive
     out = {"benchmark": "compass_gait_vs_drake", "intervals": N, "tol": TOL,
-           "drake": d, "twinplan": t,
+           "drake": d, "twinplan": t, "presets": planned,
            "time_ratio_twinplan_to_drake": ours["median_solve_s"] / d["median_solve_s"],
            "goal_ratio": GOAL_RATIO,
            "goal_met": ours["median_solve_s"] <= GOAL_RATIO * d["median_solve_s"],

@@ -295,10 +295,30 @@ def drake(d: dict) -> list[str]:
     intro = ("The passive compass gait's limit cycle by Drake's Hermite–Simpson collocation "
              "and by twinplan's Gauss–Legendre collocation, 40 intervals, tol 1e-8, the same "
              "guess (`python benchmarks/compass_gait_vs_drake.py`); medians:")
-    return _section(intro, ("configuration", "iterations", "solve", "build",
-                            "fixed point − Drake's"), rows,
-                    f"twinplan's degree-2 compiled collocation (Drake's order) takes "
-                    f"{d['time_ratio_twinplan_to_drake']:.2f}× Drake's time.")
+    out = _section(intro, ("configuration", "iterations", "solve", "build",
+                           "fixed point − Drake's"), rows,
+                   f"twinplan's degree-2 compiled collocation (Drake's order) takes "
+                   f"{d['time_ratio_twinplan_to_drake']:.2f}× Drake's time.")
+    if "presets" not in d:
+        return out
+    preset_rows = []
+    for task, solvers in d["presets"].items():
+        for name, r in solvers.items():
+            if "refused" in r:
+                preset_rows.append((task, name.upper(), "refused: " + r["refused"].split(
+                    ": ", 1)[-1], "–", "–", "–", "–"))
+                continue
+            preset_rows.append((task, name.upper(), f"{r['status']}, "
+                                + " + ".join(str(i) for i in r["iterations"]),
+                                _s(r["median_solve_s"]), f"{r['cost']:.10g}",
+                                f"{r['ratio_to_drake']:.2f}", f"{r['ratio_to_passive']:.2f}"))
+    out += _section("Every compass-gait preset planned as `twinplan plan` plans it (its own "
+                    "multiple shooting, interpreted; a robust preset's nominal stage, then its "
+                    "robust one, iterations per stage), the same run, medians:",
+                    ("preset", "solver", "status, iterations", "solve", "cost",
+                     "÷ Drake's passive solve", "÷ twinplan's passive solve (IPOPT)"),
+                    preset_rows)
+    return out
 
 
 def impact(d: dict) -> list[str]:
@@ -338,7 +358,7 @@ def impact(d: dict) -> list[str]:
 
 
 def goals(r: dict | None, s: dict | None, f: dict | None = None,
-          dk: dict | None = None) -> list[str]:
+          dk: dict | None = None, st: dict | None = None) -> list[str]:
     """The planning-speed goals beside what the scripts measured."""
     rows = []
     if r is not None:
@@ -386,8 +406,14 @@ def goals(r: dict | None, s: dict | None, f: dict | None = None,
         rows.append(("compass gait: at most 0.25× Drake, every periodic preset",
                      "not re-measured with these solvers; the last measurement is on "
                      "[systems/compass_gait.md](systems/compass_gait.md)", "–"))
-    rows += [("the chapter-4 study at N = 200 within 10 minutes on 2 cores", "not re-measured",
-              "–")]
+    if st is not None and st.get("goal_s"):
+        rows.append(("the chapter-4 study at N = 200 within 10 minutes on 2 cores",
+                     f"{st['wall_s'] / 60:.1f} min ({st['solves']} solves, the builds included)",
+                     "met" if st["goal_met"] else "not met"))
+    else:
+        rows.append(("the chapter-4 study at N = 200 within 10 minutes on 2 cores",
+                     "not measured (`benchmarks/study_cart_pendulum.py` has no results here)",
+                     "–"))
     return _section("Planning-speed goals beside the measurements above:",
                     ("goal", "measured", "verdict"), rows)
 
@@ -419,8 +445,10 @@ def render() -> str:
         lines += step_form(f)
     if dk is not None:
         lines += drake(dk)
+    st = _load("study_cart_pendulum") if (RESULTS / "study_cart_pendulum.json").is_file() \
+        else None
     if r is not None or s is not None:
-        lines += goals(r, s, f, dk)
+        lines += goals(r, s, f, dk, st)
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -467,9 +495,30 @@ def spread_vs_noise(d: dict) -> list[str]:
                             "robust: analytic model", "robust: twin"), rows)
 
 
+def study(d: dict) -> list[str]:
+    """The chapter-4 study's table and its running time."""
+    def f(v, fmt):
+        return "–" if v is None else format(v, fmt)
+
+    rows = [(t["column"], f"{t['success_rate']:.1%}", f(t["median_iterations"], ".0f"),
+             f(t["mean_iterations"], ".1f"), f(t["mean_cpu_s"], ".2f"),
+             f(t["mean_relative_objective"], "+.2%"), f(t["max_invariant_drift"], ".1e"))
+            for t in d["table"]]
+    intro = (f"`{d['command']}` (timed by `python benchmarks/study_cart_pendulum.py`; casadi "
+             f"{d['versions']['casadi']}, {d['versions']['machine']}): {d['solves']} solves in "
+             f"{d['wall_s'] / 60:.1f} min on {d['jobs']} processes, from an empty cache of "
+             "compiled code (one build per column, shared by all its tasks; `mean CPU s` "
+             "excludes it).")
+    return _section(intro, ("column", "success", "median its", "mean its", "mean CPU s",
+                            "objective vs best", "max drift"), rows)
+
+
 COMPASS = PAGE.parent / "systems" / "compass_gait.md"
-COMPASS_BLOCKS = {"impact": impact, "spread_vs_noise": spread_vs_noise,
-                  "campaign": campaign}
+CART_PENDULUM = PAGE.parent / "systems" / "cart_pendulum.md"
+# per page, the blocks it may mark for generation
+PAGE_BLOCKS = {COMPASS: {"impact": impact, "spread_vs_noise": spread_vs_noise,
+                         "campaign": campaign},
+               CART_PENDULUM: {"study_cart_pendulum": study}}
 
 
 def _block(name: str) -> tuple[str, str]:
@@ -478,10 +527,10 @@ def _block(name: str) -> tuple[str, str]:
             f"<!-- end of the generated {name} table -->")
 
 
-def compass_page(text: str) -> str:
-    """The compass gait's page with each generated block it marks rendered from the stored
+def system_page(text: str, blocks: dict) -> str:
+    """A system's page with each generated block it marks rendered from the stored
     results."""
-    for name, render_block in COMPASS_BLOCKS.items():
+    for name, render_block in blocks.items():
         begin, end = _block(name)
         if begin not in text:  # the page quotes these results nowhere
             continue
@@ -493,7 +542,8 @@ def compass_page(text: str) -> str:
 
 def main() -> None:
     PAGE.write_text(render())
-    COMPASS.write_text(compass_page(COMPASS.read_text()))
+    for page, blocks in PAGE_BLOCKS.items():
+        page.write_text(system_page(page.read_text(), blocks))
     print(f"{PAGE}: written from {len(list(RESULTS.glob('*.json')))} results", file=sys.stderr)
 
 

@@ -23,8 +23,11 @@ def test_the_benchmark_page_is_the_rendering_of_the_stored_results():
         "docs/benchmarks.md is stale: run python benchmarks/render.py"
 
 
-def test_the_compass_gaits_generated_tables_are_the_rendering_of_the_stored_results():
-    """The impact table and the campaign throughput."""
-    page = (ROOT / "docs" / "systems" / "compass_gait.md").read_text()
-    assert page == _module().compass_page(page), \
-        "docs/systems/compass_gait.md's generated tables are stale: run python benchmarks/render.py"
+def test_the_system_pages_generated_tables_are_the_rendering_of_the_stored_results():
+    """The compass gait's impact table, spread and campaign throughput; the cart-pendulum's
+    chapter-4 study."""
+    module = _module()
+    for page, blocks in module.PAGE_BLOCKS.items():
+        text = page.read_text()
+        assert text == module.system_page(text, blocks), \
+            f"{page.name}'s generated tables are stale: run python benchmarks/render.py"

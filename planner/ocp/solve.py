@@ -296,6 +296,9 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
         status = Status.TIME_LIMIT
     if order is not None and wall > options.time_limit:  # FATROP calls no iteration callback
         status = Status.TIME_LIMIT
+    elif order is not None and status is Status.FAILED and \
+            int(stats["iter_count"]) > options.max_iter:  # FATROP: "unknown" at its limit
+        status = Status.ITERATION_LIMIT
     w = np.array(sol["x"]).ravel()
     gv = np.array(sol["g"]).ravel()
     lam_g = np.array(sol["lam_g"]).ravel()

@@ -115,3 +115,11 @@ def test_a_fatrop_solve_over_its_time_limit_is_reported_as_such():
     tr = multiple_shooting(_double_integrator(N, T), "rk4", 2)
     r = solve(tr.nlp, SolverOptions(name="fatrop", time_limit=1e-6))
     assert r.status.value == "time_limit" and r.status.exit_code() == 5
+
+
+def test_a_fatrop_solve_stopped_by_its_iteration_limit_is_reported_as_such():
+    """FATROP returns an unknown status when it runs out of iterations: that is the iteration
+    limit (exit 5), not a failure (exit 4)."""
+    tr = multiple_shooting(_double_integrator(N, T), "rk4", 2)
+    r = solve(tr.nlp, SolverOptions(name="fatrop", max_iter=2))
+    assert r.status.value == "iteration_limit" and r.status.exit_code() == 5
