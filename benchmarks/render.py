@@ -372,6 +372,16 @@ def goals(r: dict | None, s: dict | None, f: dict | None = None,
         rows.append(("function evaluations at most half of the solve time (swing-up)",
                      f"{ours['eval_share']:.0%} ({r['twinplan_best']})",
                      "met" if ours["eval_share"] <= 0.5 else "not met"))
+        quasi = r["configurations"].get("twinplan, IPOPT, compiled, limited-memory Hessian")
+        exact = r["configurations"].get("twinplan, IPOPT, compiled")
+        if quasi is not None and exact is not None:
+            rows.append(("function evaluations at most half of the solve time (swing-up, "
+                         "IPOPT's limited-memory Hessian: no Hessian evaluated)",
+                         f"{quasi['eval_share']:.0%}, at "
+                         f"{quasi['median_solve_s'] / exact['median_solve_s']:.1f}× the exact "
+                         f"Hessian's solve time ({quasi['iterations'][-1]} iterations)",
+                         ("met, but slower" if quasi["median_solve_s"] > exact["median_solve_s"]
+                          else "met") if quasi["eval_share"] <= 0.5 else "not met"))
         build = r["configurations"].get("twinplan, IPOPT, compiled", {}).get("build_s")
         if build is not None:
             rows.append(("a compiled build at most 20 s per NLP (swing-up)", _s(build),

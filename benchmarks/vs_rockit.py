@@ -6,7 +6,8 @@ RK4 multiple shooting, the integrator rockit offers): rockit is given the same C
 (the ODE, the running cost, the start and goal constraints), the same bounds, the same grid (50
 intervals of 2 RK4 steps, the running cost integrated along them) and the same naive guess, and
 solves it to the same tolerance. Configurations: twinplan with IPOPT, interpreted (serial and
-in two threads, ``transcription.threads``) and compiled (the build timed apart and cached), and
+in two threads, ``transcription.threads``) and compiled (the build timed apart and cached; and
+with IPOPT's limited-memory Hessian, ``solver.hessian``, which evaluates no Hessian), and
 with FATROP (``solver.name = fatrop``); rockit 0.6 (``pip install rockit-meco``, in the ``bench``
 extra) with IPOPT, its problem expanded to SX, and JIT-compiled, and with FATROP JIT-compiled.
 Each is solved ``--repeats`` times after a first, untimed solve that builds it; the figure is
@@ -53,11 +54,12 @@ def _config():
     return systems.get("cart_pendulum").load_config("swing_up", SETS)
 
 
-def ours(compiled: bool, repeats: int, threads: int = 1, solver: str = "ipopt") -> dict:
+def ours(compiled: bool, repeats: int, threads: int = 1, solver: str = "ipopt",
+         hessian: str = "exact") -> dict:
     system = systems.get("cart_pendulum")
     config = systems.get("cart_pendulum").load_config("swing_up", [
         *SETS, f"transcription.threads={threads}", f"solver.name={solver}",
-        f"solver.compiled={str(compiled).lower()}"])
+        f"solver.compiled={str(compiled).lower()}", f"solver.hessian={hessian}"])
     options = config.solver.options
     tr = transcribe(config, system.build(config))
     t0 = time.perf_counter()
@@ -160,6 +162,8 @@ def main() -> None:
     runs = {"twinplan, IPOPT, interpreted": lambda: ours(False, args.repeats),
             "twinplan, IPOPT, interpreted, 2 threads": lambda: ours(False, args.repeats, 2),
             "twinplan, IPOPT, compiled": lambda: ours(True, args.repeats),
+            "twinplan, IPOPT, compiled, limited-memory Hessian":
+                lambda: ours(True, args.repeats, hessian="limited-memory"),
             "twinplan, FATROP, interpreted": lambda: ours(False, args.repeats, solver="fatrop"),
             "rockit, IPOPT, expanded": lambda: theirs("ipopt", False, args.repeats)}
     if not args.no_jit:

@@ -106,10 +106,11 @@ _LIBRARIES: dict[tuple[str, str, float], Path] = {}
 def nlp_key(functions: ca.Function, plugin: str, options: dict) -> str:
     """A key for the code an ``nlpsol`` of ``plugin`` generates from the NLP ``functions``
     (x, p) -> (f, g) with ``options``: the serialized graph and the options that shape the
-    generated functions (the solver's own ``<plugin>.*`` settings and the iteration callback
-    do not)."""
+    generated functions (the solver's own ``<plugin>.*`` settings, but for IPOPT's Hessian
+    approximation, and the iteration callback do not)."""
     shaping = {k: v for k, v in options.items()
-               if "." not in k and k != "iteration_callback"}
+               if ("." not in k and k != "iteration_callback")
+               or k == "ipopt.hessian_approximation"}  # without an exact Hessian, none is made
     digest = hashlib.sha256(functions.serialize().encode())
     digest.update(f"{plugin} {sorted(shaping.items())!r}".encode())
     return digest.hexdigest()

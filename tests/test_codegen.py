@@ -90,6 +90,21 @@ def test_a_process_compiles_an_nlp_of_the_same_graph_once(tmp_path, monkeypatch)
     assert len(generated) == 2
 
 
+def test_a_limited_memory_solve_does_not_lend_its_hessian_free_library_to_an_exact_one(
+        tmp_path, monkeypatch):
+    """IPOPT's limited-memory approximation generates no Hessian: the same NLP solved with the
+    exact Hessian afterwards builds its own library, and both reach the optimum."""
+    from planner.ocp import SolverOptions, solve
+
+    monkeypatch.setenv("TWINPLAN_CACHE", str(tmp_path))
+    quasi = solve(_bounded_nlp(1.5), SolverOptions(compiled=True, hessian="limited-memory"))
+    exact = solve(_bounded_nlp(1.5), SolverOptions(compiled=True))
+    assert quasi.status.value == exact.status.value == "success"
+    assert exact.summary["compiled"] == "native"
+    np.testing.assert_allclose(quasi.x, exact.x, atol=1e-6)
+    assert len(list(tmp_path.glob("nlp_*.so"))) == 2
+
+
 def test_an_nlp_whose_generated_source_is_over_the_limit_is_solved_interpreted(tmp_path,
                                                                              monkeypatch):
     """A source gcc would take too long (or too much memory) to build is not compiled: the

@@ -74,7 +74,9 @@ class SolverConfig:
     in carried form when a duration is free or the problem periodic;
     ``planner.ocp.stagewise``). ``strict`` rejects a solve
     that met only the acceptable tolerances; ``time_limit`` is wall-clock seconds;
-    ``compiled`` JIT-compiles the NLP's functions; ``mu_init`` is the first barrier parameter
+    ``compiled`` JIT-compiles the NLP's functions; ``hessian``: IPOPT's exact Lagrangian
+    Hessian or its limited-memory quasi-Newton approximation (no Hessian evaluations, more
+    iterations: ``benchmarks/vs_rockit.py``); ``mu_init`` is the first barrier parameter
     (0 for the solver's default, 0.1): small for a solve started at a point that is already
     nearly optimal."""
 
@@ -85,6 +87,7 @@ class SolverConfig:
     time_limit: float = 300.0
     compiled: bool = False
     mu_strategy: Literal["monotone", "adaptive"] = "adaptive"
+    hessian: Literal["exact", "limited-memory"] = "exact"
     strict: bool = False
     mu_init: float = 0.0
 
@@ -95,10 +98,13 @@ class SolverConfig:
         require(self.max_iter >= 1, f"{w}max_iter", f"need at least 1, got {self.max_iter}")
         require(self.time_limit > 0, f"{w}time_limit", f"must be positive, got {self.time_limit}")
         require(self.mu_init >= 0, f"{w}mu_init", f"must be non-negative, got {self.mu_init}")
+        require(self.name == "ipopt" or self.hessian == "exact", f"{w}hessian",
+                "limited-memory is IPOPT's; FATROP uses the exact Hessian")
 
     @property
     def options(self) -> SolverOptions:
         return SolverOptions(name=self.name, tol=self.tol, acceptable_tol=self.acceptable_tol,
                              max_iter=self.max_iter, time_limit=self.time_limit,
                              compiled=self.compiled, mu_strategy=self.mu_strategy,
+                             hessian=self.hessian,
                              mu_init=self.mu_init or None)

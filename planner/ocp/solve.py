@@ -91,6 +91,7 @@ class SolverOptions:
     linear_solver: str = "mumps"
     mu_strategy: str = "adaptive"  # IPOPT's barrier update; "adaptive" halves iterations here
     mu_init: float | None = None  # IPOPT's first barrier parameter (its default 0.1 if None)
+    hessian: str = "exact"  # or "limited-memory": IPOPT's quasi-Newton approximation
 
 
 @dataclass(frozen=True)
@@ -214,6 +215,8 @@ def _ipopt_options(options: SolverOptions, log_path: Path | None) -> dict:
         "ipopt.linear_solver": options.linear_solver,
         "ipopt.mu_strategy": options.mu_strategy,
         **({"ipopt.mu_init": options.mu_init} if options.mu_init is not None else {}),
+        **({"ipopt.hessian_approximation": "limited-memory"}
+           if options.hessian == "limited-memory" else {}),
     }
     if log_path is not None:
         opts["ipopt.output_file"] = str(log_path)

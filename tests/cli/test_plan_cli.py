@@ -110,6 +110,8 @@ def test_iteration_limit_exits_5(tmp_path):
     (["plan", "compass_gait", "--task", "passive", "--set", "solver.name=fatrop", "--set",
       "transcription.method=collocation"],
      "solver.name = fatrop needs a stage-wise NLP: collocation has states inside"),
+    (["plan", "cart_pendulum", "--task", "swing_up", "--set", "solver.name=fatrop", "--set",
+      "solver.hessian=limited-memory"], "solver.hessian: limited-memory is IPOPT's"),
     (["plan", "compass_gait", "--task", "passive", "--set", "solver.name=snopt"],
      "solver.name"),
 ])
