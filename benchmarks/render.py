@@ -519,8 +519,18 @@ def study(d: dict) -> list[str]:
              f"{d['wall_s'] / 60:.1f} min on {d['jobs']} processes, from an empty cache of "
              "compiled code (one build per column, shared by all its tasks; `mean CPU s` "
              "excludes it).")
+    after = None
+    if "statuses" in d:
+        counts = ", ".join(f"{n} {k}" for k, n in sorted(d["statuses"].items(),
+                                                         key=lambda kv: -kv[1]))
+        share = {k: v / d["solver_wall_s"] for k, v in d["solver_wall_s_by_status"].items()}
+        after = (f"Solves by status: {counts}; {d['tasks_solved_by_no_column']} of the "
+                 f"{d['tasks']} tasks were solved by no column. Of the solvers' "
+                 f"{d['solver_wall_s'] / 60:.0f} min, "
+                 + ", ".join(f"{v:.0%} went to {k} solves" for k, v in
+                             sorted(share.items(), key=lambda kv: -kv[1])) + ".")
     return _section(intro, ("column", "success", "median its", "mean its", "mean CPU s",
-                            "objective vs best", "max drift"), rows)
+                            "objective vs best", "max drift"), rows, after)
 
 
 COMPASS = PAGE.parent / "systems" / "compass_gait.md"
@@ -554,6 +564,11 @@ def main() -> None:
     PAGE.write_text(render())
     for page, blocks in PAGE_BLOCKS.items():
         page.write_text(system_page(page.read_text(), blocks))
+    if (RESULTS / "study_cart_pendulum.json").is_file():  # the study's figure, from its table
+        sys.path.insert(0, str(ROOT))
+        from planner.study import figure
+
+        figure(_load("study_cart_pendulum")["table"], PAGE.parent / "study_cart_pendulum_n200.png")
     print(f"{PAGE}: written from {len(list(RESULTS.glob('*.json')))} results", file=sys.stderr)
 
 

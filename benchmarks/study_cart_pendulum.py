@@ -2,7 +2,8 @@
 documents (``docs/systems/cart_pendulum.md``: 25 intervals, at most 250 iterations, consistent
 guess rates, compiled NLP functions) on ``--jobs`` processes, from an empty cache of compiled
 code, so the seven columns' builds are counted. Prints JSON: the wall time of the whole
-command, the number of solves, and the study's table (success rate, iterations, CPU time,
+command, the number of solves, their statuses and the solver time each status took, and the
+study's table (success rate, iterations, CPU time,
 objective against the best, drift per column).
 
     python benchmarks/study_cart_pendulum.py [--tasks 200] [--jobs 2] \
@@ -19,6 +20,7 @@ import subprocess
 import sys
 import tempfile
 import time
+from collections import Counter
 from pathlib import Path
 
 import casadi as ca
@@ -58,6 +60,11 @@ def main() -> None:
         "goal_s": GOAL_S if args.tasks == 200 and args.jobs == 2 else None,
         "goal_met": wall <= GOAL_S if args.tasks == 200 and args.jobs == 2 else None,
         "solver_wall_s": sum(s["wall_s"] for s in solves), "table": study["table"],
+        "statuses": dict(Counter(s["status"] for s in solves)),
+        "solver_wall_s_by_status": {k: sum(s["wall_s"] for s in solves if s["status"] == k)
+                                    for k in sorted({s["status"] for s in solves})},
+        "tasks_solved_by_no_column": len({s["seed"] for s in solves}
+                                         - {s["seed"] for s in solves if s["success"]}),
         "versions": {"casadi": ca.__version__,
                      "machine": f"{platform.machine()}, {os.cpu_count()} cores"},
     }, indent=2))
