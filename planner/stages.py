@@ -159,8 +159,8 @@ def _robust_solve(system, stage: Stage, previous, warm_start, log, progress):
     seg_n = tr_n.unpack(res_n.x)[0]
     robust = stage.robust(config, seg_n.states)
     nominal_cov = covariance_of(tr_n, res_n.x, robust, n_sub)
-    tr = config.transcription.apply(system.build(config).problem,
-                                      config.solver.compiled)
+    tr = config.transcription.apply(system.build(config).problem, config.solver.compiled,
+                                    config.solver.name)
     add_covariance(tr, robust, n_sub)
     phase = tr.problem.phases[0].name
     start = Guess(seg_n.states, seg_n.controls, seg_n.duration)
