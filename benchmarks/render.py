@@ -408,8 +408,9 @@ def goals(r: dict | None, s: dict | None, f: dict | None = None,
         rows.append(("swing-up: at most 0.33× the best peer configuration", "not measured "
                      "(`benchmarks/vs_rockit.py` has no results here)", "–"))
     if dk is not None:
-        rows.append(("compass gait: at most 0.25× Drake (the passive gait; the robust presets "
-                     "have no Drake counterpart and are not measured)",
+        rows.append(("compass gait: at most 0.25× Drake (the passive gait of Drake's problem; "
+                     "every preset, the robust ones against twinplan's own passive solve, in the "
+                     "presets table above)",
                      f"{dk['time_ratio_twinplan_to_drake']:.2f}×",
                      "met" if dk["goal_met"] else "not met"))
     else:
