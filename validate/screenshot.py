@@ -103,8 +103,7 @@ def take(rrd: Path, out: Path, chromium: str | None = None, timeout_s: float = 1
     screenshot to ``out`` (via ``.partial``). Returns the pixel counts, the seconds it took and
     the viewer's console errors."""
     try:
-        from playwright.sync_api import Error as PlaywrightError
-        from playwright.sync_api import sync_playwright
+        import playwright.sync_api  # noqa: F401
     except ImportError:
         raise ConfigError("playwright: not installed (pip install 'twinplan[view]')") from None
     rrd, out = Path(rrd), Path(out)
@@ -119,35 +118,11 @@ def take(rrd: Path, out: Path, chromium: str | None = None, timeout_s: float = 1
          "--bind", "127.0.0.1"], stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
         start_new_session=True, env={**os.environ, "RUST_LOG": "off"})
     partial = out.with_name(out.name + ".partial")
-    console: list[str] = []
     try:
         _wait_http(f"http://127.0.0.1:{web}/", deadline, server)
         url = (f"http://127.0.0.1:{web}/?url={quote(f'rerun+http://127.0.0.1:{grpc}/proxy', '')}"
                "&renderer=webgl")
-        with sync_playwright() as p:
-            browser = p.chromium.launch(executable_path=browser_path, headless=True,
-                                        args=list(CHROMIUM_FLAGS))
-            try:
-                page = browser.new_page(viewport={"width": SIZE[0], "height": SIZE[1]})
-                page.on("console", lambda m: m.type == "error" and console.append(m.text))
-                page.on("pageerror", lambda e: console.append(f"page error: {e}"))
-                page.goto(url, timeout=max(deadline - time.monotonic(), 1) * 1000)
-                counts = {}
-                while time.monotonic() < deadline:
-                    counts = _pixels(page.screenshot())
-                    if drawn(counts):
-                        break
-                    time.sleep(1.0)
-                else:
-                    raise OutputError(f"{rrd}: the viewer did not draw the recording within "
-                                      f"{timeout_s:g} s (pixels: {counts})")
-                time.sleep(2.0)  # the plots' last frame settled
-                page.screenshot(path=str(partial), type="png")
-                counts = _pixels(partial.read_bytes())
-            except PlaywrightError as e:
-                raise OutputError(f"chromium: {str(e).splitlines()[0]}") from None
-            finally:
-                browser.close()
+        counts, console = capture(url, partial, browser_path, deadline, label=str(rrd))
     finally:
         _stop(server)
     os.replace(partial, out)
@@ -155,6 +130,50 @@ def take(rrd: Path, out: Path, chromium: str | None = None, timeout_s: float = 1
     return {"file": str(out), "pixels": counts, "drawn": drawn(counts), "panics": panics,
             "console_errors": len(console), "seconds": round(time.monotonic() - start, 1),
             "ports": [web, grpc]}
+
+
+def capture(url: str, partial: Path, browser_path: str, deadline: float, label: str
+            ) -> tuple[dict, list[str]]:
+    """Load ``url`` in headless Chromium, take screenshots until its panes are drawn, then write
+    one more to ``partial``. Every browser call waits until ``deadline`` (a ``time.monotonic``
+    instant), never by Playwright's own 30 s default: a page rendering on a loaded core's
+    software rasterizer can take longer than that for one frame. Returns the pixel counts and
+    the page's console errors."""
+    from playwright.sync_api import Error as PlaywrightError
+    from playwright.sync_api import sync_playwright
+
+    def left_ms() -> float:
+        return max(deadline - time.monotonic(), 1.0) * 1000
+
+    console: list[str] = []
+    with sync_playwright() as p:
+        try:
+            browser = p.chromium.launch(executable_path=browser_path, headless=True,
+                                        args=list(CHROMIUM_FLAGS), timeout=left_ms())
+        except PlaywrightError as e:
+            raise OutputError(f"chromium: {str(e).splitlines()[0]}") from None
+        try:
+            page = browser.new_page(viewport={"width": SIZE[0], "height": SIZE[1]})
+            page.on("console", lambda m: m.type == "error" and console.append(m.text))
+            page.on("pageerror", lambda e: console.append(f"page error: {e}"))
+            page.goto(url, timeout=left_ms())
+            counts = {}
+            while time.monotonic() < deadline:
+                counts = _pixels(page.screenshot(timeout=left_ms()))
+                if drawn(counts):
+                    break
+                time.sleep(1.0)
+            else:
+                raise OutputError(f"{label}: the viewer did not draw the recording in time "
+                                  f"(pixels: {counts})")
+            time.sleep(2.0)  # the plots' last frame settled
+            page.screenshot(path=str(partial), type="png", timeout=left_ms())
+            counts = _pixels(partial.read_bytes())
+        except PlaywrightError as e:
+            raise OutputError(f"chromium: {str(e).splitlines()[0]}") from None
+        finally:
+            browser.close()
+    return counts, console
 
 
 def _stop(server: subprocess.Popen) -> None:

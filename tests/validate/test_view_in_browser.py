@@ -5,6 +5,7 @@ headless Chromium (Debian's ``chromium``; ``.ci/run`` installs it and sets
 import os
 import shutil
 import socket
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -34,6 +35,76 @@ def test_a_missing_recording_is_a_one_line_error(tmp_path):
     r = twinplan("screenshot", str(tmp_path / "nothing" / "view.rrd"))
     assert r.returncode == 2 and "no such recording" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1
+
+
+BOX = '<div style="position:absolute;left:{}%;top:{}%;width:20%;height:25%;background:{}"></div>'
+DRAWN_PAGE = ('<!doctype html><html><body style="margin:0;background:#fff">'  # the panes in the
+              + BOX.format(10, 20, "rgb(230,120,40)")  # twin's and the plan's colours
+              + BOX.format(70, 30, "rgb(230,120,40)") + BOX.format(70, 60, "rgb(40,90,230)")
+              + "</body></html>")
+
+
+def _descendants(pid: int) -> list[int]:
+    children = {}
+    for d in filter(str.isdigit, os.listdir("/proc")):
+        try:
+            stat = Path(f"/proc/{d}/stat").read_text()
+            ppid = int(stat.rsplit(")", 1)[1].split()[1])
+        except (OSError, IndexError):
+            continue
+        children.setdefault(ppid, []).append(int(d))
+    out, todo = [], [pid]
+    while todo:
+        out += children.get(todo[-1], [])
+        todo = todo[:-1] + children.get(todo[-1], [])
+    return out
+
+
+def _stall_gpu_process(pid_file, seconds: float) -> None:
+    """Stop the browser's GPU process (which composites every frame) for ``seconds``: the
+    frame a screenshot waits for arrives that late, as on a starved machine."""
+    import signal
+    import time
+
+    end = time.monotonic() + 30
+    while time.monotonic() < end:
+        if pid_file.exists() and pid_file.read_text().strip():
+            for q in _descendants(int(pid_file.read_text())):
+                try:
+                    if b"--type=gpu-process" in Path(f"/proc/{q}/cmdline").read_bytes():
+                        os.kill(q, signal.SIGSTOP)
+                        time.sleep(seconds)
+                        os.kill(q, signal.SIGCONT)
+                        return
+                except OSError:
+                    pass
+        time.sleep(0.05)
+
+
+@needs_browser
+def test_a_frame_slower_than_playwrights_30_s_default_waits_for_the_callers_deadline(tmp_path):
+    """On a loaded CI machine one screenshot of the viewer took longer than 30 s and failed
+    with Playwright's default timeout ("Page.screenshot: Timeout 30000ms exceeded") although
+    the caller allowed 240 s."""
+    import threading
+    import time
+
+    page, pid_file, browser = tmp_path / "drawn.html", tmp_path / "pid", tmp_path / "chromium"
+    page.write_text(DRAWN_PAGE)
+    browser.write_text(f"#!/bin/sh\necho $$ > {pid_file}\nexec {shutil.which('chromium')} "
+                       '"$@"\n')
+    browser.chmod(0o755)
+    stall = threading.Thread(target=_stall_gpu_process, args=(pid_file, 34.0))
+    start = time.monotonic()
+    stall.start()
+    try:
+        counts, _ = screenshot.capture(page.as_uri(), tmp_path / "drawn.png.partial",
+                                             str(browser), start + 150, label="drawn")
+    finally:
+        stall.join()
+    assert screenshot.drawn(counts), counts
+    assert time.monotonic() - start > 34  # the stalled frame was waited for
+    assert (tmp_path / "drawn.png.partial").stat().st_size > 0
 
 
 @needs_browser
