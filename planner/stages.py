@@ -161,7 +161,7 @@ def _robust_solve(system, stage: Stage, previous, warm_start, log, progress):
     nominal_cov = covariance_of(tr_n, res_n.x, robust, n_sub)
     tr = config.transcription.apply(system.build(config).problem, config.solver.compiled,
                                     config.solver.name)
-    add_covariance(tr, robust, n_sub)
+    cov = add_covariance(tr, robust, n_sub)
     phase = tr.problem.phases[0].name
     start = Guess(seg_n.states, seg_n.controls, seg_n.duration)
     L_warm = _warm_cholesky(warm_start, robust, stage.name)
@@ -173,6 +173,7 @@ def _robust_solve(system, stage: Stage, previous, warm_start, log, progress):
         L = np.linalg.cholesky(P / robust.scale + 1e-12 * np.eye(len(P)))
         tr.nlp.set_guess("cov.L", L[np.tril_indices(len(P))])
     tr.set_guess(phase, start.states, start.controls, start.duration)
+    cov.fill_guess(tr.nlp)
     res = solve_transcription(tr, config, log, progress)
     nodes = {c.name: list(c.nodes) for c in robust.chance}
     extra = {"chance_constraints": nodes,

@@ -15,7 +15,13 @@ multiplier 1) are left out of the covariance.
 
 The covariance just before the last jump is a decision variable P⁻ = s L Lᵀ, L lower
 triangular with its diagonal ≥ ``min_cholesky`` > 0 and s = max(W) its unit, and the cycle
-must return to it. A positive definite periodic solution with V ≻ 0 exists only if the
+must return to it. The covariance at every other node is lifted into the NLP too (its lower
+triangle in the unit s, a variable ``cov.<phase>`` per phase), each interval's recursion an
+equality constraint: every constraint then couples one interval's states, controls and
+covariances only, so the Lagrangian Hessian stays banded as multiple shooting's is, instead of
+the dense one of a covariance written as a function of the whole trajectory (the same
+solutions, found in a fraction of the time: ``benchmarks/compass_gait_vs_drake.py``).
+A positive definite periodic solution with V ≻ 0 exists only if the
 monodromy's spectral radius is below 1 (Lyapunov), so requiring one makes the orbit stable
 open loop.
 
@@ -25,6 +31,7 @@ A chance constraint P(h(x, u) ≥ 0) ≥ p at a node becomes h(x̄, ū) − γ �
 
 from __future__ import annotations
 
+from collections.abc import Callable
 from dataclasses import dataclass, replace
 from statistics import NormalDist
 
@@ -70,15 +77,44 @@ class Robust:
 class Covariance:
     """The covariance blocks added to a transcription and how to read them back."""
 
-    nodes: ca.Function  # w -> P at every node of every phase, stacked (nx_c × nx_c·Σ(N+1))
     pre_jump: ca.Function  # w -> P⁻ (the decision variable)
-    margins: ca.Function  # w -> (h, γσ) of every chance constraint's nodes
+    lifted: Callable  # w -> {variable name: its value} of the node covariances that w implies
     keep: list[int]
     names: list[str]  # chance constraint of each margin row
 
+    def fill_guess(self, nlp) -> None:
+        """Set the lifted node covariances' guesses to what the guesses of the trajectory
+        and of ``cov.L`` imply (the recursion run forward), so that the lifting starts
+        feasible."""
+        for name, value in self.lifted(nlp.x0).items():
+            nlp.set_guess(name, value)
 
-def _tril(L: ca.MX, n: int) -> ca.MX:
+
+def _tril(L, n: int):
     return ca.vertcat(*[L[i, j] for i in range(n) for j in range(i + 1)])
+
+
+def _untril(v, n: int):
+    """The symmetric matrix whose lower triangle (row by row) is ``v``."""
+    rows = [[None] * n for _ in range(n)]
+    r = 0
+    for i in range(n):
+        for j in range(i + 1):
+            rows[i][j] = rows[j][i] = v[r]
+            r += 1
+    return ca.vertcat(*[ca.horzcat(*row) for row in rows])
+
+
+def _propagation(problem, A, Q, n: int, scale: float) -> ca.Function:
+    """(x_k, u_k, x_{k+1}, h, p_k) → p_{k+1}: one interval's covariance recursion on the
+    lower triangles p = tril(P)/s."""
+    x0, x1 = ca.SX.sym("x0", problem.nx), ca.SX.sym("x1", problem.nx)
+    u, h = ca.SX.sym("u", problem.nu), ca.SX.sym("h")
+    p = ca.SX.sym("p", n * (n + 1) // 2)
+    Ak = A(x0, u, h)
+    V = h / 2 * (Ak @ Q(x0, u) @ Ak.T + Q(x1, u))
+    P1 = Ak @ (scale * _untril(p, n)) @ Ak.T + V
+    return ca.Function("cov_step", [x0, u, x1, h, p], [_tril(P1, n) / scale])
 
 
 def _phases(tr, robust: Robust, n_sub: int, values=None) -> tuple[list, list[int]]:
@@ -171,26 +207,42 @@ def add_covariance(tr, robust: Robust, n_sub: int) -> Covariance:
             L[i, j] = ltri[r]
             r += 1
     P_minus = robust.scale * (L @ L.T)
-    node_P, P_end = _cycle(phases, P_minus)
-    nlp.constrain("cov.periodicity", _tril(P_end - P_minus, n) / robust.scale)
+    node_P, names_lifted = {}, []
+    _, X_last, U_last, *_, S_last = phases[-1]
+    S0 = S_last(X_last[:, -1], U_last[:, -1])
+    P = S0 @ P_minus @ S0.T
+    for i, (p, X, U, T, A, Q, S) in enumerate(phases):
+        N, name = p.intervals, f"cov.{p.name}"
+        lifted = nlp.variable(name, n_tril, N)
+        names_lifted.append(name)
+        step = _propagation(tr.problem, A, Q, n, robust.scale).map(N)
+        before = ca.horzcat(_tril(P, n) / robust.scale, lifted[:, :-1])
+        nlp.constrain(f"{name}.propagation",
+                      lifted - step(X[:, :-1], U, X[:, 1:], ca.repmat(T / N, 1, N), before))
+        node_P[p.name] = [P] + [robust.scale * _untril(lifted[:, k], n) for k in range(N)]
+        P = node_P[p.name][-1]
+        if i < len(phases) - 1:
+            Sk = S(X[:, -1], U[:, -1])
+            P = Sk @ P @ Sk.T
+    nlp.constrain("cov.periodicity", _tril(P - P_minus, n) / robust.scale)
     if robust.covariance_weight:
         nlp.minimize(robust.covariance_weight * ca.trace(P_minus))
-    margins, names = [], []
+    names = []
     for c, value, sigma in _chance_terms(tr, robust, phases, keep, node_P):
         nlp.constrain(f"{c.phase}.{c.name}.backoff",
                       ca.horzcat(*[v - robust.gamma * s for v, s in zip(value, sigma,
                                                                            strict=True)]),
                       0.0, np.inf)
-        margins += [ca.vertcat(v, robust.gamma * s) for v, s in zip(value, sigma, strict=True)]
         names += [f"{c.name}[{k}]" for k in c.nodes]
-    w = nlp.x
-    all_P = [P for p in tr.problem.phases for P in node_P[p.name]]
-    return Covariance(
-        nodes=ca.Function("P_nodes", [w], [ca.horzcat(*all_P)]),
-        pre_jump=ca.Function("P_minus", [w], [P_minus]),
-        margins=ca.Function("margins", [w], [ca.horzcat(*margins) if margins
-                                             else ca.MX(2, 0)]),
-        keep=keep, names=names)
+    pre_jump = ca.Function("P_minus", [nlp.x], [P_minus])
+
+    def lifted_values(w) -> dict:
+        values, _ = _phases(tr, robust, n_sub, values=np.asarray(w, dtype=float))
+        nodes, _ = _cycle(values, ca.DM(pre_jump(w)))
+        return {name: np.hstack([np.array(_tril(P, n)) for P in nodes[p.name][1:]])
+                / robust.scale for name, p in zip(names_lifted, tr.problem.phases, strict=True)}
+
+    return Covariance(pre_jump=pre_jump, lifted=lifted_values, keep=keep, names=names)
 
 
 def _chance_terms(tr, robust: Robust, phases: list, keep: list[int], node_P: dict):

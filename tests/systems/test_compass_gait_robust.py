@@ -36,21 +36,79 @@ def test_the_nlps_covariance_is_the_orbits_periodic_covariance(robust_run):
     """P⁻ as the NLP found it (its Cholesky factor) equals the periodic solution of the
     discrete Lyapunov equation along the solved orbit, computed afterwards from scratch."""
     from planner import systems
-    from planner.ocp.robust import add_covariance, covariance_of
+    from planner.ocp.robust import covariance_of
     from planner.systems import compass_gait as cg
 
     plan = Plan.load(robust_run / "plan.json")
+    config = systems.get("compass_gait").load_config("robust")
+    robust = cg.robustness(config, np.array(plan.extra["robust"]["nominal_states"]))
+    tr, cov = _robust_nlp(plan)
+    w = tr.nlp.x0
+    P_nlp = np.array(cov.pre_jump(w))
+    P = covariance_of(tr, w, robust, config.transcription.substeps)["P_minus"]
+    np.testing.assert_allclose(P_nlp, P, rtol=1e-6, atol=1e-12)
+    np.testing.assert_allclose(P, plan.extra["robust"]["robust"]["P_pre_impact"], rtol=1e-9)
+
+
+def _robust_nlp(plan):
+    from planner import systems
+    from planner.ocp.robust import add_covariance
+    from planner.systems import compass_gait as cg
+
     config = systems.get("compass_gait").load_config("robust")
     tr = config.transcription.apply(cg.build_problem(config).problem)
     robust = cg.robustness(config, np.array(plan.extra["robust"]["nominal_states"]))
     cov = add_covariance(tr, robust, config.transcription.substeps)
     tr.set_guess("stance", plan.states, plan.controls, plan.horizon)
     tr.nlp.set_guess("cov.L", np.asarray(plan.extra["robust"]["robust"]["cholesky"]))
-    w = tr.nlp.x0
-    P_nlp = np.array(cov.pre_jump(w))
-    P = covariance_of(tr, w, robust, config.transcription.substeps)["P_minus"]
-    np.testing.assert_allclose(P_nlp, P, rtol=1e-6, atol=1e-12)
-    np.testing.assert_allclose(P, plan.extra["robust"]["robust"]["P_pre_impact"], rtol=1e-9)
+    return tr, cov
+
+
+def test_the_lifted_node_covariances_start_on_their_recursion(robust_run):
+    """The node covariances lifted into the NLP, guessed by running the recursion forward
+    (``Covariance.fill_guess``), satisfy the NLP's own per-interval constraints (written
+    apart, ``_propagation``) and, at the solved orbit, the periodicity."""
+    import casadi as ca
+
+    tr, cov = _robust_nlp(Plan.load(robust_run / "plan.json"))
+    nlp = tr.nlp
+    g = ca.Function("g", [nlp.x], [nlp.g])
+    before = np.array(g(nlp.x0)).ravel()
+    cov.fill_guess(nlp)
+    after = np.array(g(nlp.x0)).ravel()
+    rows = {b.name: slice(b.start, b.start + b.size) for b, *_ in nlp.constraints}
+    assert np.abs(before[rows["cov.stance.propagation"]]).max() > 1e-2  # zeros are no guess
+    assert np.abs(after[rows["cov.stance.propagation"]]).max() < 1e-9
+    assert np.abs(after[rows["cov.periodicity"]]).max() < 1e-6
+
+
+def test_the_robust_nlps_hessian_couples_only_neighbouring_intervals():
+    """Lifted, the covariance keeps the Lagrangian Hessian banded: no entry joins the states
+    of nodes more than one interval apart along the cycle (the last node, before the heel
+    strike, neighbours the first through the jump). Written as a function of the whole
+    trajectory, each node's covariance depended on every earlier state: the Hessian was
+    dense."""
+    import casadi as ca
+
+    from planner import systems
+    from planner.ocp.robust import add_covariance
+    from planner.systems import compass_gait as cg
+
+    config = systems.get("compass_gait").load_config("robust")
+    tr = config.transcription.apply(cg.build_problem(config).problem)
+    robust = cg.robustness(config, np.zeros((41, 4)))
+    add_covariance(tr, robust, config.transcription.substeps)
+    nlp = tr.nlp
+    solver = ca.nlpsol("s", "ipopt", {"x": nlp.x, "f": nlp.objective, "g": nlp.g})
+    H = solver.get_function("nlp_hess_l").sparsity_out(0)
+    rows, cols = (np.array(a) for a in H.get_triplet())
+    node = np.full(nlp.x.shape[0], -1)
+    x = nlp._x_blocks["stance.x"]
+    node[x.start:x.start + x.size] = np.repeat(np.arange(x.cols), x.rows)
+    both = (node[rows] >= 0) & (node[cols] >= 0)
+    apart = np.abs(node[rows] - node[cols])[both] % (x.cols - 1)
+    assert both.sum() > 0
+    assert np.minimum(apart, x.cols - 1 - apart).max() <= 1
 
 
 def test_the_robust_gait_needs_multiple_shooting(tmp_path):
