@@ -16,11 +16,14 @@ multiplier 1) are left out of the covariance.
 The covariance just before the last jump is a decision variable P⁻ = s L Lᵀ, L lower
 triangular with its diagonal ≥ ``min_cholesky`` > 0 and s = max(W) its unit, and the cycle
 must return to it. The covariance at every other node is lifted into the NLP too (its lower
-triangle in the unit s, a variable ``cov.<phase>`` per phase), each interval's recursion an
-equality constraint: every constraint then couples one interval's states, controls and
-covariances only, so the Lagrangian Hessian stays banded as multiple shooting's is, instead of
-the dense one of a covariance written as a function of the whole trajectory (the same
-solutions, found in a fraction of the time: ``benchmarks/compass_gait_vs_drake.py``).
+triangle in the unit s, a variable ``cov.<phase>`` per phase), and so is each interval's
+sensitivity A_k (``cov.<phase>.A``), each an equality constraint: every constraint then
+couples one interval's states, controls, sensitivity and covariances only, so the Lagrangian
+Hessian stays banded as multiple shooting's is, instead of the dense one of a covariance
+written as a function of the whole trajectory; and the costly second derivatives of A_k are
+taken in its own few inputs (x_k, u_k, h), not in the covariances' too, which enter the
+recursion bilinearly. The same solutions, found in a fraction of the time
+(``benchmarks/compass_gait_vs_drake.py``).
 A positive definite periodic solution with V ≻ 0 exists only if the
 monodromy's spectral radius is below 1 (Lyapunov), so requiring one makes the orbit stable
 open loop.
@@ -105,16 +108,16 @@ def _untril(v, n: int):
     return ca.vertcat(*[ca.horzcat(*row) for row in rows])
 
 
-def _propagation(problem, A, Q, n: int, scale: float) -> ca.Function:
-    """(x_k, u_k, x_{k+1}, h, p_k) → p_{k+1}: one interval's covariance recursion on the
-    lower triangles p = tril(P)/s."""
+def _propagation(problem, Q, n: int, scale: float) -> ca.Function:
+    """(vec A_k, x_k, u_k, x_{k+1}, h, p_k) → p_{k+1}: one interval's covariance recursion on
+    the lower triangles p = tril(P)/s, given the interval's sensitivity."""
     x0, x1 = ca.SX.sym("x0", problem.nx), ca.SX.sym("x1", problem.nx)
     u, h = ca.SX.sym("u", problem.nu), ca.SX.sym("h")
-    p = ca.SX.sym("p", n * (n + 1) // 2)
-    Ak = A(x0, u, h)
+    a, p = ca.SX.sym("a", n * n), ca.SX.sym("p", n * (n + 1) // 2)
+    Ak = ca.reshape(a, n, n)
     V = h / 2 * (Ak @ Q(x0, u) @ Ak.T + Q(x1, u))
     P1 = Ak @ (scale * _untril(p, n)) @ Ak.T + V
-    return ca.Function("cov_step", [x0, u, x1, h, p], [_tril(P1, n) / scale])
+    return ca.Function("cov_step", [a, x0, u, x1, h, p], [_tril(P1, n) / scale])
 
 
 def _phases(tr, robust: Robust, n_sub: int, values=None) -> tuple[list, list[int]]:
@@ -213,12 +216,16 @@ def add_covariance(tr, robust: Robust, n_sub: int) -> Covariance:
     P = S0 @ P_minus @ S0.T
     for i, (p, X, U, T, A, Q, S) in enumerate(phases):
         N, name = p.intervals, f"cov.{p.name}"
-        lifted = nlp.variable(name, n_tril, N)
+        lifted, sens = nlp.variable(name, n_tril, N), nlp.variable(f"{name}.A", n * n, N)
         names_lifted.append(name)
-        step = _propagation(tr.problem, A, Q, n, robust.scale).map(N)
+        x, u, h = (ca.SX.sym(v, A.size1_in(i)) for i, v in enumerate("xuh"))
+        A_vec = ca.Function("A_vec", [x, u, h], [ca.vec(A(x, u, h))]).map(N)
+        hs = ca.repmat(T / N, 1, N)
+        nlp.constrain(f"{name}.A.sensitivity", sens - A_vec(X[:, :-1], U, hs))
+        step = _propagation(tr.problem, Q, n, robust.scale).map(N)
         before = ca.horzcat(_tril(P, n) / robust.scale, lifted[:, :-1])
         nlp.constrain(f"{name}.propagation",
-                      lifted - step(X[:, :-1], U, X[:, 1:], ca.repmat(T / N, 1, N), before))
+                      lifted - step(sens, X[:, :-1], U, X[:, 1:], hs, before))
         node_P[p.name] = [P] + [robust.scale * _untril(lifted[:, k], n) for k in range(N)]
         P = node_P[p.name][-1]
         if i < len(phases) - 1:
@@ -239,8 +246,13 @@ def add_covariance(tr, robust: Robust, n_sub: int) -> Covariance:
     def lifted_values(w) -> dict:
         values, _ = _phases(tr, robust, n_sub, values=np.asarray(w, dtype=float))
         nodes, _ = _cycle(values, ca.DM(pre_jump(w)))
-        return {name: np.hstack([np.array(_tril(P, n)) for P in nodes[p.name][1:]])
-                / robust.scale for name, p in zip(names_lifted, tr.problem.phases, strict=True)}
+        out = {}
+        for name, (p, X, U, T, A, *_) in zip(names_lifted, values, strict=True):
+            out[name] = np.hstack([np.array(_tril(P, n)) for P in nodes[p.name][1:]]) \
+                / robust.scale
+            out[f"{name}.A"] = np.hstack([np.array(ca.vec(A(X[:, k], U[:, k], T / p.intervals)))
+                                          for k in range(p.intervals)])
+        return out
 
     return Covariance(pre_jump=pre_jump, lifted=lifted_values, keep=keep, names=names)
 

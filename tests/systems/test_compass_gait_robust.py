@@ -65,9 +65,10 @@ def _robust_nlp(plan):
 
 
 def test_the_lifted_node_covariances_start_on_their_recursion(robust_run):
-    """The node covariances lifted into the NLP, guessed by running the recursion forward
-    (``Covariance.fill_guess``), satisfy the NLP's own per-interval constraints (written
-    apart, ``_propagation``) and, at the solved orbit, the periodicity."""
+    """The node covariances and interval sensitivities lifted into the NLP, guessed by running
+    the recursion forward (``Covariance.fill_guess``), satisfy the NLP's own per-interval
+    constraints (written apart, ``_propagation``) and, at the solved orbit, the
+    periodicity."""
     import casadi as ca
 
     tr, cov = _robust_nlp(Plan.load(robust_run / "plan.json"))
@@ -79,6 +80,8 @@ def test_the_lifted_node_covariances_start_on_their_recursion(robust_run):
     rows = {b.name: slice(b.start, b.start + b.size) for b, *_ in nlp.constraints}
     assert np.abs(before[rows["cov.stance.propagation"]]).max() > 1e-2  # zeros are no guess
     assert np.abs(after[rows["cov.stance.propagation"]]).max() < 1e-9
+    assert np.abs(before[rows["cov.stance.A.sensitivity"]]).max() > 0.5
+    assert np.abs(after[rows["cov.stance.A.sensitivity"]]).max() < 1e-12
     assert np.abs(after[rows["cov.periodicity"]]).max() < 1e-6
 
 
