@@ -45,6 +45,9 @@ from planner.errors import ConfigError
 from planner.ocp.periodic import interval_sensitivity, periodic_covariance, saltation
 
 EPS = 1e-12  # under the square root of a variance: keeps its gradient finite at zero
+# A lifted node covariance is positive semidefinite only where its recursion holds: an iterate
+# away from it can give a negative variance, whose square root would be NaN (IPOPT would cut
+# the step); it is read as zero instead.
 
 
 @dataclass(frozen=True)
@@ -267,7 +270,7 @@ def _chance_terms(tr, robust: Robust, phases: list, keep: list[int], node_P: dic
         for k in c.nodes:
             uk = U[:, min(k, U.shape[1] - 1)]
             g = dh(X[:, k], uk)
-            sigmas.append(ca.sqrt(g @ node_P[c.phase][k] @ g.T + EPS))
+            sigmas.append(ca.sqrt(ca.fmax(g @ node_P[c.phase][k] @ g.T, 0) + EPS))
             values.append(c.fn(X[:, k], uk))
         yield c, values, sigmas
 

@@ -114,6 +114,28 @@ def test_the_robust_nlps_hessian_couples_only_neighbouring_intervals():
     assert np.minimum(apart, x.cols - 1 - apart).max() <= 1
 
 
+def test_a_lifted_covariance_off_its_recursion_gives_no_nan_back_off():
+    """An iterate whose lifted node covariances are not positive semidefinite (the recursion
+    not yet satisfied) made the back-off's square root NaN; IPOPT cut the step and CasADi
+    printed a warning. The variance is read as zero there."""
+    import casadi as ca
+
+    from planner import systems
+    from planner.ocp.robust import add_covariance
+    from planner.systems import compass_gait as cg
+
+    config = systems.get("compass_gait").load_config("robust")
+    tr = config.transcription.apply(cg.build_problem(config).problem)
+    add_covariance(tr, cg.robustness(config, np.zeros((41, 4))), config.transcription.substeps)
+    nlp = tr.nlp
+    nlp.set_guess("cov.stance", -np.ones((10, 40)))  # every node's variance negative
+    g = np.array(ca.Function("g", [nlp.x], [nlp.g])(nlp.x0)).ravel()
+    backoff = [b for b, *_ in nlp.constraints if b.name.endswith(".backoff")]
+    assert backoff
+    for b in backoff:
+        assert np.isfinite(g[b.start:b.start + b.size]).all(), b.name
+
+
 def test_the_robust_gait_needs_multiple_shooting(tmp_path):
     r = twinplan("plan", "compass_gait", "--task", "robust", "--set",
                  "transcription.method=collocation", "--out", str(tmp_path))
