@@ -1,16 +1,19 @@
 """Compile CasADi-generated C to native code with the machine's C compiler, cached by content.
 
-The generated C source is hashed together with the compiler and its flags; the shared library
+The generated C sources are hashed together with the compiler and its flags; the shared library
 is built once per hash into a cache directory (``$TWINPLAN_CACHE`` or ``~/.cache/twinplan``)
 under a file lock, so concurrent processes asking for the same code build it once and every
 later process reuses it. ``compiled(f)`` does this for a Function (loaded back with
 ``casadi.external``); ``compiled_nlp(solver)`` for all the functions an ``nlpsol`` evaluates
-(loaded back with ``nlpsol(name, plugin, library)``); within a process, an NLP whose graph
-was compiled before (the same serialized functions, as a study's tasks that differ only in
-parameters, bounds and guess have) reuses that library without generating its source again.
-Without a C compiler the interpreted
-objects are returned and the fallback is logged; so they are when an NLP's generated source
-is larger than ``max_nlp_source()`` (``NotCompiled`` says why).
+(loaded back with ``nlpsol(name, plugin, library)``), each generated as its own translation
+unit and compiled on the cores at once, then linked into one library: the Lagrangian Hessian
+and the constraint Jacobian, most of the code, build side by side (the swing-up's RK4 NLP
+built in 21 s so against 32 s as one source, the same machine, ``gcc -O1``). Within a process,
+an NLP whose graph was compiled before (the same serialized functions, as a study's tasks that
+differ only in parameters, bounds and guess have) reuses that library without generating its
+source again. Without a C compiler the interpreted objects are returned and the fallback is
+logged; so they are when an NLP's generated source is larger than ``max_nlp_source()``
+(``NotCompiled`` says why).
 """
 
 from __future__ import annotations
@@ -22,16 +25,17 @@ import os
 import shutil
 import subprocess
 import tempfile
+from concurrent.futures import ThreadPoolExecutor
 from pathlib import Path
 
 import casadi as ca
 
 log = logging.getLogger(__name__)
 
-FLAGS = ("-O3", "-fPIC", "-shared")
+FLAGS = ("-O3", "-fPIC")
 # The NLP's sources run to megabytes; at -O1 gcc builds them several times faster than at -O3
 # and the code runs about as fast (the evaluations are long straight-line arithmetic).
-NLP_FLAGS = ("-O1", "-fPIC", "-shared")
+NLP_FLAGS = ("-O1", "-fPIC")
 
 
 # Chosen: the largest NLP source gcc -O1 builds here in about a minute is 15 MB (the
@@ -63,10 +67,14 @@ def compiler() -> str | None:
     return None
 
 
-def shared_library(source: Path, stem: str, cc: str, flags=FLAGS) -> tuple[Path, bool]:
-    """The cached library built from ``source``, and whether this call built it."""
-    digest = hashlib.sha256(source.read_bytes() + " ".join((cc, *flags)).encode()).hexdigest()
-    target = cache_dir() / f"{stem}_{digest[:16]}.so"
+def shared_library(sources: list[Path], stem: str, cc: str, flags=FLAGS) -> tuple[Path, bool]:
+    """The cached library built from ``sources`` (compiled side by side, largest first, then
+    linked), and whether this call built it."""
+    digest = hashlib.sha256()
+    for source in sources:
+        digest.update(source.read_bytes())
+    digest.update(" ".join((cc, *flags)).encode())
+    target = cache_dir() / f"{stem}_{digest.hexdigest()[:16]}.so"
     if target.exists():
         return target, False
     target.parent.mkdir(parents=True, exist_ok=True)
@@ -75,9 +83,16 @@ def shared_library(source: Path, stem: str, cc: str, flags=FLAGS) -> tuple[Path,
         if target.exists():
             return target, False
         partial = target.with_suffix(f".{os.getpid()}.partial")
+        objects = [s.with_suffix(".o") for s in sources]
         try:
-            subprocess.run([cc, *flags, str(source), "-o", str(partial), "-lm"], check=True,
-                           capture_output=True)
+            order = sorted(range(len(sources)), key=lambda i: -sources[i].stat().st_size)
+            with ThreadPoolExecutor(max(1, min(len(sources), len(os.sched_getaffinity(0))))) \
+                    as pool:
+                list(pool.map(lambda i: subprocess.run(
+                    [cc, *flags, "-c", str(sources[i]), "-o", str(objects[i])], check=True,
+                    capture_output=True), order))
+            subprocess.run([cc, *flags, "-shared", *map(str, objects), "-o", str(partial),
+                            "-lm"], check=True, capture_output=True)
             os.replace(partial, target)
         finally:
             partial.unlink(missing_ok=True)
@@ -95,7 +110,7 @@ def compiled(f: ca.Function) -> ca.Function:
         gen = ca.CodeGenerator(source.name, {"with_header": False})
         gen.add(f)
         gen.generate(tmp + os.sep)
-        target, _ = shared_library(source, f.name(), cc)
+        target, _ = shared_library([source], f.name(), cc)
     return ca.external(f.name(), str(target))
 
 
@@ -116,6 +131,18 @@ def nlp_key(functions: ca.Function, plugin: str, options: dict) -> str:
     return digest.hexdigest()
 
 
+def nlp_sources(solver: ca.Function, directory: Path) -> list[Path]:
+    """The C source of the NLP of ``solver`` (an ``nlpsol``) and of each function it evaluates,
+    one file each in ``directory``: what ``generate_dependencies`` writes as one file."""
+    sources = []
+    for f in [solver.oracle(), *map(solver.get_function, solver.get_function())]:
+        gen = ca.CodeGenerator(f"{f.name()}.c", {"with_header": False})
+        gen.add(f)
+        gen.generate(str(directory) + os.sep)
+        sources.append(directory / f"{f.name()}.c")
+    return sources
+
+
 def compiled_nlp(solver: ca.Function, plugin: str, options: dict,
                  key: str | None = None) -> tuple[ca.Function, bool]:
     """A solver like ``solver`` whose NLP functions (objective, constraints, gradient,
@@ -132,19 +159,13 @@ def compiled_nlp(solver: ca.Function, plugin: str, options: dict,
     if known is not None and known.exists():
         return ca.nlpsol(solver.name(), plugin, str(known), options), False
     with tempfile.TemporaryDirectory() as tmp:
-        source = Path(tmp) / "twinplan_nlp.c"
-        cwd = os.getcwd()
-        os.chdir(tmp)  # generate_dependencies writes relative to the working directory
-        try:
-            solver.generate_dependencies(source.name)
-        finally:
-            os.chdir(cwd)
-        size = source.stat().st_size
+        sources = nlp_sources(solver, Path(tmp))
+        size = sum(s.stat().st_size for s in sources)
         if size > max_nlp_source():
             raise NotCompiled(f"its generated C is {size / 1e6:.0f} MB, over the "
                               f"{max_nlp_source() / 1e6:g} MB limit "
                               "($TWINPLAN_MAX_NLP_SOURCE_MB)")
-        target, built = shared_library(source, "nlp", cc, NLP_FLAGS)
+        target, built = shared_library(sources, "nlp", cc, NLP_FLAGS)
     if memo is not None:
         _LIBRARIES[memo] = target
     return ca.nlpsol(solver.name(), plugin, str(target), options), built

@@ -1,5 +1,8 @@
 """Compiled Functions equal interpreted ones and are cached by their source's hash."""
 
+import os
+import shutil
+
 import casadi as ca
 import numpy as np
 import pytest
@@ -70,13 +73,13 @@ def test_a_process_compiles_an_nlp_of_the_same_graph_once(tmp_path, monkeypatch)
 
     monkeypatch.setenv("TWINPLAN_CACHE", str(tmp_path))
     generated = []
-    original = ca.Function.generate_dependencies
+    original = codegen.nlp_sources
 
-    def counting(self, *args, **kwargs):
-        generated.append(self.name())
-        return original(self, *args, **kwargs)
+    def counting(solver, directory):
+        generated.append(solver.name())
+        return original(solver, directory)
 
-    monkeypatch.setattr(ca.Function, "generate_dependencies", counting)
+    monkeypatch.setattr(codegen, "nlp_sources", counting)
     first = solve(_bounded_nlp(10.0), SolverOptions(compiled=True, tol=1e-9))
     second = solve(_bounded_nlp(1.5), SolverOptions(compiled=True))
     assert len(generated) == 1
@@ -119,3 +122,32 @@ def test_an_nlp_whose_generated_source_is_over_the_limit_is_solved_interpreted(t
     assert "over the 0.001 MB limit" in r.summary["compiled"]
     assert not list(tmp_path.glob("*.so"))
 
+
+
+@pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="one core: nothing runs side by side")
+def test_an_nlps_functions_compile_side_by_side_into_one_library(tmp_path, monkeypatch):
+    """Each function the NLP evaluates is its own translation unit, compiled at the same time
+    as the others (the compiler's runs overlap), linked into one library that solves as the
+    interpreted NLP does."""
+    from planner.ocp import SolverOptions, solve
+
+    runs = tmp_path / "runs"
+    wrapper = tmp_path / "cc"
+    wrapper.write_text(f"#!/bin/sh\necho start $(date +%s.%N) >> {runs}\nsleep 0.5\n"
+                       f"{shutil.which('gcc') or shutil.which('cc')} \"$@\"\nstatus=$?\n"
+                       f"echo end $(date +%s.%N) >> {runs}\nexit $status\n")
+    wrapper.chmod(0o755)
+    monkeypatch.setenv("CC", str(wrapper))
+    monkeypatch.setenv("TWINPLAN_CACHE", str(tmp_path / "cache"))
+    native = solve(_bounded_nlp(1.5), SolverOptions(compiled=True))
+    plain = solve(_bounded_nlp(1.5), SolverOptions())
+    assert native.summary["compiled"] == "native"
+    np.testing.assert_allclose(native.x, plain.x, rtol=1e-10, atol=1e-12)
+    events = [line.split() for line in runs.read_text().splitlines()]
+    assert sum(kind == "start" for kind, _ in events) >= 3  # the units and the link
+    running, most = 0, 0
+    for kind, _ in sorted(events, key=lambda e: float(e[1])):
+        running += 1 if kind == "start" else -1
+        most = max(most, running)
+    assert most >= 2
+    assert len(list((tmp_path / "cache").glob("nlp_*.so"))) == 1
