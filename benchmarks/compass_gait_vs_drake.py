@@ -39,6 +39,7 @@ import numpy as np
 sys.path.insert(0, str(Path(__file__).resolve().parents[1]))
 
 from planner.ocp import Phase, Problem, SolverOptions, collocation, solve
+from planner.ocp.settings import ordering_for
 from planner.systems.compass_gait import STATE_NAMES, Model
 
 N = 40
@@ -169,7 +170,7 @@ def twinplan(slope: float, repeats: int, compiled: bool, degree: int) -> dict:
     tr = collocation(problem, degree, "legendre")
     s = np.linspace(0.0, 1.0, N + 1)[:, None]
     tr.set_guess("stance", (1 - s) * X0 + s * XT, np.zeros((N, 1)), T0)
-    options = SolverOptions(tol=TOL, compiled=compiled)
+    options = SolverOptions(tol=TOL, compiled=compiled, ordering=ordering_for(tr))
     t0 = time.perf_counter()
     first = solve(tr.nlp, options)  # builds the library when compiled
     build = time.perf_counter() - t0 - first.wall_s

@@ -34,9 +34,9 @@ def measure(config, repeats: int) -> dict:
     system = systems.get("cart_pendulum")
     tr = transcribe(config, system.build(config))
     t0 = time.perf_counter()
-    results = [solve(tr.nlp, config.solver.options)]
+    results = [solve(tr.nlp, config.solver.options_for(tr))]
     first = time.perf_counter() - t0
-    results += [solve(tr.nlp, config.solver.options) for _ in range(repeats - 1)]
+    results += [solve(tr.nlp, config.solver.options_for(tr)) for _ in range(repeats - 1)]
     walls = [r.wall_s for r in results]
     evals = [r.eval_wall_s for r in results]
     r = results[0]

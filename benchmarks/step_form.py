@@ -40,10 +40,10 @@ def measure(integrator: str, step: str, compiled: bool, repeats: int) -> dict:
     config = system.load_config("swing_up", [
         f"transcription.integrator={integrator}", f"transcription.step={step}",
         f"solver.compiled={str(compiled).lower()}"])
-    options = config.solver.options
     with tempfile.TemporaryDirectory() as cache:
         os.environ["TWINPLAN_CACHE"] = cache  # the build measured, not found in a cache
         tr = transcribe(config, system.build(config))
+        options = config.solver.options_for(tr)
         t0 = time.perf_counter()
         first = solve(tr.nlp, options)
         build_s = time.perf_counter() - t0 - first.wall_s

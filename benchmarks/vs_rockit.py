@@ -60,8 +60,8 @@ def ours(compiled: bool, repeats: int, threads: int = 1, solver: str = "ipopt",
     config = systems.get("cart_pendulum").load_config("swing_up", [
         *SETS, f"transcription.threads={threads}", f"solver.name={solver}",
         f"solver.compiled={str(compiled).lower()}", f"solver.hessian={hessian}"])
-    options = config.solver.options
     tr = transcribe(config, system.build(config))
+    options = config.solver.options_for(tr)
     t0 = time.perf_counter()
     first = solve(tr.nlp, options)
     build_s = time.perf_counter() - t0 - first.wall_s

@@ -138,7 +138,7 @@ def solve_transcription(tr, config, log_path: Path | None = None, progress: bool
         raise ConfigError("solver.name = fatrop needs a stage-wise NLP: collocation has states "
                           "inside its intervals (transcription.method = multiple_shooting is)")
     try:
-        return solve(tr.nlp, config.solver.options, log_path=log_path, progress=progress)
+        return solve(tr.nlp, config.solver.options_for(tr), log_path=log_path, progress=progress)
     except NotStagewise as e:
         raise ConfigError(f"solver.name = fatrop needs a stage-wise NLP: {e}") from None
 

@@ -18,6 +18,14 @@ from planner.ocp.transcription import Mapping, Transcription, collocation, multi
 # calls its ODE once per step, so there is nothing to share
 CALLS_PAY = ("rk4", "baumgarte", "rkmk4", "rk4_projection")
 
+# MUMPS's ordering where its own pick was measured slow: a collocation NLP's KKT matrix with
+# quasi-dense AMD factorizes faster per iteration (the default swing-up by Legendre
+# collocation, compiled: 60 iterations in 2.07 s against 74 in 4.3 s, the same optimum; four
+# chapter-4 study tasks 14.3 against 22.8 ms per iteration); a multiple-shooting one's was
+# not (the study's RK4 column 8.9 against 8.6 ms), and there it changed the hopper's
+# iterates (its last stage 141 iterations against 72), so it keeps MUMPS's own pick
+AUTO_ORDERING = {"collocation": "qamd", "multiple_shooting": "mumps"}
+
 
 @dataclass(frozen=True)
 class TranscriptionConfig:
@@ -78,7 +86,9 @@ class SolverConfig:
     Hessian or its limited-memory quasi-Newton approximation (no Hessian evaluations, more
     iterations: ``benchmarks/vs_rockit.py``); ``mu_init`` is the first barrier parameter
     (0 for the solver's default, 0.1): small for a solve started at a point that is already
-    nearly optimal."""
+    nearly optimal. ``ordering``: MUMPS's fill-reducing ordering of IPOPT's linear systems
+    (``planner.ocp.solve.ORDERINGS``); ``auto`` picks one by transcription (``AUTO_ORDERING``),
+    ``mumps`` leaves it to MUMPS."""
 
     name: Literal["ipopt", "fatrop"] = "ipopt"
     tol: float = 1e-8
@@ -90,6 +100,7 @@ class SolverConfig:
     hessian: Literal["exact", "limited-memory"] = "exact"
     strict: bool = False
     mu_init: float = 0.0
+    ordering: Literal["auto", "mumps", "amd", "qamd", "amf", "pord"] = "auto"
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -101,10 +112,18 @@ class SolverConfig:
         require(self.name == "ipopt" or self.hessian == "exact", f"{w}hessian",
                 "limited-memory is IPOPT's; FATROP uses the exact Hessian")
 
-    @property
-    def options(self) -> SolverOptions:
+    def options_for(self, tr: Transcription) -> SolverOptions:
+        """The solver's options for the NLP of ``tr``."""
         return SolverOptions(name=self.name, tol=self.tol, acceptable_tol=self.acceptable_tol,
                              max_iter=self.max_iter, time_limit=self.time_limit,
                              compiled=self.compiled, mu_strategy=self.mu_strategy,
-                             hessian=self.hessian,
-                             mu_init=self.mu_init or None)
+                             hessian=self.hessian, mu_init=self.mu_init or None,
+                             ordering=ordering_for(tr, self.ordering))
+
+
+def ordering_for(tr: Transcription, ordering: str = "auto") -> str:
+    """MUMPS's ordering for the NLP of ``tr``: ``ordering``, or for ``auto`` the one measured
+    to pay for its transcription."""
+    if ordering != "auto":
+        return ordering
+    return AUTO_ORDERING["collocation" if tr.degree else "multiple_shooting"]

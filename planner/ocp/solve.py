@@ -92,6 +92,7 @@ class SolverOptions:
     mu_strategy: str = "adaptive"  # IPOPT's barrier update; "adaptive" halves iterations here
     mu_init: float | None = None  # IPOPT's first barrier parameter (its default 0.1 if None)
     hessian: str = "exact"  # or "limited-memory": IPOPT's quasi-Newton approximation
+    ordering: str = "mumps"  # MUMPS's fill-reducing ordering (ORDERINGS); "mumps": its own pick
 
 
 @dataclass(frozen=True)
@@ -203,6 +204,12 @@ def _stdout_to(path: Path | None):
             os.close(saved)
 
 
+# MUMPS's fill-reducing orderings by name (its ICNTL(7), IPOPT's ``mumps_pivot_order``): its
+# own pick among them (IPOPT's default), approximate minimum degree, quasi-dense AMD (rows
+# with many entries ordered last), approximate minimum fill, PORD
+ORDERINGS = {"mumps": 7, "amd": 0, "qamd": 6, "amf": 2, "pord": 4}
+
+
 def _ipopt_options(options: SolverOptions, log_path: Path | None) -> dict:
     opts = {
         "expand": False,  # keep the mapped per-interval structure (fast setup, compact JIT)
@@ -213,6 +220,8 @@ def _ipopt_options(options: SolverOptions, log_path: Path | None) -> dict:
         "ipopt.max_iter": options.max_iter,
         "ipopt.max_wall_time": options.time_limit,
         "ipopt.linear_solver": options.linear_solver,
+        **({"ipopt.mumps_pivot_order": ORDERINGS[options.ordering]}
+           if options.linear_solver == "mumps" else {}),
         "ipopt.mu_strategy": options.mu_strategy,
         **({"ipopt.mu_init": options.mu_init} if options.mu_init is not None else {}),
         **({"ipopt.hessian_approximation": "limited-memory"}
@@ -221,6 +230,7 @@ def _ipopt_options(options: SolverOptions, log_path: Path | None) -> dict:
     if log_path is not None:
         opts["ipopt.output_file"] = str(log_path)
         opts["ipopt.file_print_level"] = 5
+        opts["ipopt.print_user_options"] = "yes"  # the log names every option it ran with
     return opts
 
 
@@ -242,6 +252,8 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
     ``log_path``. FATROP raises ``stagewise.NotStagewise`` for an NLP it cannot take."""
     if options.name not in ("ipopt", "fatrop"):
         raise ValueError(f"unknown solver {options.name!r} (known: ipopt, fatrop)")
+    if options.ordering not in ORDERINGS:
+        raise ValueError(f"unknown ordering {options.ordering!r} (known: {', '.join(ORDERINGS)})")
     x, g = nlp.x, nlp.g
     log_path = Path(log_path) if log_path is not None else None
     watchdog = _Watchdog(x.shape[0], g.shape[0], options.time_limit, progress,

@@ -59,6 +59,21 @@ def test_fatrop_plans_the_swing_up_to_ipopts_optimum(tmp_path):
     assert costs["fatrop"] == pytest.approx(costs["ipopt"], rel=1e-6)
 
 
+@pytest.mark.parametrize(("sets", "order"), [
+    (["--set", "transcription.method=collocation"], 6),  # auto: quasi-dense AMD
+    ([], 7),  # auto for multiple shooting: MUMPS's own pick
+    (["--set", "transcription.method=collocation", "--set", "solver.ordering=mumps"], 7),
+    (["--set", "solver.ordering=amd"], 0),
+])
+def test_the_solver_log_names_the_ordering_mumps_factorized_with(tmp_path, sets, order):
+    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                 "--run-id", "r", *FAST, "--set", "solver.max_iter=3", *sets)
+    assert r.returncode == 5, r.stderr  # stopped at the iteration limit: only the log matters
+    log = " ".join((tmp_path / "cart_pendulum" / "r" / "ipopt.log").read_text().split())
+    assert "List of user-set options" in log
+    assert f"mumps_pivot_order = {order} yes" in log  # the option, and that it was used
+
+
 def test_warm_start_from_a_saved_plan(tmp_path):
     r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
                  "--run-id", "cold", *FAST)
@@ -114,6 +129,8 @@ def test_iteration_limit_exits_5(tmp_path):
       "solver.hessian=limited-memory"], "solver.hessian: limited-memory is IPOPT's"),
     (["plan", "compass_gait", "--task", "passive", "--set", "solver.name=snopt"],
      "solver.name"),
+    (["plan", "compass_gait", "--task", "passive", "--set", "solver.ordering=metis"],
+     "solver.ordering"),
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, needle):
     r = twinplan(*args, "--out", str(tmp_path / "logs"), cwd=tmp_path)
