@@ -74,9 +74,14 @@ def planning(d: dict) -> list[str]:
          "in function evaluations", "in IPOPT", "build"), rows,
         f"Compiling makes the default multiple shooting {d['speedup_compiled']:.2g}× faster; "
         f"the fastest configuration is {d['fastest']}, with {d['fastest_eval_fraction']:.0%} "
-        "of its time in evaluating the NLP's functions. The compiled library is cached by the "
-        "hash of its C source (`$TWINPLAN_CACHE`, default `~/.cache/twinplan`): a second "
-        "process, and every task that differs only in bounds and guess, reuses it.")
+        "of its time in evaluating the NLP's functions. Each function the NLP evaluates "
+        "(objective, constraints, their derivatives, the Lagrangian Hessian) is generated as "
+        "its own C file and compiled side by side on the cores, then linked into one library, "
+        "cached by the hash of its C sources (`$TWINPLAN_CACHE`, default "
+        "`~/.cache/twinplan`): a second process, and every task that differs only in bounds "
+        "and guess, reuses it. Collocation factorizes its KKT systems with MUMPS's "
+        "quasi-dense AMD ordering (`solver.ordering = auto`), multiple shooting with MUMPS's "
+        "own pick.")
 
 
 def matrix(d: dict) -> list[str]:
@@ -517,7 +522,8 @@ def study(d: dict) -> list[str]:
             for t in d["table"]]
     intro = (f"`{d['command']}` (timed by `python benchmarks/study_cart_pendulum.py`; casadi "
              f"{d['versions']['casadi']}, {d['versions']['machine']}): {d['solves']} solves in "
-             f"{d['wall_s'] / 60:.1f} min on {d['jobs']} processes, from an empty cache of "
+             f"{d['wall_s'] / 60:.1f} min on {d['jobs']} processes (each with its share of the "
+             "cores for MUMPS's BLAS threads, `planner/pool.py`), from an empty cache of "
              "compiled code (one build per column, shared by all its tasks; `mean CPU s` "
              "excludes it).")
     after = None

@@ -12,10 +12,9 @@ from planner.ocp.transcription import Mapping, Transcription, collocation, multi
 
 # where a compiled step that calls the ODE builds far faster and runs about as fast as the
 # written-out one (benchmarks/step_form.py, the swing-up: RK4, Baumgarte-RK4 and RK4 with
-# projection build in 25–29 s against 96–101 s, an iteration taking 0.84×, 0.79× and 1.05× as
-# long; RKMK4, whose stages and retraction are called as SX Functions too, 29 s against 100 s
-# at 1.2×, which a study's tasks sharing one build repay many times); semi-implicit Euler
-# calls its ODE once per step, so there is nothing to share
+# projection build in 11–21 s against 41–50 s, their solves taking 0.92×, 0.80× and 0.70× as
+# long; RKMK4, whose stages and retraction are called as SX Functions too, 15 s against 66 s
+# at 0.88×); semi-implicit Euler calls its ODE once per step, so there is nothing to share
 CALLS_PAY = ("rk4", "baumgarte", "rkmk4", "rk4_projection")
 
 # MUMPS's ordering where its own pick was measured slow: a collocation NLP's KKT matrix with

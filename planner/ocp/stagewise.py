@@ -52,9 +52,8 @@ def _variable_stages(nlp: NLP) -> tuple[np.ndarray, np.ndarray]:
         block[b.start:b.start + b.size] = i
         if name not in nlp.stages:
             if b.size:
-                raise NotStagewise(f"variable {name!r} is no stage's state or control (a "
-                                   "duration shared by the stages, or states inside an "
-                                   "interval)")
+                raise NotStagewise(f"variable {name!r} is no stage's state or control: "
+                                   "the transcription assigns it to no stage")
             continue
         stage[b.start:b.start + b.size] = np.repeat(nlp.stages[name] + np.arange(b.cols),
                                                     b.rows)
