@@ -2,6 +2,8 @@
 
 import ctypes
 import os
+import subprocess
+import sys
 from pathlib import Path
 
 import casadi as ca
@@ -30,6 +32,14 @@ def test_workers_blas_threads_share_the_cores_instead_of_oversubscribing_them(mo
     assert solve_all(_blas_threads_after_an_ipopt_solve, [0], jobs=1) == [cores]
 
 
-def test_a_users_blas_threads_are_left_as_set(monkeypatch):
-    monkeypatch.setenv("OPENBLAS_NUM_THREADS", "1")
-    assert solve_all(_blas_threads_after_an_ipopt_solve, [0, 1], jobs=1) == [1, 1]
+def test_a_users_blas_threads_are_left_as_set():
+    """Set in the environment the process started with, as a user sets it (the BLAS of this
+    process may be loaded already, and reads no environment any more)."""
+    code = ("from planner.pool import solve_all; "
+            "from tests.test_pool import _blas_threads_after_an_ipopt_solve as f; "
+            "print(solve_all(f, [0, 1], jobs=1))")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
+                          cwd=Path(__file__).resolve().parents[1], timeout=120,
+                          env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.split("\n")[-2] == "[1, 1]"
