@@ -7,8 +7,8 @@ later process reuses it. ``compiled(f)`` does this for a Function (loaded back w
 ``casadi.external``); ``compiled_nlp(solver)`` for all the functions an ``nlpsol`` evaluates
 (loaded back with ``nlpsol(name, plugin, library)``), each generated as its own translation
 unit and compiled on the cores at once, then linked into one library: the Lagrangian Hessian
-and the constraint Jacobian, most of the code, build side by side (the swing-up's RK4 NLP
-built in 21 s so against 32 s as one source, the same machine, ``gcc -O1``). Within a process,
+and the constraint Jacobian, most of the code, build side by side, so a build takes about
+as long as its largest function (figures: docs/benchmarks.md). Within a process,
 an NLP whose graph was compiled before (the same serialized functions, as a study's tasks that
 differ only in parameters, bounds and guess have) reuses that library without generating its
 source again. Without a C compiler the interpreted objects are returned and the fallback is
@@ -38,8 +38,8 @@ FLAGS = ("-O3", "-fPIC")
 NLP_FLAGS = ("-O1", "-fPIC")
 
 
-# Chosen: the largest NLP source gcc -O1 builds here in about a minute is 15 MB (the
-# cart-pendulum swing-up, 1 GB of memory); its time and memory grow faster than the source's
+# Chosen: the largest NLP source gcc -O1 builds here in about a minute is 15 MB (1 GB of
+# memory); its time and memory grow faster than the source's
 # size (a 1.1 GB source held 11.6 GB and had not finished after 10 min on this 2-core, 23 GB
 # machine). Above the limit the build would cost more than it saves; $TWINPLAN_MAX_NLP_SOURCE_MB
 # raises it on a larger machine.

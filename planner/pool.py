@@ -2,10 +2,8 @@
 
 The workers share the cores: each one's BLAS (casadi's OpenBLAS, which MUMPS calls) gets its
 share of them instead of a thread per core. Two workers on two cores with two BLAS threads
-each spend much of their time in the kernel, yielding to each other's threads: a 20-task
-chapter-4 study's solves took 327 s so against 268 s with one BLAS thread per worker
-(``python benchmarks/study_cart_pendulum.py --tasks 20``). A user's ``OPENBLAS_NUM_THREADS``
-is left as set.
+each spend much of their time in the kernel, yielding to each other's threads (figures:
+docs/planning.md). A user's ``OPENBLAS_NUM_THREADS`` is left as set.
 """
 
 from __future__ import annotations

@@ -52,13 +52,13 @@ RUNAWAY_SPEED = 1e3  # rad/s or m/s: chosen, two orders above anything these sys
 FULL = mujoco.mjtState.mjSTATE_FULLPHYSICS
 SENSOR_PREFIX = "twinplan/"
 # a restarting plan's first chunk stops this far short of the planned cycle, and later chunks
-# are this long, as fractions of the cycle: chosen, because the twin's heel strikes fall within
-# 0.5 % of the planned period (README, "compass gait"), so a strike usually lands in the second
-# chunk and at most one chunk (3 % of a cycle) is computed past it
+# are this long, as fractions of the cycle: chosen, because the twins' touchdowns measured so far
+# fall within 0.5 % of the planned period (the systems' pages, docs/systems), so a touchdown
+# usually lands in the second chunk and at most one chunk (3 % of a cycle) is computed past it
 CHUNK_FRACTION = 0.03
 # a restarting gait's replay runs this fraction of a cycle past its planned length, with the
 # actuators off after its last cycle: chosen, so that a twin whose steps are slower than the
-# plan's (measured: 0.4 ms in 735 on the passive gait) still makes its last planned strike
+# plan's (measured: 0.4 ms late in a 735 ms cycle) still makes its last planned strike
 # inside the replay, half a step being far beyond any lag the criteria accept
 GAIT_GRACE = 0.5
 MAX_CHUNK_STEPS = 100_000  # chosen: bounds the input matrix built per chunk (~10 MB here)

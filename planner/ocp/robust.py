@@ -22,8 +22,8 @@ couples one interval's states, controls, sensitivity and covariances only, so th
 Hessian stays banded as multiple shooting's is, instead of the dense one of a covariance
 written as a function of the whole trajectory; and the costly second derivatives of A_k are
 taken in its own few inputs (x_k, u_k, h), not in the covariances' too, which enter the
-recursion bilinearly. The same solutions, found in a fraction of the time
-(``benchmarks/compass_gait_vs_drake.py``).
+recursion bilinearly. The same solutions, found in a fraction of the time (the robust
+presets' solves: docs/benchmarks.md).
 A positive definite periodic solution with V ≻ 0 exists only if the
 monodromy's spectral radius is below 1 (Lyapunov), so requiring one makes the orbit stable
 open loop.

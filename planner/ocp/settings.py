@@ -11,18 +11,15 @@ from planner.ocp.solve import SolverOptions
 from planner.ocp.transcription import Mapping, Transcription, collocation, multiple_shooting
 
 # where a compiled step that calls the ODE builds far faster and runs about as fast as the
-# written-out one (benchmarks/step_form.py, the swing-up: RK4, Baumgarte-RK4 and RK4 with
-# projection build in 11–21 s against 41–50 s, their solves taking 0.92×, 0.80× and 0.70× as
-# long; RKMK4, whose stages and retraction are called as SX Functions too, 15 s against 66 s
-# at 0.88×); semi-implicit Euler calls its ODE once per step, so there is nothing to share
+# written-out one (per integrator: ``benchmarks/step_form.py``, its table in
+# docs/benchmarks.md); semi-implicit Euler calls its ODE once per step, so there is nothing
+# to share
 CALLS_PAY = ("rk4", "baumgarte", "rkmk4", "rk4_projection")
 
-# MUMPS's ordering where its own pick was measured slow: a collocation NLP's KKT matrix with
-# quasi-dense AMD factorizes faster per iteration (the default swing-up by Legendre
-# collocation, compiled: 60 iterations in 2.07 s against 74 in 4.3 s, the same optimum; four
-# chapter-4 study tasks 14.3 against 22.8 ms per iteration); a multiple-shooting one's was
-# not (the study's RK4 column 8.9 against 8.6 ms), and there it changed the hopper's
-# iterates (its last stage 141 iterations against 72), so it keeps MUMPS's own pick
+# MUMPS's ordering where its own pick was measured slow: a collocation NLP's KKT systems
+# factorize faster per iteration with quasi-dense AMD; a multiple-shooting NLP's did not, and
+# there another ordering moved the iterates of solves that had converged, so it keeps MUMPS's
+# own pick (the figures, and how to measure them: docs/planning.md)
 AUTO_ORDERING = {"collocation": "qamd", "multiple_shooting": "mumps"}
 
 
