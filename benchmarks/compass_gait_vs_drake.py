@@ -158,7 +158,10 @@ def _piecewise_linear(t, X):
     return PiecewisePolynomial.FirstOrderHold(t, X.T)
 
 
-def twinplan(slope: float, repeats: int, compiled: bool, degree: int) -> dict:
+def twinplan(slope: float, repeats: int, compiled: bool, degree: int,
+             max_iter: int | None = None) -> dict:
+    """Drake's problem by twinplan's collocation of ``degree``; IPOPT stopped after
+    ``max_iter`` iterations when given."""
     model = Model(slope)
     x, u = ca.SX.sym("x", 4), ca.SX.sym("u", 1)
     stance = Phase("stance", model.ode, N, T0,
@@ -170,7 +173,8 @@ def twinplan(slope: float, repeats: int, compiled: bool, degree: int) -> dict:
     tr = collocation(problem, degree, "legendre")
     s = np.linspace(0.0, 1.0, N + 1)[:, None]
     tr.set_guess("stance", (1 - s) * X0 + s * XT, np.zeros((N, 1)), T0)
-    options = SolverOptions(tol=TOL, compiled=compiled, ordering=ordering_for(tr))
+    options = SolverOptions(tol=TOL, compiled=compiled, ordering=ordering_for(tr),
+                            **({} if max_iter is None else {"max_iter": max_iter}))
     t0 = time.perf_counter()
     first = solve(tr.nlp, options)  # builds the library when compiled
     build = time.perf_counter() - t0 - first.wall_s
