@@ -591,6 +591,14 @@ def study(d: dict) -> list[str]:
                  f"{d['solver_wall_s'] / 60:.0f} min, "
                  + ", ".join(f"{v:.0%} went to {k} solves" for k, v in
                              sorted(share.items(), key=lambda kv: -kv[1])) + ".")
+        if "solver_eval_wall_s" in d:  # the floor: IPOPT's own time, evaluations aside
+            own = (d["solver_wall_s"] - d["solver_eval_wall_s"]) / d["jobs"]
+            after += (f" The NLP's evaluations took "
+                      f"{d['solver_eval_wall_s'] / d['solver_wall_s']:.0%} of it; IPOPT's own "
+                      f"time, the rest, comes to {own / 60:.1f} min on each of the "
+                      f"{d['jobs']} processes"
+                      + (", over the 10-minute goal even were every evaluation free."
+                         if d.get("goal_s") and own > d["goal_s"] else "."))
     return _section(intro, ("column", "success", "median its", "mean its", "mean CPU s",
                             "objective vs best", "max drift"), rows, after)
 

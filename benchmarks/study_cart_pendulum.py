@@ -2,7 +2,8 @@
 documents (``docs/systems/cart_pendulum.md``: 25 intervals, at most 250 iterations, consistent
 guess rates, compiled NLP functions) on ``--jobs`` processes, from an empty cache of compiled
 code, so the seven columns' builds are counted. Prints JSON: the wall time of the whole
-command, the number of solves, their statuses and the solver time each status took, and the
+command, the number of solves, their statuses and the solver time each status took (and how
+much of the solvers' time went to the NLP's evaluations), and the
 study's table (success rate, iterations, CPU time,
 objective against the best, drift per column).
 
@@ -59,7 +60,8 @@ def main() -> None:
         "tasks": args.tasks, "jobs": args.jobs, "solves": len(solves), "wall_s": wall,
         "goal_s": GOAL_S if args.tasks == 200 and args.jobs == 2 else None,
         "goal_met": wall <= GOAL_S if args.tasks == 200 and args.jobs == 2 else None,
-        "solver_wall_s": sum(s["wall_s"] for s in solves), "table": study["table"],
+        "solver_wall_s": sum(s["wall_s"] for s in solves),
+        "solver_eval_wall_s": sum(s["eval_wall_s"] for s in solves), "table": study["table"],
         "statuses": dict(Counter(s["status"] for s in solves)),
         "solver_wall_s_by_status": {k: sum(s["wall_s"] for s in solves if s["status"] == k)
                                     for k in sorted({s["status"] for s in solves})},

@@ -99,7 +99,8 @@ def run(system, stages: tuple[Stage, ...], log_path=None, warm_start=None,
             kept = {name: _with_robust_view(plan, extra, name) for name, plan in kept.items()}
         solves.append({"stage": stage.name, "status": result.status.value,
                        "iterations": result.iterations, "cpu_s": result.cpu_s,
-                       "wall_s": result.wall_s, "cost": result.cost})
+                       "wall_s": result.wall_s, "eval_wall_s": result.eval_wall_s,
+                       "cost": result.cost})
         extra["stages"] = list(solves)
         if not result.status.converged:  # the failed stage's own plan, of its own model
             if len(stages) > 1:

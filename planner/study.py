@@ -54,14 +54,15 @@ def solve_one(args: tuple) -> dict:
     outcome = plan_task(system, config)
     r, plan = outcome.result, outcome.plan
     solves = plan.extra.get("stages") or [{"iterations": r.iterations, "cpu_s": r.cpu_s,
-                                          "wall_s": r.wall_s}]
+                                          "wall_s": r.wall_s, "eval_wall_s": r.eval_wall_s}]
     comp = plan.extra.get("complementarity")
     residual = comp["residual"] if comp else (0.0 if "derived_from" in plan.extra else None)
     return {"seed": seed, "column": label, "status": r.status.value,
             "success": r.status.value == "success",
             "iterations": int(sum(s["iterations"] for s in solves)),
             "cpu_s": float(sum(s["cpu_s"] for s in solves)),
-            "wall_s": float(sum(s["wall_s"] for s in solves)), "cost": r.cost,
+            "wall_s": float(sum(s["wall_s"] for s in solves)),
+            "eval_wall_s": float(sum(s["eval_wall_s"] for s in solves)), "cost": r.cost,
             "drift": _drift(problem, plan) if r.status.converged else None,
             "residual": residual if r.status.converged else None}
 

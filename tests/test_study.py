@@ -35,6 +35,8 @@ def test_study_of_one_task(tmp_path):
     rel = [t["mean_relative_objective"] for t in doc["table"] if t["mean_relative_objective"]
            is not None]
     assert min(rel) >= 0 and min(abs(s["cost"] - best) for s in ok) == 0
+    # each solve says how much of its time went to the NLP's evaluations
+    assert all(0 < s["eval_wall_s"] < s["wall_s"] for s in doc["solves"])
     # any solve replays alone from its recorded seed
     row = ok[0]
     column = next(c for c in columns if c.label == row["column"])
@@ -58,6 +60,8 @@ def test_the_hopper_study_compares_its_strategies_on_a_random_task(tmp_path):
     assert len({s["seed"] for s in doc["solves"]}) == 1
     for name in ("homotopy", "two_stage"):
         assert rows[name]["success"], name
+    # a staged strategy's evaluation time is its stages' sum, within its solves' time
+    assert all(0 < r["eval_wall_s"] < r["wall_s"] for r in rows.values())
     assert rows["homotopy"]["residual"] <= 1e-8
     assert rows["two_stage"]["residual"] == 0.0  # the hybrid plan: contacts exact
     assert "max residual" in (tmp_path / "hopper" / "h" / "study.md").read_text()
