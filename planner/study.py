@@ -50,7 +50,6 @@ def solve_one(args: tuple) -> dict:
 
     system = systems.get(system_name)
     config = system.load_config(task, [f"task.seed={seed}", *column_sets, *extra])
-    problem = system.build(config).problem
     outcome = plan_task(system, config)
     r, plan = outcome.result, outcome.plan
     solves = plan.extra.get("stages") or [{"iterations": r.iterations, "cpu_s": r.cpu_s,
@@ -63,7 +62,9 @@ def solve_one(args: tuple) -> dict:
             "cpu_s": float(sum(s["cpu_s"] for s in solves)),
             "wall_s": float(sum(s["wall_s"] for s in solves)),
             "eval_wall_s": float(sum(s["eval_wall_s"] for s in solves)), "cost": r.cost,
-            "drift": _drift(problem, plan) if r.status.converged else None,
+            # the problem is built again only for a converged solve, whose drift is measured
+            "drift": _drift(system.build(config).problem, plan) if r.status.converged
+            else None,
             "residual": residual if r.status.converged else None}
 
 
