@@ -14,7 +14,8 @@ JSON.
    ``benchmarks/compass_gait_vs_drake.py``: degree-2 Legendre collocation, compiled): solves
    stopped after 0 and 1 iterations and run to the end, medians of ``--repeats``; the time
    outside the NLP's evaluations, in all and per iteration; beside Drake's median solve in the
-   same run and the goal's budget (0.25× Drake's).
+   same run and the goal's budget (0.25× Drake's). Needs the ``bench`` extra (Drake):
+   ``pip install '.[bench]'``.
 
     python benchmarks/derivatives.py [--repeats 50] > benchmarks/results/derivatives.json
 """
