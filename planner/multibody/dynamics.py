@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from planner.lie import quat, se3, so3
-from planner.multibody import spatial
+from planner.multibody import articulated, spatial
 from planner.multibody.spatial import twist_to_child
 from planner.multibody.tree import ROT_SIZE, Joint, Rotation, TreeSpec
 
@@ -336,8 +336,26 @@ class Dynamics:
 
     @cached_property
     def forward_dynamics(self) -> ca.Function:
-        """a = M(q)⁻¹ (τ + passive(q, v) − b(q, v)), by a sparse symbolic LDLᵀ of M that keeps
-        the zeros of branches that do not share joints; common subexpressions merged."""
+        """a = M(q)⁻¹ (τ + passive(q, v) − b(q, v)) by the articulated-body algorithm
+        (``articulated.py``), whose expression grows linearly with the links; a tree whose
+        tendons carry armature couples dofs outside the recursion and takes the mass matrix's
+        factorization instead (``forward_dynamics_crba``)."""
+        if any(t.armature for t in self.spec.tendons):
+            return self.forward_dynamics_crba
+        tau = SX.sym("tau", self.nv)
+        links = self._links(self.q, self.v, SX.zeros(self.nv))
+        inertias = [_body_inertia(self.spec.bodies[L.body]) if L.body >= 0 else None
+                    for L in links]
+        acc = articulated.forward_dynamics(links, inertias, ca.DM(self._joint_vector("armature")),
+                                           tau + self._passive, self.spec.gravity)
+        return ca.Function("forward_dynamics", [self.q, self.v, tau], [ca.cse(acc)],
+                           ["q", "v", "tau"], ["a"])
+
+    @cached_property
+    def forward_dynamics_crba(self) -> ca.Function:
+        """The same accelerations by a sparse symbolic LDLᵀ of the composite-rigid-body mass
+        matrix that keeps the zeros of branches that do not share joints (an expression that
+        grows as n³ for a chain); common subexpressions merged."""
         tau = SX.sym("tau", self.nv)
         D, LT, p = ca.ldl(self._M)  # M is symmetric positive definite: no pivoting needed
         acc = ca.cse(ca.ldl_solve(tau + self._passive - self._bias, D, LT, p))

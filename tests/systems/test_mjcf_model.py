@@ -43,6 +43,35 @@ def test_the_models_accelerations_are_mujocos_under_every_actuator_kind():
         np.testing.assert_allclose(xdot[m.nq:], d.qacc, rtol=1e-8, atol=1e-8)
 
 
+def test_motors_and_velocity_servos_on_a_ball_joint_act_about_their_gear_axis(tmp_path):
+    """MuJoCo's gear[0:3] of a ball joint's actuator is an axis in the child frame."""
+    path = _with(tmp_path, '<motor name="x" joint="ball" gear="2 0 0 0 0 0"/>'
+                           '<motor name="tilted" joint="ball" gear="0 0.6 0.8 0 0 0"/>'
+                           '<velocity name="damp" joint="ball" kv="0.7" gear="0.3 -1 0.2 0 0 0"/>'
+                           '<motor name="hinge" joint="j" gear="3"/>')
+    model = Model(path)
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    rng = np.random.default_rng(8)
+    for _ in range(5):
+        x, u = _random_state(model, m, rng), rng.uniform(-1, 1, m.nu)
+        d.qpos[:], d.qvel[:], d.ctrl[:] = x[:m.nq], x[m.nq:], u
+        mujoco.mj_forward(m, d)
+        np.testing.assert_allclose(np.asarray(model.force_fn(x, u)).ravel(), d.actuator_force,
+                                   rtol=1e-10, atol=1e-10)
+        xdot = np.asarray(model.ode(x, u)).ravel()
+        np.testing.assert_allclose(xdot[m.nq:], d.qacc, rtol=1e-8, atol=1e-8)
+
+
+def test_an_actuator_on_a_free_joint_is_refused_by_name(tmp_path):
+    path = tmp_path / "free.xml"
+    path.write_text('<mujoco><worldbody><body name="b"><freejoint name="f"/><geom size="0.1"/>'
+                    '</body></worldbody><actuator><motor name="a" joint="f"/></actuator>'
+                    '</mujoco>')
+    with pytest.raises(ModelError, match="actuator 'a' drives a free joint"):
+        Model(path)
+
+
 def test_the_state_is_qpos_then_qvel_joint_by_joint():
     model = Model(FIXTURE)
     assert model.state_names[:7] == ("base.x", "base.y", "base.z", "base.q_w", "base.q_x",
@@ -70,7 +99,7 @@ def _with(tmp_path: Path, actuator: str, extra: str = "") -> Path:
     ('<general name="a" joint="j" gaintype="affine" gainprm="1 1 0"/>', "", "AFFINE gain"),
     ('<motor name="a" tendon="t"/>',
      '<tendon><fixed name="t"><joint joint="j" coef="1"/></fixed></tendon>', "TENDON"),
-    ('<motor name="a" joint="ball"/>', "", "ball or free joint"),
+    ('<position name="a" joint="ball" kp="3"/>', "", "length-dependent bias on a ball joint"),
 ])
 def test_an_actuator_the_planner_cannot_represent_is_refused_by_name(tmp_path, actuator,
                                                                      extra, why):

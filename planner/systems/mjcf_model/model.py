@@ -12,8 +12,12 @@ slide with a fixed gain and no activation dynamics — a motor, a position or ve
 
     f = gain · ctrl + b₀ + b₁ · (gear · q) + b₂ · (gear · q̇),   τ = gear · f
 
-on its joint; anything else (activation dynamics, a length-dependent gain, muscles, tendon, site
-or body transmissions) is refused with the actuator named. A ``ctrlrange`` bounds the control; a
+on its joint. On a ball joint the gear is MuJoCo's ``gear[0:3]``, an axis in the child frame:
+τ = gear · f on the joint's three angular rates, and f = gain · ctrl + b₀ + b₂ · (gear · ω_b)
+(a length-dependent bias, b₁ ≠ 0, is refused there: MuJoCo's length of a ball actuator is its
+rotation vector's component along the gear). Anything else (activation dynamics, a
+length-dependent gain, muscles, tendon, site or body transmissions, a free joint) is refused with
+the actuator named. A ``ctrlrange`` bounds the control; a
 ``forcerange`` is a path constraint on f (the twin clips f to it; a plan that holds it is not
 clipped). A limited hinge or slide bounds its coordinate; a limited ball joint keeps its rotation
 angle within the range (|q_w| ≥ cos(r/2)).
@@ -45,14 +49,16 @@ FILTER_OFF = int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
 
 @dataclass(frozen=True)
 class Actuator:
-    """One actuator as the planner sees it: f = gain u + b₀ + b₁ gear q + b₂ gear q̇ on the
-    coordinate ``qpos`` (velocity ``dof``), τ = gear f there."""
+    """One actuator as the planner sees it: f = gain u + b₀ + b₁ gear q + b₂ gear · q̇ on the
+    joint whose coordinate starts at ``qpos`` and whose velocities start at ``dof``, τ = gear f
+    there; ``gear`` has one entry per velocity of the joint (one for a hinge or slide, three for
+    a ball)."""
 
     name: str
     joint: str
     qpos: int
     dof: int
-    gear: float
+    gear: tuple[float, ...]
     gain: float
     bias: tuple[float, float, float]
     ctrlrange: tuple[float, float] | None
@@ -80,14 +86,18 @@ def _actuator(m: mujoco.MjModel, i: int, source: str) -> Actuator:
         refuse(f"drives through a {mujoco.mjtTrn(m.actuator_trntype[i]).name} transmission")
     j = int(m.actuator_trnid[i, 0])
     kind = int(m.jnt_type[j])
-    if kind not in (int(mujoco.mjtJoint.mjJNT_HINGE), int(mujoco.mjtJoint.mjJNT_SLIDE)):
-        refuse("drives a ball or free joint")
     affine = m.actuator_biastype[i] == BIAS_KINDS[1]
+    bias = tuple(float(b) for b in m.actuator_biasprm[i, :3]) if affine else (0.0, 0.0, 0.0)
+    if kind == int(mujoco.mjtJoint.mjJNT_FREE):
+        refuse("drives a free joint")
+    ball = kind == int(mujoco.mjtJoint.mjJNT_BALL)
+    if ball and bias[1]:
+        refuse("has a length-dependent bias on a ball joint")
+    gear = m.actuator_gear[i, :3] if ball else m.actuator_gear[i, :1]
     return Actuator(
         name=name, joint=_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint"),
-        qpos=int(m.jnt_qposadr[j]), dof=int(m.jnt_dofadr[j]), gear=float(m.actuator_gear[i, 0]),
-        gain=float(m.actuator_gainprm[i, 0]),
-        bias=tuple(float(b) for b in m.actuator_biasprm[i, :3]) if affine else (0.0, 0.0, 0.0),
+        qpos=int(m.jnt_qposadr[j]), dof=int(m.jnt_dofadr[j]),
+        gear=tuple(float(g) for g in gear), gain=float(m.actuator_gainprm[i, 0]), bias=bias,
         ctrlrange=tuple(float(c) for c in m.actuator_ctrlrange[i])
         if m.actuator_ctrllimited[i] else None,
         forcerange=tuple(float(c) for c in m.actuator_forcerange[i])
@@ -224,7 +234,8 @@ class Model:
             _, sv = self.slices[j.name]
             d[sv.start - self.nq:sv.stop - self.nq] += j.damping
         for a in self.actuators:
-            d[a.dof] += max(-a.bias[2], 0.0) * a.gear ** 2
+            g = np.asarray(a.gear)
+            d[a.dof:a.dof + g.size] += max(-a.bias[2], 0.0) * g ** 2
         M = np.atleast_2d(np.asarray(self.tree.mass_matrix(self.qpos0)))  # 1 × 1 comes back 0-d
         rates = d / np.diag(M)
         out = {}
@@ -242,8 +253,10 @@ class Model:
         out = []
         for i, a in enumerate(self.actuators):
             b0, b1, b2 = a.bias
-            out.append(a.gain * u[i] + b0 + b1 * a.gear * x[a.qpos]
-                       + b2 * a.gear * x[self.nq + a.dof])
+            g = ca.DM(a.gear)
+            qdot = x[self.nq + a.dof:self.nq + a.dof + g.numel()]
+            length = b1 * a.gear[0] * x[a.qpos] if b1 else 0  # hinges and slides only
+            out.append(a.gain * u[i] + b0 + length + b2 * ca.dot(g, qdot))
         return ca.vertcat(*out)
 
     @cached_property
@@ -258,7 +271,7 @@ class Model:
         f = self.forces(x, u)
         tau = ca.SX.zeros(self.nv)
         for i, a in enumerate(self.actuators):
-            tau[a.dof] += a.gear * f[i]
+            tau[a.dof:a.dof + len(a.gear)] += ca.DM(a.gear) * f[i]
         dyn = self.tree.dynamics
         xdot = ca.vertcat(dyn.qdot(q, v), dyn.forward_dynamics(q, v, tau))
         return ca.Function("mjcf_ode", [x, u], [ca.cse(xdot)], ["x", "u"], ["xdot"])
