@@ -5,6 +5,7 @@ from planner.ocp.nlp import NLP
 from planner.ocp.problem import (
     Algebraic,
     Constraint,
+    ImplicitDynamics,
     Parameter,
     Phase,
     Problem,
@@ -16,7 +17,7 @@ from planner.ocp.solve import SolveResult, SolverOptions, Status, solve
 from planner.ocp.transcription import Segment, Transcription, collocation, multiple_shooting
 
 __all__ = [
-    "NLP", "Algebraic", "Constraint", "Parameter", "Phase", "Problem", "Segment", "SolveResult",
-    "SolverOptions", "Status", "Transcription", "axis_equals", "collocation",
-    "multiple_shooting", "orientation_equals", "solve", "state_equals",
+    "NLP", "Algebraic", "Constraint", "ImplicitDynamics", "Parameter", "Phase", "Problem",
+    "Segment", "SolveResult", "SolverOptions", "Status", "Transcription", "axis_equals",
+    "collocation", "multiple_shooting", "orientation_equals", "solve", "state_equals",
 ]

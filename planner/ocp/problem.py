@@ -30,6 +30,7 @@ from planner.integrators import RotationBlock, StateLayout
 from planner.lie import quat, so3
 
 ARGUMENTS = ("x", "u", "z", "p")
+IMPLICIT_ARGUMENTS = ("x", "a", "u", "z", "p")
 
 
 @dataclass(frozen=True)
@@ -64,6 +65,20 @@ class Algebraic:
 
 
 @dataclass(frozen=True)
+class ImplicitDynamics:
+    """A phase's dynamics in inverse-dynamics form, for a state x = (q, v) whose last ``na``
+    coordinates are velocities: with the accelerations a as variables, ẋ = (kinematics(x), a)
+    and residual(x, a, u, z, p) = 0 — for a tree M(q) a + b(q, v) − τ(x, u) − passive(q, v),
+    computed by the recursive Newton–Euler algorithm, so that nothing is inverted (Ferrolho
+    et al., "Inverse dynamics vs. forward dynamics in direct transcription formulations for
+    trajectory optimization", ICRA 2021). It describes the same motions as the phase's ``ode``."""
+
+    kinematics: ca.Function  # x -> the coordinates' rates (nx − na)
+    residual: ca.Function  # named inputs from x, a, u, z, p -> r (na)
+    na: int
+
+
+@dataclass(frozen=True)
 class Phase:
     """One phase on N equal intervals. ``duration`` is the fixed duration, or with
     ``duration_bounds`` the guess of a free one."""
@@ -86,6 +101,8 @@ class Phase:
     # named inputs from x, u, z, p -> (tangential, normal) force on each of ``contacts`` in
     # turn, stacked: what the plan records as its planned contact forces
     contact_force: ca.Function | None = None
+    # the same dynamics in inverse-dynamics form, for an implicit collocation (or None)
+    implicit: ImplicitDynamics | None = None
 
     @property
     def free(self) -> bool:
@@ -210,6 +227,21 @@ def with_inputs(fn: ca.Function, phase: Phase, problem: Problem, what: str) -> c
     u, z, p = ca.SX.sym("u", problem.nu), ca.SX.sym("z", phase.nz), ca.SX.sym("p", problem.n_params)
     out = call(fn, x=x, u=u, z=z, p=p)
     return ca.Function(f"{fn.name()}_v", [x, ca.vertcat(u, z, p)], [out], ["x", "u"], [what])
+
+
+def implicit_residual(phase: Phase, problem: Problem) -> ca.Function:
+    """The phase's inverse-dynamics residual as a function of (x, a, v), v = [u; z; p]."""
+    fn, na = phase.implicit.residual, phase.implicit.na
+    unknown = [n for n in fn.name_in() if n not in IMPLICIT_ARGUMENTS]
+    if unknown:
+        raise ValueError(f"{phase.name}.implicit.residual: inputs must be named from "
+                         f"{IMPLICIT_ARGUMENTS}, got {unknown}")
+    x, a = ca.SX.sym("x", problem.nx), ca.SX.sym("a", na)
+    u, z, p = ca.SX.sym("u", problem.nu), ca.SX.sym("z", phase.nz), ca.SX.sym("p", problem.n_params)
+    args = {"x": x, "a": a, "u": u, "z": z, "p": p}
+    out = fn.call({n: args[n] for n in fn.name_in()})[fn.name_out(0)]
+    return ca.Function(f"{fn.name()}_v", [x, a, ca.vertcat(u, z, p)], [out], ["x", "a", "u"],
+                       ["r"])
 
 
 def _fn(name, x, T, expr):

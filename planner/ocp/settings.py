@@ -30,7 +30,10 @@ class TranscriptionConfig:
     interpreted NLP (1: serially; a compiled NLP runs serially). ``step``: a multiple-shooting
     step written out as one expression (``inline``) or calling the ODE at each stage
     (``calls``: the same values and derivatives); ``auto`` calls when the NLP is compiled and
-    its integrator is one where that pays (``CALLS_PAY``), and inlines otherwise."""
+    its integrator is one where that pays (``CALLS_PAY``), and inlines otherwise.
+    ``dynamics``: ``implicit`` collocates the inverse-dynamics form of a phase that has one
+    (``Phase.implicit``: accelerations as variables, M(q) a + b(q, v) − τ = 0 at every
+    collocation point), ``explicit`` its ODE."""
 
     method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
     integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection",
@@ -43,6 +46,7 @@ class TranscriptionConfig:
     scheme: Literal["legendre", "radau"] = "legendre"
     threads: int = 1
     step: Literal["auto", "inline", "calls"] = "auto"
+    dynamics: Literal["explicit", "implicit"] = "explicit"
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -51,6 +55,8 @@ class TranscriptionConfig:
         require(1 <= self.degree <= 9, f"{w}degree", f"need 1..9, got {self.degree}")
         require(self.kappa >= 0, f"{w}kappa", f"must be non-negative, got {self.kappa}")
         require(self.threads >= 1, f"{w}threads", f"need at least 1, got {self.threads}")
+        require(self.dynamics == "explicit" or self.method == "collocation", f"{w}dynamics",
+                "implicit dynamics (accelerations as variables) need method = collocation")
 
     def apply(self, problem: Problem, compiled: bool = False,
               solver: str = "ipopt") -> Transcription:
@@ -59,7 +65,8 @@ class TranscriptionConfig:
         NLP in carried form, FATROP's stage-wise form."""
         mapped = Mapping(1 if compiled else self.threads)
         if self.method == "collocation":
-            return collocation(problem, self.degree, self.scheme, mapped)
+            return collocation(problem, self.degree, self.scheme, mapped,
+                               implicit=self.dynamics == "implicit")
         calls = self.step == "calls" or (self.step == "auto" and compiled
                                           and self.integrator in CALLS_PAY)
         return multiple_shooting(problem, self.integrator, self.substeps, self.kappa, mapped,
@@ -68,7 +75,8 @@ class TranscriptionConfig:
     @property
     def label(self) -> str:
         if self.method == "collocation":
-            return f"collocation/{self.scheme}{self.degree}/{self.rotation}"
+            implicit = "/implicit" if self.dynamics == "implicit" else ""
+            return f"collocation/{self.scheme}{self.degree}{implicit}/{self.rotation}"
         return f"multiple_shooting/{self.integrator}/{self.rotation}"
 
 

@@ -7,7 +7,10 @@ its duration are variables; every interval has length T_p / N. Multiple shooting
 ``planner.integrators`` (which also integrates the running cost). Collocation: per interval a
 polynomial of degree d through x_k and d collocation states (Legendre or Radau points) meets the
 ODE at the collocation points (``<phase>.collocation[k]``) and joins x_{k+1}
-(``<phase>.continuity[k]``); the running cost uses the scheme's quadrature. Gauss–Legendre
+(``<phase>.continuity[k]``); the running cost uses the scheme's quadrature. Implicit
+collocation takes a phase's dynamics in inverse-dynamics form instead: the accelerations at the
+collocation points are variables and M(q) a + b(q, v) − τ = 0 holds there
+(``<phase>.inverse_dynamics[k]``), so nothing is inverted. Gauss–Legendre
 collocation preserves quadratic invariants such as qᵀq and RᵀR exactly (it is a symplectic
 Runge–Kutta method); Radau does not. A phase's end meets its guard (``<phase>.guard``) and its
 jump lands on the next phase's first state (``<phase>.jump``); a periodic problem's last jump
@@ -34,9 +37,10 @@ from typing import Literal
 import casadi as ca
 import numpy as np
 
+from planner.errors import ConfigError
 from planner.integrators import Method, integrator
 from planner.ocp.nlp import NLP
-from planner.ocp.problem import Phase, Problem, call, with_inputs
+from planner.ocp.problem import Phase, Problem, call, implicit_residual, with_inputs
 
 Scheme = Literal["legendre", "radau"]
 
@@ -77,6 +81,7 @@ class Transcription:
     nlp: NLP
     degree: int = 0  # collocation only
     scheme: str = ""
+    implicit: bool = False  # collocation with accelerations as variables
     integrator: str = ""  # multiple shooting only
     substeps: int = 1
     calls: bool = False  # multiple shooting: its step calls the ODE at each stage
@@ -111,6 +116,8 @@ class Transcription:
             Xc = np.concatenate([X[k] + np.outer(tau, X[k + 1] - X[k])
                                  for k in range(len(X) - 1)])
             self.nlp.set_guess(f"{phase}.xc", Xc.T)
+            if self.implicit:
+                self.nlp.set_guess(f"{phase}.ac", self._accelerations(phase, Xc, U, Z))
         if self.carried and self.problem.periodic and phase == self.problem.phases[0].name:
             self.nlp.set_guess("periodic.start", X[0, _kept(self.problem)])
         if U is not None:
@@ -119,6 +126,19 @@ class Transcription:
             self.nlp.set_guess(f"{phase}.T", T)
         if Z is not None:
             self.nlp.set_guess(f"{phase}.z", np.asarray(Z, dtype=float).T)
+
+
+    def _accelerations(self, phase: str, Xc, U, Z) -> np.ndarray:
+        """The explicit ODE's accelerations at the guessed collocation states (na × N d)."""
+        p = self.problem.phase(phase)
+        N, d = p.intervals, self.degree
+        U = np.zeros((N, self.problem.nu)) if U is None else np.asarray(U, dtype=float)
+        Z = np.zeros((N, p.nz)) if Z is None else np.asarray(Z, dtype=float)
+        P = np.concatenate([np.atleast_1d(q.value) for q in self.problem.parameters]) \
+            if self.problem.parameters else np.zeros(0)
+        V = np.hstack([U, Z, np.tile(P, (N, 1))]).repeat(d, axis=0)
+        ode = with_inputs(p.ode, p, self.problem, "xdot").map(N * d)
+        return np.asarray(ode(Xc.T, V.T))[-p.implicit.na:]
 
 
 def _kept(problem: Problem) -> list[int]:
@@ -261,10 +281,18 @@ def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1
 
 
 def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
-                mapped: Mapping = Mapping()) -> Transcription:
-    """Direct collocation of ``degree`` at Legendre or Radau points."""
+                mapped: Mapping = Mapping(), implicit: bool = False) -> Transcription:
+    """Direct collocation of ``degree`` at Legendre or Radau points. With ``implicit`` the
+    accelerations at the collocation points are variables (``<phase>.ac``), the states' rates
+    there (kinematics(x), a), and each phase's inverse-dynamics residual vanishes at every
+    collocation point (``<phase>.inverse_dynamics``; ``Phase.implicit``)."""
     if scheme not in ("legendre", "radau"):
         raise ValueError(f"unknown collocation scheme {scheme!r}")
+    if implicit:
+        lacking = [p.name for p in problem.phases if p.implicit is None]
+        if lacking:
+            raise ConfigError(f"transcription.dynamics: phase {lacking[0]!r} of "
+                              f"{problem.name} has no inverse-dynamics form; use explicit")
     nlp = NLP()
     d = degree
     phases, P, _ = _variables(problem, nlp, d)
@@ -276,7 +304,14 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
         V = _inputs(U, Z, P, N)
         _path(problem, nlp, p, X, V, mapped)
         Vc = ca.repmat(V, d, 1).reshape((V.shape[0], N * d))  # v_k at each of its d points
-        F = mapped(with_inputs(p.ode, p, problem, "xdot"), N * d)(Xc, Vc)
+        if implicit:
+            na = p.implicit.na
+            Ac = nlp.variable(f"{p.name}.ac", na, N * d, -np.inf, np.inf)
+            F = ca.vertcat(mapped(p.implicit.kinematics, N * d)(Xc), Ac)
+            nlp.constrain(f"{p.name}.inverse_dynamics",
+                          mapped(implicit_residual(p, problem), N * d)(Xc, Ac, Vc))
+        else:
+            F = mapped(with_inputs(p.ode, p, problem, "xdot"), N * d)(Xc, Vc)
         L = mapped(with_inputs(p.running_cost, p, problem, "l"), N * d)(Xc, Vc)
         defects, finals = [], []
         for k in range(N):
@@ -287,4 +322,5 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
         nlp.constrain(f"{p.name}.continuity", ca.horzcat(*finals) - X[:, 1:])
         nlp.minimize(h * (L @ ca.repmat(ca.DM(B), N, 1)))
     _ends(problem, nlp, phases, P)
-    return Transcription(problem, f"collocation/{scheme}{d}", nlp, d, scheme)
+    label = f"collocation/{scheme}{d}" + ("/implicit" if implicit else "")
+    return Transcription(problem, label, nlp, d, scheme, implicit=implicit)

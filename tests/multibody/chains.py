@@ -2,10 +2,11 @@
 
 Every number is chosen so that one task stays comparable as n grows: the chain is 1 m long and
 weighs 1 kg whatever n (links of 1/n m and 1/n kg, thin capsules whose inertia MuJoCo computes
-from the geom), hangs from a fixed pivot 1.5 m above the floor, and has a motor of ±5 N m on
-every degree of freedom (gear 5, ctrl in [−1, 1]; holding the chain out horizontally takes
-9.81 · 0.5 ≈ 4.9 N m at the pivot). Joints are damped with 0.01 N m s/rad, small enough that no
-RK4 step of the benchmark's grid is stiff for it. Contacts are off: the chain swings freely.
+from the geom) and hangs from a fixed pivot 1.5 m above the floor. Each joint's motor is sized to
+the load it carries: twice the torque that holds the chain beyond it out horizontally,
+gear_i = 2 · 9.81 · m_i · l_i with m_i = (n − i)/n kg the mass beyond joint i and l_i = m_i/2 m
+its lever (ctrl in [−1, 1]; 9.81 N m at the pivot), so that a control of one unit accelerates
+every part of the chain alike. No damping, no contacts: the chain swings freely.
 """
 
 from __future__ import annotations
@@ -24,19 +25,22 @@ def chain_xml(n: int, joint: str = "hinge") -> str:
         attrs = 'axis="0 -1 0"' if joint == "hinge" else 'type="ball"'
         bodies.append(f'<body name="link{i}" pos="{pos}"><joint name="j{i}" {attrs}/>'
                       f'<geom name="link{i}" fromto="0 0 0 0 0 {-length:.17g}"/>')
+        beyond = (n - i) / n
+        gear = 2 * 9.81 * beyond * beyond / 2
         if joint == "hinge":
-            motors.append(f'<motor name="m{i}" joint="j{i}" gear="5" ctrlrange="-1 1"/>')
+            motors.append(f'<motor name="m{i}" joint="j{i}" gear="{gear:.17g}" '
+                          'ctrlrange="-1 1"/>')
         else:
             for k, axis in enumerate(("1 0 0", "0 1 0", "0 0 1")):
-                motors.append(f'<motor name="m{i}_{"xyz"[k]}" joint="j{i}" '
-                              f'gear="{axis.replace("1", "5")} 0 0 0" ctrlrange="-1 1"/>')
+                g = " ".join(f"{gear * float(c):.17g}" for c in axis.split())
+                motors.append(f'<motor name="m{i}_{"xyz"[k]}" joint="j{i}" gear="{g} 0 0 0" '
+                              'ctrlrange="-1 1"/>')
     tip = f'<site name="tip" pos="0 0 {-length:.17g}"/>'
     tree = "".join(bodies) + tip + "</body>" * n
     return f"""<mujoco model="chain{n}_{joint}">
   <compiler angle="radian"/>
   <option timestep="0.002" integrator="RK4"><flag contact="disable"/></option>
   <default>
-    <joint damping="0"/>
     <geom type="capsule" size="{radius:.17g}" mass="{mass:.17g}" contype="0" conaffinity="0"/>
   </default>
   <worldbody>{tree}</worldbody>

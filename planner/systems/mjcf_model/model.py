@@ -38,6 +38,7 @@ from planner.errors import ModelError
 from planner.integrators import RotationBlock, StateLayout
 from planner.multibody.facade import Tree
 from planner.multibody.mjcf import compile_mjcf, tree_from_model
+from planner.ocp.problem import ImplicitDynamics
 
 GAIN_FIXED = int(mujoco.mjtGain.mjGAIN_FIXED)
 BIAS_KINDS = (int(mujoco.mjtBias.mjBIAS_NONE), int(mujoco.mjtBias.mjBIAS_AFFINE))
@@ -264,17 +265,37 @@ class Model:
         x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", len(self.actuators))
         return ca.Function("actuator_forces", [x, u], [self.forces(x, u)], ["x", "u"], ["f"])
 
-    @cached_property
-    def ode(self) -> ca.Function:
-        x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", len(self.actuators))
-        q, v = x[:self.nq], x[self.nq:]
+    def _tau(self, x, u):
+        """The actuators' generalized forces."""
         f = self.forces(x, u)
         tau = ca.SX.zeros(self.nv)
         for i, a in enumerate(self.actuators):
             tau[a.dof:a.dof + len(a.gear)] += ca.DM(a.gear) * f[i]
+        return tau
+
+    @cached_property
+    def ode(self) -> ca.Function:
+        x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", len(self.actuators))
+        q, v = x[:self.nq], x[self.nq:]
         dyn = self.tree.dynamics
-        xdot = ca.vertcat(dyn.qdot(q, v), dyn.forward_dynamics(q, v, tau))
+        xdot = ca.vertcat(dyn.qdot(q, v), dyn.forward_dynamics(q, v, self._tau(x, u)))
         return ca.Function("mjcf_ode", [x, u], [ca.cse(xdot)], ["x", "u"], ["xdot"])
+
+    @cached_property
+    def implicit(self) -> ImplicitDynamics:
+        """The same dynamics in inverse-dynamics form: ẋ = (q̇(q, v), a) and
+        M(q) a + b(q, v) − passive(q, v) − τ(x, u) = 0, the recursive Newton–Euler algorithm's
+        residual."""
+        x, a = ca.SX.sym("x", self.nx), ca.SX.sym("a", self.nv)
+        u = ca.SX.sym("u", len(self.actuators))
+        q, v = x[:self.nq], x[self.nq:]
+        dyn = self.tree.dynamics
+        r = dyn.inverse_dynamics(q, v, a) - dyn.passive_forces(q, v) - self._tau(x, u)
+        return ImplicitDynamics(
+            kinematics=ca.Function("mjcf_kinematics", [x], [dyn.qdot(q, v)], ["x"], ["qdot"]),
+            residual=ca.Function("mjcf_inverse_dynamics", [x, a, u], [ca.cse(r)],
+                                 ["x", "a", "u"], ["r"]),
+            na=self.nv)
 
     def site_position(self, name: str) -> ca.Function:
         """p_world_site(x)."""

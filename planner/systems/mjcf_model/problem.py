@@ -239,7 +239,7 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
     phase = Phase(PHASE, model.ode, N, task.horizon, _running_cost(model, task),
                   u_lb=np.array([c[0] for c in ctrl]), u_ub=np.array([c[1] for c in ctrl]),
                   duration_bounds=tuple(task.time_bounds) if task.free_time else None,
-                  path=_path(model))
+                  path=_path(model), implicit=model.implicit)
     problem = Problem(
         name=f"{model.path.stem}/{task.kind}", state_names=model.state_names,
         control_names=model.control_names, phases=(phase,), x_lb=lb, x_ub=ub,

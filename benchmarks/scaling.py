@@ -1,0 +1,193 @@
+"""Planning cost against the number of bodies: n-link chains through the ``--mjcf`` path.
+
+Each chain (``tests/multibody/chains.py``: 1 m and 1 kg whatever n, a ±5 N m motor on every
+degree of freedom, hinges in a plane or ball joints in 3-D) reaches a bent pose at rest in 1.5 s
+from hanging straight down: every joint at 1/n rad at the end (a ball joint rotated by 1/n rad
+about x), 30 intervals, the least effort. Each configuration runs in a process of its own, from
+an empty build cache, and reports: IPOPT's iterations and status, wall and CPU time per
+iteration (CPU time is what a busy machine distorts least), the share of it in the NLP's
+function evaluations, the time to build the NLP (symbolic) and to compile it, the size of the
+generated C and the peak memory of the process and of the compiler.
+
+Configurations, side by side in one run:
+
+- ``crba``: accelerations from the composite-rigid-body mass matrix and its symbolic LDLᵀ
+  (``Dynamics.forward_dynamics_crba``, the form the planner used before), against
+- ``aba``: the articulated-body algorithm (``Dynamics.forward_dynamics``), and
+- ``rnea``: implicit collocation, the accelerations variables and the recursive Newton–Euler
+  residual M(q) a + b(q, v) − τ = 0 a constraint at every collocation point
+  (``transcription.dynamics = implicit``);
+- ``shooting``: multiple shooting with one RK4 step per interval (the task file's defaults), and
+  ``radau``: Radau IIA collocation of degree 3 (L-stable: the chain's fastest gravity mode,
+  about 7.5 n rad/s, is past RK4's stability limit on a 50 ms step from n ≈ 8 on);
+- interpreted and compiled NLPs.
+
+Every solve runs ``--iterations`` IPOPT iterations (10 by default) from the same straight-line
+guess: the figures are per iteration, not per solve, and are comparable across n; whether and
+in how many iterations each form converges is a separate question (the solve's status is
+reported). Ball chains stop at ``--max-ball`` links (8): the benchmark then ends within about
+half an hour on 2 cores. The old form is not compiled above 8 links (its generated C
+passes the compiler's source limit there, so it would run interpreted).
+
+    python benchmarks/scaling.py [--links 2 4 8 16 32] [--iterations 10] [--max-ball 8]
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import resource
+import subprocess
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+HORIZON_S, INTERVALS = 1.5, 30
+CRBA_COMPILED_MAX_N = 8  # above it the old form's generated C is past the compiler's limit
+FORMS = (("shooting", "crba"), ("shooting", "aba"), ("radau", "aba"), ("radau", "rnea"))
+
+
+def task_toml(n: int, joint: str, transcription: str) -> str:
+    if joint == "hinge":
+        goal = ", ".join(f"j{i} = {1.0 / n!r}" for i in range(n))
+    else:
+        c, s = np.cos(0.5 / n), np.sin(0.5 / n)
+        goal = ", ".join(f"j{i} = [{c!r}, {s!r}, 0.0, 0.0]" for i in range(n))
+    method = ('method = "collocation"\nscheme = "radau"\ndegree = 3\n'
+              if transcription == "radau" else 'method = "multiple_shooting"\n')
+    return (f"[task]\ngoal = {{ {goal} }}\nhorizon = {HORIZON_S}\n"
+            f"[transcription]\nintervals = {INTERVALS}\n{method}")
+
+
+def child(spec: dict) -> dict:
+    """One configuration, in this process: plan it and measure."""
+    from planner import codegen
+    from planner.multibody.dynamics import Dynamics
+    from planner.ocp import solve
+    from planner.planning import transcribe
+    from planner.systems.mjcf_model import load_config, system_for
+    from tests.multibody.chains import chain_xml
+
+    if spec["algorithm"] == "crba":
+        Dynamics.forward_dynamics = Dynamics.__dict__["forward_dynamics_crba"]
+    sizes = []
+    generate = codegen.nlp_sources
+
+    def measured_sources(solver, directory):
+        out = generate(solver, directory)
+        sizes.append(sum(p.stat().st_size for p in out))
+        return out
+
+    codegen.nlp_sources = measured_sources
+    work = Path(tempfile.mkdtemp(prefix="twinplan-scaling-"))
+    os.environ["TWINPLAN_CACHE"] = str(work / "cache")
+    n, joint = spec["n"], spec["joint"]
+    model, task = work / f"chain{n}_{joint}.xml", work / "task.toml"
+    model.write_text(chain_xml(n, joint))
+    task.write_text(task_toml(n, joint, spec["transcription"]))
+    dynamics = "implicit" if spec["algorithm"] == "rnea" else "explicit"
+    overrides = [f"solver.compiled={str(spec['compiled']).lower()}",
+                 f"solver.max_iter={spec['max_iter']}", "solver.time_limit=1800",
+                 f"transcription.dynamics={dynamics}"]
+    t0 = time.perf_counter()
+    config = load_config(model, task, overrides)
+    tr = transcribe(config, system_for(model).build(config))
+    transcribe_s = time.perf_counter() - t0
+    t0 = time.perf_counter()
+    r = solve(tr.nlp, config.solver.options_for(tr))
+    total = time.perf_counter() - t0
+    self_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
+    cc_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
+    iters = max(r.iterations, 1)
+    return {
+        **spec, "status": r.status.value, "iterations": r.iterations, "cost": r.cost,
+        "native": r.compiled or "interpreted",
+        "wall_per_iteration_s": r.wall_s / iters, "cpu_per_iteration_s": r.cpu_s / iters,
+        "eval_fraction": r.eval_wall_s / r.wall_s if r.wall_s else None,
+        "transcribe_s": transcribe_s,
+        "compile_s": total - r.wall_s if spec["compiled"] else None,
+        "c_source_mb": sizes[-1] / 1e6 if sizes else None,
+        "peak_rss_mb": self_kb / 1024, "compiler_peak_rss_mb": cc_kb / 1024 if cc_kb else None,
+    }
+
+
+def configurations(links: list[int], iterations: int, max_ball: int):
+    runs, left_out = [], []
+    for joint in ("hinge", "ball"):
+        for n in links:
+            if joint == "ball" and n > max_ball:
+                continue
+            for transcription, algorithm in FORMS:
+                if joint == "ball" and algorithm == "crba":
+                    continue  # the old form is measured on the planar chains
+                for compiled in (False, True):
+                    spec = {"joint": joint, "n": n, "transcription": transcription,
+                            "algorithm": algorithm, "compiled": compiled,
+                            "max_iter": iterations}
+                    if algorithm == "crba" and compiled and n > CRBA_COMPILED_MAX_N:
+                        left_out.append({**spec, "why": "its generated C is over the "
+                                         "compiler's source limit"})
+                        continue
+                    runs.append(spec)
+    return runs, left_out
+
+
+def fit_exponent(rows: list[dict], key: str, lo: int, hi: int) -> float | None:
+    """The slope of log(key) against log(n) between n = lo and n = hi."""
+    pts = {r["n"]: r[key] for r in rows if r.get(key)}
+    if lo not in pts or hi not in pts:
+        return None
+    return float(np.log(pts[hi] / pts[lo]) / np.log(hi / lo))
+
+
+def main() -> None:
+    parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    parser.add_argument("--links", type=int, nargs="+", default=[2, 4, 8, 16, 32])
+    parser.add_argument("--iterations", type=int, default=10)
+    parser.add_argument("--max-ball", type=int, default=8)
+    parser.add_argument("--child", help=argparse.SUPPRESS)
+    args = parser.parse_args()
+    if args.child:
+        print(json.dumps(child(json.loads(args.child))))
+        return
+    runs, left_out = configurations(args.links, args.iterations, args.max_ball)
+    rows = []
+    for spec in runs:
+        print(f"scaling: {spec}", file=sys.stderr, flush=True)
+        p = subprocess.run([sys.executable, __file__, "--child", json.dumps(spec)],
+                           capture_output=True, text=True, cwd=ROOT)
+        if p.returncode != 0:
+            rows.append({**spec, "status": "error",
+                         "error": (p.stderr.strip().splitlines() or ["?"])[-1]})
+        else:
+            rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
+    out = {"benchmark": "scaling", "horizon_s": HORIZON_S, "intervals": INTERVALS,
+           "links": args.links, "iterations": args.iterations, "max_ball": args.max_ball,
+           "runs": rows, "left_out": left_out, "exponents": {}}
+    for joint in ("hinge", "ball"):
+        top = max(n for n in args.links if joint == "hinge" or n <= args.max_ball)
+        for transcription, algorithm in FORMS:
+            for compiled in (False, True):
+                sel = [r for r in rows if (r["joint"], r["transcription"], r["algorithm"],
+                                           r["compiled"]) ==
+                       (joint, transcription, algorithm, compiled) and r["status"] != "error"]
+                e = fit_exponent(sel, "cpu_per_iteration_s", 4, top)
+                if e is not None:
+                    label = (f"{joint}/{transcription}/{algorithm}/"
+                             f"{'compiled' if compiled else 'interpreted'}")
+                    out["exponents"][label] = e
+    from planner.planning import versions
+
+    out["versions"] = versions()
+    print(json.dumps(out, indent=2))
+
+
+if __name__ == "__main__":
+    main()
