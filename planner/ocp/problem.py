@@ -30,7 +30,6 @@ from planner.integrators import RotationBlock, StateLayout
 from planner.lie import quat, so3
 
 ARGUMENTS = ("x", "u", "z", "p")
-IMPLICIT_ARGUMENTS = ("x", "a", "u", "z", "p")
 
 
 @dataclass(frozen=True)
@@ -212,36 +211,27 @@ class Build:
 
 
 def call(fn: ca.Function, **args):
-    """``fn`` evaluated on the arguments it names (of x, u, z, p, T), its first output."""
+    """``fn`` evaluated on the arguments it names (of x, a, u, z, p, T), its first output."""
     return fn.call({n: args[n] for n in fn.name_in()})[fn.name_out(0)]
 
 
-def with_inputs(fn: ca.Function, phase: Phase, problem: Problem, what: str) -> ca.Function:
+def with_inputs(fn: ca.Function, phase: Phase, problem: Problem, what: str,
+                accelerations: int = 0) -> ca.Function:
     """``fn`` as a function of (x, v), v = [u; z; p] stacked: the form the integrators and the
-    transcriptions map over the intervals."""
-    unknown = [n for n in fn.name_in() if n not in ARGUMENTS]
+    transcriptions map over the intervals; with ``accelerations`` > 0 of (x, a, v), ``fn``
+    naming ``a`` among its inputs (an inverse-dynamics residual, ``ImplicitDynamics``)."""
+    known = ARGUMENTS + (("a",) if accelerations else ())
+    unknown = [n for n in fn.name_in() if n not in known]
     if unknown:
-        raise ValueError(f"{phase.name}.{what}: inputs must be named from {ARGUMENTS}, "
+        raise ValueError(f"{phase.name}.{what}: inputs must be named from {known}, "
                          f"got {unknown}")
-    x = ca.SX.sym("x", problem.nx)
+    x, a = ca.SX.sym("x", problem.nx), ca.SX.sym("a", accelerations)
     u, z, p = ca.SX.sym("u", problem.nu), ca.SX.sym("z", phase.nz), ca.SX.sym("p", problem.n_params)
-    out = call(fn, x=x, u=u, z=z, p=p)
-    return ca.Function(f"{fn.name()}_v", [x, ca.vertcat(u, z, p)], [out], ["x", "u"], [what])
-
-
-def implicit_residual(phase: Phase, problem: Problem) -> ca.Function:
-    """The phase's inverse-dynamics residual as a function of (x, a, v), v = [u; z; p]."""
-    fn, na = phase.implicit.residual, phase.implicit.na
-    unknown = [n for n in fn.name_in() if n not in IMPLICIT_ARGUMENTS]
-    if unknown:
-        raise ValueError(f"{phase.name}.implicit.residual: inputs must be named from "
-                         f"{IMPLICIT_ARGUMENTS}, got {unknown}")
-    x, a = ca.SX.sym("x", problem.nx), ca.SX.sym("a", na)
-    u, z, p = ca.SX.sym("u", problem.nu), ca.SX.sym("z", phase.nz), ca.SX.sym("p", problem.n_params)
-    args = {"x": x, "a": a, "u": u, "z": z, "p": p}
-    out = fn.call({n: args[n] for n in fn.name_in()})[fn.name_out(0)]
-    return ca.Function(f"{fn.name()}_v", [x, a, ca.vertcat(u, z, p)], [out], ["x", "a", "u"],
-                       ["r"])
+    out = call(fn, x=x, a=a, u=u, z=z, p=p)
+    v = ca.vertcat(u, z, p)
+    if accelerations:
+        return ca.Function(f"{fn.name()}_v", [x, a, v], [out], ["x", "a", "u"], [what])
+    return ca.Function(f"{fn.name()}_v", [x, v], [out], ["x", "u"], [what])
 
 
 def _fn(name, x, T, expr):

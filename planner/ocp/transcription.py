@@ -40,7 +40,7 @@ import numpy as np
 from planner.errors import ConfigError
 from planner.integrators import Method, integrator
 from planner.ocp.nlp import NLP
-from planner.ocp.problem import Phase, Problem, call, implicit_residual, with_inputs
+from planner.ocp.problem import Phase, Problem, call, with_inputs
 
 Scheme = Literal["legendre", "radau"]
 
@@ -126,7 +126,6 @@ class Transcription:
             self.nlp.set_guess(f"{phase}.T", T)
         if Z is not None:
             self.nlp.set_guess(f"{phase}.z", np.asarray(Z, dtype=float).T)
-
 
     def _accelerations(self, phase: str, Xc, U, Z) -> np.ndarray:
         """The explicit ODE's accelerations at the guessed collocation states (na × N d)."""
@@ -309,7 +308,8 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
             Ac = nlp.variable(f"{p.name}.ac", na, N * d, -np.inf, np.inf)
             F = ca.vertcat(mapped(p.implicit.kinematics, N * d)(Xc), Ac)
             nlp.constrain(f"{p.name}.inverse_dynamics",
-                          mapped(implicit_residual(p, problem), N * d)(Xc, Ac, Vc))
+                          mapped(with_inputs(p.implicit.residual, p, problem, "r", na),
+                                 N * d)(Xc, Ac, Vc))
         else:
             F = mapped(with_inputs(p.ode, p, problem, "xdot"), N * d)(Xc, Vc)
         L = mapped(with_inputs(p.running_cost, p, problem, "l"), N * d)(Xc, Vc)
