@@ -13,6 +13,9 @@ from pathlib import Path
 
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # planner's settings, where a figure follows from them
+
+from benchmarks.scaling import exponents  # noqa: E402  (the one definition of the growth)
+
 RESULTS = ROOT / "benchmarks" / "results"
 PAGE = ROOT / "docs" / "benchmarks.md"
 
@@ -487,6 +490,178 @@ def floors(d: dict) -> list[str]:
                                "outside evaluations"), runs, verdict)]
 
 
+FORM_NAMES = {("shooting", "crba"): "shooting, mass matrix LDLᵀ (before)",
+              ("shooting", "aba"): "shooting, articulated-body",
+              ("radau", "aba"): "Radau, articulated-body",
+              ("radau", "rnea"): "Radau, implicit (RNEA)"}
+
+
+def _scaling_rows(d: dict, joint: str, compiled: bool) -> list[tuple]:
+    rows = []
+    for (tr, alg), label in FORM_NAMES.items():
+        for r in d["runs"]:
+            if (r["joint"], r["transcription"], r["algorithm"], r["compiled"]) != \
+                    (joint, tr, alg, compiled):
+                continue
+            if r["status"] == "error":
+                rows.append((label, r["n"], "error: " + r["error"], "", "", "", ""))
+                continue
+            native = "" if not compiled or r["native"] == "native" else "ran interpreted"
+            build = (f"{r['transcribe_s']:.1f} + {r['compile_s']:.1f}" if compiled
+                     else f"{r['transcribe_s']:.2f}")
+            c_mb = f"{r['c_source_mb']:.1f}" if r.get("c_source_mb") else "–"
+            rows.append((label, r["n"], f"{r['cpu_per_iteration_s'] * 1e3:.3g}",
+                         f"{r['eval_fraction']:.0%}", build, c_mb,
+                         f"{r['peak_rss_mb']:.0f}" + (f" ({native})" if native else "")))
+    return rows
+
+
+def scaling(d: dict) -> list[str]:
+    """Planning cost against the number of bodies: the chains of ``benchmarks/scaling.py``."""
+    v = d["versions"]
+    out = ["## Planning cost against the number of bodies", "",
+           f"`python benchmarks/scaling.py` (casadi {v['casadi']}, mujoco {v['mujoco']}): "
+           "n-link chains, 1 m and 1 kg whatever n, a motor on every degree of freedom, reach a "
+           f"bent pose at rest in {d['horizon_s']} s on {d['intervals']} intervals through the "
+           f"`--mjcf` path; {d['iterations']} IPOPT iterations from the same guess per "
+           "configuration, each in a fresh process with an empty build cache. CPU time per "
+           "iteration (a busy machine distorts it least); the share of the wall time in the "
+           "NLP's evaluations; the build, symbolic NLP + compilation (s); the generated C; the "
+           "process's peak memory.", ""]
+    for joint, title in (("hinge", "Planar chains (hinges)"), ("ball", "3-D chains (ball "
+                                                                        "joints)")):
+        for compiled in (False, True):
+            rows = _scaling_rows(d, joint, compiled)
+            if not rows:
+                continue
+            out += [f"{title}, {'compiled' if compiled else 'interpreted'}:", "",
+                    *_table(("form", "n", "ms per iteration", "in evaluations", "build (s)",
+                             "C (MB)", "peak MB"), rows), ""]
+    exps = exponents(d["runs"])
+    if exps:
+        out += ["Growth of the CPU time per iteration as n^p, from n = 4 to the largest n at "
+                "which the configuration ran as labelled (a compiled NLP over the source limit "
+                "runs interpreted and counts as neither):", "",
+                *_table(("configuration", "n", "p"), [
+                    (k, f"{e['from']}–{e['to']}", f"{e['p']:.2f}")
+                    for k, e in sorted(exps.items())]), ""]
+    left = sorted({(r["joint"], r["transcription"], r["algorithm"], r["compiled"])
+                   for r in d["left_out"]})
+    for joint, tr, alg, compiled in left:
+        ns = sorted(r["n"] for r in d["left_out"] if (r["joint"], r["transcription"],
+                                                      r["algorithm"], r["compiled"]) ==
+                    (joint, tr, alg, compiled))
+        out += [f"Left out, chosen to keep the run within the hour: {FORM_NAMES[(tr, alg)]}, "
+                f"{'compiled' if compiled else 'interpreted'}, at n = "
+                f"{', '.join(map(str, ns))} (its interpreted NLP is measured at every n).", ""]
+    out += _scaling_verdict(d)
+    out += ["Figure: CPU time per iteration, interpreted (solid) and compiled (dashed; a "
+            "compiled configuration over the source limit is drawn where it ran interpreted).",
+            "", "![time per iteration against links](scaling.png)", ""]
+    return out
+
+
+def _scaling_verdict(d: dict) -> list[str]:
+    """The issue's goals on the planar chains, each against its measurement, and which form
+    the measurements favour."""
+    ok = [r for r in d["runs"] if r["status"] != "error" and r["joint"] == "hinge"]
+    top = max(r["n"] for r in ok)
+    compiled_top = [r for r in ok if r["n"] == top and r["compiled"]
+                    and r["native"] == "native"]
+    interp_top = [r for r in ok if r["n"] == top and not r["compiled"]]
+    out = []
+    if interp_top:
+        best = min(interp_top, key=lambda r: r["cpu_per_iteration_s"])
+        old = [r for r in interp_top if r["algorithm"] == "crba"]
+        line = (f"At n = {top}, interpreted, the fastest form is "
+                f"{FORM_NAMES[(best['transcription'], best['algorithm'])]} at "
+                f"{best['cpu_per_iteration_s'] * 1e3:.3g} ms per iteration")
+        if old and best["algorithm"] != "crba":
+            line += (f", {old[0]['cpu_per_iteration_s'] / best['cpu_per_iteration_s']:.1f}× "
+                     "faster than the form the planner used before")
+        out += [line + "."]
+    exps = {k: e for k, e in exponents(d["runs"]).items()
+            if k.startswith("hinge/") and e["to"] == top}
+    if exps:
+        within = sorted(k for k, e in exps.items() if e["p"] <= 2.0)
+        closest = min(exps, key=lambda k: exps[k]["p"])
+        out += [f"Time per iteration growing at most as n² from n = 4 to {top} (the goal): "
+                + (", ".join(f"{k.split('/', 1)[1]} (p = {exps[k]['p']:.2f})" for k in within)
+                   if within else f"no configuration; the closest is "
+                   f"{closest.split('/', 1)[1]}, p = {exps[closest]['p']:.2f}") + "."]
+    if compiled_top:
+        best = min(compiled_top, key=lambda r: r["cpu_per_iteration_s"])
+        met = best["cpu_per_iteration_s"] <= 0.1
+        out += [f"The {top}-link chain compiled: {best['cpu_per_iteration_s'] * 1e3:.3g} ms per "
+                f"iteration at best ({FORM_NAMES[(best['transcription'], best['algorithm'])]}); "
+                f"the goal, ≤ 100 ms, is {'met' if met else 'not met'}."]
+    else:
+        out += [f"The {top}-link chain compiled (goal: ≤ 100 ms per iteration): not met, no "
+                "form's generated C is within the source limit at that size, so none compiles."]
+    if interp_top:
+        shares = ", ".join(f"{FORM_NAMES[(r['transcription'], r['algorithm'])]} "
+                           f"{1 - r['eval_fraction']:.0%}" for r in interp_top)
+        out += [f"Where the time goes at n = {top}, interpreted: outside the NLP's evaluations "
+                f"(IPOPT's own work: its linear algebra and line search) {shares} of each "
+                "iteration. Multiple shooting spends its time evaluating the exact Hessian "
+                "through the integrator; collocation's KKT systems carry a dense block per "
+                "collocation point (the dynamics' dependence on every coordinate), and the IPOPT "
+                "log of the 8-link implicit solve shows the Hessian regularised in every "
+                "iteration (its lg(rg) column), each regularisation a further factorization."]
+    builds = [r for r in ok if r["compiled"] and r["native"] == "native"]
+    if builds:
+        by_form = {}
+        for r in builds:
+            by_form.setdefault((r["transcription"], r["algorithm"]), []).append(r)
+        lines = []
+        for form, rs in by_form.items():
+            worst = max(rs, key=lambda r: r["compile_s"])
+            largest = max(rs, key=lambda r: r["c_source_mb"] or 0)
+            ns = sorted(r["n"] for r in rs)
+            lines.append(f"{FORM_NAMES[form]} compiles at n = {', '.join(map(str, ns))}, "
+                         f"at most {worst['compile_s']:.0f} s (n = {worst['n']}) and "
+                         f"{largest['c_source_mb']:.1f} MB of C (n = {largest['n']})")
+        over = sorted({(r["transcription"], r["algorithm"], r["n"]) for r in ok
+                       if r["compiled"] and r["native"] != "native"})
+        text = "Builds (goal: ≤ 30 s and ≤ 20 MB of C at every n): " + "; ".join(lines) + "."
+        if over:
+            text += (" Over the 20 MB limit, so run interpreted: " + ", ".join(
+                f"{FORM_NAMES[(t, a)]} at n = {n}" for t, a, n in over) + ".")
+        out += [text]
+    return [p for line in out for p in (line, "")]
+
+
+def scaling_figure(d: dict, path: Path) -> None:
+    """CPU time per iteration against n, log-log, each form interpreted and compiled."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(11, 4.2), sharey=True)
+    for ax, joint in zip(axes, ("hinge", "ball"), strict=True):
+        for color, ((tr, alg), label) in enumerate(FORM_NAMES.items()):
+            for compiled, style in ((False, "-o"), (True, "--s")):
+                pts = sorted((r["n"], r["cpu_per_iteration_s"]) for r in d["runs"]
+                             if (r["joint"], r["transcription"], r["algorithm"], r["compiled"])
+                             == (joint, tr, alg, compiled) and r["status"] != "error")
+                if pts:
+                    n, t = zip(*pts, strict=True)
+                    ax.loglog(n, t, style, color=f"C{color}", label=f"{label}, "
+                              f"{'compiled' if compiled else 'interpreted'}")
+        ns = sorted({r["n"] for r in d["runs"] if r["joint"] == joint})
+        ax.set_xticks(ns, [str(n) for n in ns])
+        ax.minorticks_off()
+        ax.set_title({"hinge": "planar chains", "ball": "3-D chains of ball joints"}[joint])
+        ax.set_xlabel("links n")
+        ax.grid(True, which="both", alpha=0.3)
+    axes[0].set_ylabel("CPU time per IPOPT iteration [s]")
+    axes[0].legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
 def render() -> str:
     lines = ["# Measured figures", "",
              "Generated by `python benchmarks/render.py` from the JSON the benchmark scripts "
@@ -520,6 +695,8 @@ def render() -> str:
         lines += goals(r, s, f, dk, st)
     if (RESULTS / "derivatives.json").is_file():
         lines += floors(_load("derivatives"))
+    if (RESULTS / "scaling.json").is_file():
+        lines += scaling(_load("scaling"))
     return "\n".join(lines).rstrip() + "\n"
 
 
@@ -639,6 +816,8 @@ def main() -> None:
         from planner.study import figure
 
         figure(_load("study_cart_pendulum")["table"], PAGE.parent / "study_cart_pendulum_n200.png")
+    if (RESULTS / "scaling.json").is_file():
+        scaling_figure(_load("scaling"), PAGE.parent / "scaling.png")
     print(f"{PAGE}: written from {len(list(RESULTS.glob('*.json')))} results", file=sys.stderr)
 
 

@@ -22,14 +22,15 @@ Configurations, side by side in one run:
   about 7.5 n rad/s, is past RK4's stability limit on a 50 ms step from n ≈ 8 on);
 - interpreted and compiled NLPs.
 
-Every solve runs ``--iterations`` IPOPT iterations (10 by default) from the same straight-line
+Every solve runs ``--iterations`` IPOPT iterations (5 by default) from the same straight-line
 guess: the figures are per iteration, not per solve, and are comparable across n; whether and
 in how many iterations each form converges is a separate question (the solve's status is
 reported). Ball chains stop at ``--max-ball`` links (8): the benchmark then ends within about
-half an hour on 2 cores. The old form is not compiled above 8 links (its generated C
-passes the compiler's source limit there, so it would run interpreted).
+an hour on 2 cores. An NLP whose generated C is over ``SOURCE_LIMIT_MB`` (the goal's 20 MB) runs
+interpreted (``native`` says so), its source's size reported; the old form is not compiled
+above 8 links.
 
-    python benchmarks/scaling.py [--links 2 4 8 16 32] [--iterations 10] [--max-ball 8]
+    python benchmarks/scaling.py [--links 2 4 8 16 32] [--iterations 5] [--max-ball 8]
 """
 
 from __future__ import annotations
@@ -50,7 +51,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 HORIZON_S, INTERVALS = 1.5, 30
-CRBA_COMPILED_MAX_N = 8  # above it the old form's generated C is past the compiler's limit
+# Compiled only up to the goal's size of generated C: gcc -O1 took over 13 min and 5.7 GB for
+# the 25 MB Hessian of the 16-link chain's shooting NLP; a larger NLP runs interpreted and its
+# source's size is still reported.
+SOURCE_LIMIT_MB = 20.0
+CRBA_COMPILED_MAX_N = 8  # chosen: its C grows faster than the new forms' (8.5 MB at n = 8)
 FORMS = (("shooting", "crba"), ("shooting", "aba"), ("radau", "aba"), ("radau", "rnea"))
 
 
@@ -58,7 +63,7 @@ def task_toml(n: int, joint: str, transcription: str) -> str:
     if joint == "hinge":
         goal = ", ".join(f"j{i} = {1.0 / n!r}" for i in range(n))
     else:
-        c, s = np.cos(0.5 / n), np.sin(0.5 / n)
+        c, s = float(np.cos(0.5 / n)), float(np.sin(0.5 / n))
         goal = ", ".join(f"j{i} = [{c!r}, {s!r}, 0.0, 0.0]" for i in range(n))
     method = ('method = "collocation"\nscheme = "radau"\ndegree = 3\n'
               if transcription == "radau" else 'method = "multiple_shooting"\n')
@@ -66,14 +71,15 @@ def task_toml(n: int, joint: str, transcription: str) -> str:
             f"[transcription]\nintervals = {INTERVALS}\n{method}")
 
 
-def child(spec: dict) -> dict:
-    """One configuration, in this process: plan it and measure."""
+def measure(model: Path, task: str, spec: dict) -> dict:
+    """Plan the MJCF file ``model`` with the task file's text ``task`` in this process, the
+    dynamics form and solver settings of ``spec`` (``algorithm``: crba, aba or rnea;
+    ``compiled``; ``max_iter``), from an empty build cache, and measure."""
     from planner import codegen
     from planner.multibody.dynamics import Dynamics
     from planner.ocp import solve
     from planner.planning import transcribe
     from planner.systems.mjcf_model import load_config, system_for
-    from tests.multibody.chains import chain_xml
 
     if spec["algorithm"] == "crba":
         Dynamics.forward_dynamics = Dynamics.__dict__["forward_dynamics_crba"]
@@ -86,18 +92,16 @@ def child(spec: dict) -> dict:
         return out
 
     codegen.nlp_sources = measured_sources
-    work = Path(tempfile.mkdtemp(prefix="twinplan-scaling-"))
+    work = Path(tempfile.mkdtemp(prefix="twinplan-bench-"))
     os.environ["TWINPLAN_CACHE"] = str(work / "cache")
-    n, joint = spec["n"], spec["joint"]
-    model, task = work / f"chain{n}_{joint}.xml", work / "task.toml"
-    model.write_text(chain_xml(n, joint))
-    task.write_text(task_toml(n, joint, spec["transcription"]))
+    os.environ["TWINPLAN_MAX_NLP_SOURCE_MB"] = str(SOURCE_LIMIT_MB)
+    (work / "task.toml").write_text(task)
     dynamics = "implicit" if spec["algorithm"] == "rnea" else "explicit"
     overrides = [f"solver.compiled={str(spec['compiled']).lower()}",
                  f"solver.max_iter={spec['max_iter']}", "solver.time_limit=1800",
                  f"transcription.dynamics={dynamics}"]
     t0 = time.perf_counter()
-    config = load_config(model, task, overrides)
+    config = load_config(model, work / "task.toml", overrides)
     tr = transcribe(config, system_for(model).build(config))
     transcribe_s = time.perf_counter() - t0
     t0 = time.perf_counter()
@@ -113,9 +117,21 @@ def child(spec: dict) -> dict:
         "eval_fraction": r.eval_wall_s / r.wall_s if r.wall_s else None,
         "transcribe_s": transcribe_s,
         "compile_s": total - r.wall_s if spec["compiled"] else None,
+        "solve_s": r.wall_s, "plan_s": transcribe_s + total,
         "c_source_mb": sizes[-1] / 1e6 if sizes else None,
-        "peak_rss_mb": self_kb / 1024, "compiler_peak_rss_mb": cc_kb / 1024 if cc_kb else None,
+        "peak_rss_mb": self_kb / 1024,
+        "compiler_peak_rss_mb": cc_kb / 1024 if spec["compiled"] and cc_kb else None,
     }
+
+
+def child(spec: dict) -> dict:
+    """One chain's configuration, in this process."""
+    from tests.multibody.chains import chain_xml
+
+    n, joint = spec["n"], spec["joint"]
+    model = Path(tempfile.mkdtemp(prefix="twinplan-scaling-")) / f"chain{n}_{joint}.xml"
+    model.write_text(chain_xml(n, joint))
+    return measure(model, task_toml(n, joint, spec["transcription"]), spec)
 
 
 def configurations(links: list[int], iterations: int, max_ball: int):
@@ -132,8 +148,9 @@ def configurations(links: list[int], iterations: int, max_ball: int):
                             "algorithm": algorithm, "compiled": compiled,
                             "max_iter": iterations}
                     if algorithm == "crba" and compiled and n > CRBA_COMPILED_MAX_N:
-                        left_out.append({**spec, "why": "its generated C is over the "
-                                         "compiler's source limit"})
+                        left_out.append({**spec, "why": "the old form is compiled up to "
+                                         f"n = {CRBA_COMPILED_MAX_N} only (its interpreted "
+                                         "NLP is measured at every n)"})
                         continue
                     runs.append(spec)
     return runs, left_out
@@ -147,10 +164,32 @@ def fit_exponent(rows: list[dict], key: str, lo: int, hi: int) -> float | None:
     return float(np.log(pts[hi] / pts[lo]) / np.log(hi / lo))
 
 
+def exponents(rows: list[dict]) -> dict[str, float]:
+    """Per joint, form and mode, the growth exponent of the CPU time per iteration from n = 4
+    to the largest n at which the configuration ran as labelled (a compiled NLP that fell back
+    to interpreted counts as neither)."""
+    out = {}
+    for joint in ("hinge", "ball"):
+        for transcription, algorithm in FORMS:
+            for compiled in (False, True):
+                sel = [r for r in rows if (r["joint"], r["transcription"], r["algorithm"],
+                                           r["compiled"]) ==
+                       (joint, transcription, algorithm, compiled) and r["status"] != "error"
+                       and r["native"] == ("native" if compiled else "interpreted")]
+                if not sel:
+                    continue
+                e = fit_exponent(sel, "cpu_per_iteration_s", 4, max(r["n"] for r in sel))
+                if e is not None:
+                    mode = "compiled" if compiled else "interpreted"
+                    label = f"{joint}/{transcription}/{algorithm}/{mode}"
+                    out[label] = {"p": e, "from": 4, "to": max(r["n"] for r in sel)}
+    return out
+
+
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--links", type=int, nargs="+", default=[2, 4, 8, 16, 32])
-    parser.add_argument("--iterations", type=int, default=10)
+    parser.add_argument("--iterations", type=int, default=5)
     parser.add_argument("--max-ball", type=int, default=8)
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
@@ -168,21 +207,11 @@ def main() -> None:
                          "error": (p.stderr.strip().splitlines() or ["?"])[-1]})
         else:
             rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
+        print(f"scaling: {json.dumps(rows[-1])}", file=sys.stderr, flush=True)
     out = {"benchmark": "scaling", "horizon_s": HORIZON_S, "intervals": INTERVALS,
            "links": args.links, "iterations": args.iterations, "max_ball": args.max_ball,
-           "runs": rows, "left_out": left_out, "exponents": {}}
-    for joint in ("hinge", "ball"):
-        top = max(n for n in args.links if joint == "hinge" or n <= args.max_ball)
-        for transcription, algorithm in FORMS:
-            for compiled in (False, True):
-                sel = [r for r in rows if (r["joint"], r["transcription"], r["algorithm"],
-                                           r["compiled"]) ==
-                       (joint, transcription, algorithm, compiled) and r["status"] != "error"]
-                e = fit_exponent(sel, "cpu_per_iteration_s", 4, top)
-                if e is not None:
-                    label = (f"{joint}/{transcription}/{algorithm}/"
-                             f"{'compiled' if compiled else 'interpreted'}")
-                    out["exponents"][label] = e
+           "runs": rows, "left_out": left_out}
+    out["exponents"] = exponents(rows)
     from planner.planning import versions
 
     out["versions"] = versions()

@@ -9,7 +9,9 @@ solves it to the same tolerance. Configurations: twinplan with IPOPT, interprete
 in two threads, ``transcription.threads``) and compiled (the build timed apart and cached; and
 with IPOPT's limited-memory Hessian, ``solver.hessian``, which evaluates no Hessian), and
 with FATROP (``solver.name = fatrop``); rockit 0.6 (``pip install rockit-meco``, in the ``bench``
-extra) with IPOPT, its problem expanded to SX, and JIT-compiled, and with FATROP JIT-compiled.
+extra) with IPOPT, its problem expanded to SX, and JIT-compiled, and with FATROP JIT-compiled;
+and with IPOPT and FATROP JIT-compiled from the MX graph kept (``expand = False``, CasADi's
+``jit`` with gcc -O1), rockit's best configuration that builds on this machine.
 Each is solved ``--repeats`` times after a first, untimed solve that builds it; the figure is
 the median of the solver's own wall time (``t_wall_total``); "same optimum" compares the cost
 with twinplan's interpreted solve.
@@ -113,14 +115,16 @@ def rockit_ocp(solver: str, options: dict):
     return ocp
 
 
-def theirs(solver: str, jit: bool, repeats: int) -> dict:
+def theirs(solver: str, jit: bool, repeats: int, expand: bool = True) -> dict:
+    """rockit's solve; ``expand`` turns its NLP's MX graph into SX first (rockit's default),
+    or keeps it: the graph its JIT then compiles is the mapped MX one, much smaller."""
     tol = _config().solver.tol
     if solver == "ipopt":
-        options = {"expand": True, "print_time": False, "record_time": True,
+        options = {"expand": expand, "print_time": False, "record_time": True,
                    "ipopt.print_level": 0,
                    "ipopt.sb": "yes", "ipopt.tol": tol, "ipopt.mu_strategy": "adaptive"}
     else:
-        options = {"expand": True, "print_time": False, "record_time": True,
+        options = {"expand": expand, "print_time": False, "record_time": True,
                    "structure_detection": "auto",
                    "fatrop.print_level": 0, "fatrop.tol": tol}
     if jit:
@@ -146,7 +150,8 @@ def theirs(solver: str, jit: bool, repeats: int) -> dict:
             "eval_share": float(np.median([sum(v for k, v in s.items()
                                                if k.startswith("t_wall_nlp_"))
                                            / s["t_wall_total"] for s in runs])),
-            "first_solve_with_build_s": first_s}
+            "first_solve_with_build_s": first_s,
+            **({"build_s": first_s - float(np.median(walls))} if jit else {})}
 
 
 def main() -> None:
@@ -166,6 +171,8 @@ def main() -> None:
                 lambda: ours(True, args.repeats, hessian="limited-memory"),
             "twinplan, FATROP, interpreted": lambda: ours(False, args.repeats, solver="fatrop"),
             "rockit, IPOPT, expanded": lambda: theirs("ipopt", False, args.repeats)}
+    runs["rockit, IPOPT, JIT, MX kept"] = lambda: theirs("ipopt", True, args.repeats, False)
+    runs["rockit, FATROP, JIT, MX kept"] = lambda: theirs("fatrop", True, args.repeats, False)
     if not args.no_jit:
         runs["rockit, IPOPT, JIT"] = lambda: theirs("ipopt", True, args.repeats)
     if not (args.no_jit or args.no_fatrop_jit):
