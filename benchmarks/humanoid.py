@@ -6,9 +6,10 @@ The task: from the model's reference pose, in free fall (the plan is contact-fre
 the twin's), reach in 1 s a crouch with the arms bent — both hips flexed to −0.6 rad, both knees
 to −0.8 rad, both elbows to −1.0 rad — with the least effort, on 20 intervals; the end is not at
 rest (a falling body cannot stop). Each configuration (dynamics form, transcription, interpreted
-or compiled) runs to convergence in a process of its own from an empty build cache, and reports
-the wall time of the whole plan (building the NLP, compiling it, solving), the iterations, and
-the peak memory of the process and of the compiler.
+or compiled) runs to convergence, or to IPOPT's wall-time limit of ``TIME_LIMIT_S``, in a process
+of its own from an empty build cache, and reports the wall time of the whole plan (building the
+NLP, compiling it, solving), the iterations, and the peak memory of the process and of the
+compiler. An NLP whose C is over 20 MB runs interpreted (``benchmarks/scaling.py``).
 
     python benchmarks/humanoid.py PATH/TO/mujoco/model/humanoid/humanoid.xml
 """
@@ -28,7 +29,9 @@ from benchmarks.scaling import measure  # noqa: E402
 
 GOAL = {"hip_y_right": -0.6, "hip_y_left": -0.6, "knee_right": -0.8, "knee_left": -0.8,
         "elbow_right": -1.0, "elbow_left": -1.0}
-FORMS = (("shooting", "aba"), ("radau", "aba"), ("radau", "rnea"))
+FORMS = (("radau", "rnea"), ("radau", "aba"), ("shooting", "aba"))
+# chosen: four times the goal's 30 s, enough to tell a form that meets it from one that does not
+TIME_LIMIT_S = 120.0
 
 
 def task_toml(transcription: str) -> str:
@@ -52,7 +55,7 @@ def main() -> None:
     for transcription, algorithm in FORMS:
         for compiled in (False, True):
             spec = {"transcription": transcription, "algorithm": algorithm,
-                    "compiled": compiled, "max_iter": 1000}
+                    "compiled": compiled, "max_iter": 1000, "time_limit": TIME_LIMIT_S}
             print(f"humanoid: {spec}", file=sys.stderr, flush=True)
             p = subprocess.run([sys.executable, __file__, str(args.model.resolve()), "--child",
                                 json.dumps(spec)], capture_output=True, text=True, cwd=ROOT)

@@ -631,6 +631,36 @@ def _scaling_verdict(d: dict) -> list[str]:
     return [p for line in out for p in (line, "")]
 
 
+def humanoid(d: dict) -> list[str]:
+    """MuJoCo's humanoid planned as a user's model, each form against the goal."""
+    v = d["versions"]
+    rows, met = [], []
+    for r in d["runs"]:
+        form = FORM_NAMES.get((r["transcription"], r["algorithm"]), r["algorithm"])
+        mode = "compiled" if r["compiled"] else "interpreted"
+        if r["status"] == "error":
+            rows.append((form, mode, "error: " + r["error"], "", "", "", ""))
+            continue
+        ran = "" if not r["compiled"] or r["native"] == "native" else " (ran interpreted)"
+        rows.append((form, mode + ran, r["status"], r["iterations"], f"{r['plan_s']:.1f}",
+                     f"{r['cpu_per_iteration_s'] * 1e3:.3g}", f"{r['peak_rss_mb']:.0f}"))
+        if (r["status"] == "success" and r["plan_s"] <= d["goal_wall_s"]
+                and r["peak_rss_mb"] <= d["goal_peak_mb"]):
+            met.append(f"{form}, {mode}")
+    goal = ", ".join(d["goal"])
+    return _section(
+        f"## MuJoCo's humanoid as a user's model\n\n`python benchmarks/humanoid.py "
+        f"PATH/{d['model']}` (the file of google-deepmind/mujoco's `model/humanoid/`, unchanged; "
+        f"casadi {v['casadi']}, mujoco {v['mujoco']}): a free base and 21 hinges, in free fall, "
+        f"reach in {d['horizon_s']:g} s a pose that pins {goal}, on {d['intervals']} intervals; "
+        "the whole plan's wall time (NLP built, compiled, solved; IPOPT stopped at "
+        f"{d['runs'][0]['time_limit']:g} s of solving) and the process's peak memory:",
+        ("form", "NLP", "status", "iterations", "plan (s)", "ms per iteration",
+                    "peak MB"), rows,
+        f"Goal: the plan in ≤ {d['goal_wall_s']:g} s and ≤ {d['goal_peak_mb'] / 1024:g} GB — "
+        + (f"met by {'; '.join(met)}." if met else "met by no configuration."))
+
+
 def scaling_figure(d: dict, path: Path) -> None:
     """CPU time per iteration against n, log-log, each form interpreted and compiled."""
     import matplotlib
@@ -697,6 +727,8 @@ def render() -> str:
         lines += floors(_load("derivatives"))
     if (RESULTS / "scaling.json").is_file():
         lines += scaling(_load("scaling"))
+    if (RESULTS / "humanoid.json").is_file():
+        lines += humanoid(_load("humanoid"))
     return "\n".join(lines).rstrip() + "\n"
 
 

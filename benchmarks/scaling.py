@@ -74,7 +74,8 @@ def task_toml(n: int, joint: str, transcription: str) -> str:
 def measure(model: Path, task: str, spec: dict) -> dict:
     """Plan the MJCF file ``model`` with the task file's text ``task`` in this process, the
     dynamics form and solver settings of ``spec`` (``algorithm``: crba, aba or rnea;
-    ``compiled``; ``max_iter``), from an empty build cache, and measure."""
+    ``compiled``; ``max_iter``; ``time_limit``, s, 1800 unless given), from an empty build
+    cache, and measure."""
     from planner import codegen
     from planner.multibody.dynamics import Dynamics
     from planner.ocp import solve
@@ -98,7 +99,8 @@ def measure(model: Path, task: str, spec: dict) -> dict:
     (work / "task.toml").write_text(task)
     dynamics = "implicit" if spec["algorithm"] == "rnea" else "explicit"
     overrides = [f"solver.compiled={str(spec['compiled']).lower()}",
-                 f"solver.max_iter={spec['max_iter']}", "solver.time_limit=1800",
+                 f"solver.max_iter={spec['max_iter']}",
+                 f"solver.time_limit={spec.get('time_limit', 1800)}",
                  f"transcription.dynamics={dynamics}"]
     t0 = time.perf_counter()
     config = load_config(model, work / "task.toml", overrides)
