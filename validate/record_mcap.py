@@ -84,6 +84,12 @@ def _stamp(msg, t: float) -> None:
     msg.FromNanoseconds(ns(t))
 
 
+def publish_file(path: Path) -> None:
+    """Give a complete file written under ``<path>.partial`` its final name."""
+    path = Path(path)
+    os.replace(path.with_name(path.name + ".partial"), path)
+
+
 class Recorder:
     """An MCAP file being written under ``path.partial``; ``close`` publishes it."""
 
@@ -122,12 +128,13 @@ class Recorder:
         self.w.flush()
         self.f.flush()
 
-    def close(self) -> Path:
+    def close(self, publish: bool = True) -> Path:
         self.w.finish()
         self.f.flush()
         os.fsync(self.f.fileno())
         self.f.close()
-        os.replace(self.partial, self.path)
+        if publish:
+            os.replace(self.partial, self.path)
         return self.path
 
     def abandon(self) -> None:
@@ -183,13 +190,15 @@ _LEVEL = {"INFO": Log.Level.INFO, "WARN": Log.Level.WARNING, "ERROR": Log.Level.
 
 
 def write(path: Path, metadata: dict, plan, plan_view: dict, trace, X_sim, body_names,
-          metrics: dict | None) -> Recorder:
-    """Write plan and simulation into ``path`` (published on success) and return the recorder
-    (for its counts). ``plan_view`` holds the plan's qpos/qvel and body poses at its nodes."""
+          metrics: dict | None, publish: bool = True) -> Recorder:
+    """Write plan and simulation into ``path`` (published on success; with ``publish`` false
+    left complete under its ``.partial`` name, for ``publish_file`` once the caller has
+    recorded it) and return the recorder (for its counts). ``plan_view`` holds the plan's
+    qpos/qvel and body poses at its nodes."""
     rec = Recorder(path, metadata)
     try:
         _write_all(rec, plan, plan_view, trace, X_sim, body_names, metrics)
-        rec.close()
+        rec.close(publish)
     except OSError as e:
         rec.abandon()
         raise OutputError(f"{rec.partial}: cannot write ({e.strerror or e})") from None

@@ -19,10 +19,12 @@ from pathlib import Path
 import numpy as np
 import tomli_w
 
+from planner import interrupt
 from planner.errors import ConfigError, OutputError
 from planner.ocp.plan import Plan
 from planner.planning import check_plan_fits, config_of_plan, problem_of, versions
 from validate import report as report_mod
+from validate.record_mcap import publish_file
 from validate.rundir import RunDir
 from validate.tally import Done, Tally
 from validate.validation import (
@@ -215,12 +217,18 @@ def _campaign_into(run: RunDir, system, plan_path: Path, plan, scenario, seed: i
         raise OutputError(f"{log_path}: cannot create ({e.strerror})") from None
 
     def stream(r) -> None:
-        try:
-            log.write(json.dumps(result_to_json(r)) + "\n")
-            log.flush()
-            os.fsync(log.fileno())
-        except OSError as e:
-            raise OutputError(f"{log_path}: cannot write ({e.strerror})") from None
+        """The draw into the log, then its MCAP under its final name, a stop held back
+        between the two: a published file is always a logged draw, which a resume keeps."""
+        with interrupt.deferred():
+            try:
+                log.write(json.dumps(result_to_json(r)) + "\n")
+                log.flush()
+                os.fsync(log.fileno())
+                for name in r.files:
+                    if name.endswith(".mcap"):
+                        publish_file(run.path / name)
+            except OSError as e:
+                raise OutputError(f"{log_path}: cannot write ({e.strerror})") from None
 
     meta = {"run": {"system": system.name, "task": plan.task, "plan_hash": plan.hash,
                     "scenario": scenario.name, "root_seed": seed, "draws": draws,

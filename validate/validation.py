@@ -88,9 +88,12 @@ class DrawResult:
 
 
 def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
-             mcap_name: str | None, rrd_name: str | None, metadata: dict) -> DrawResult:
+             mcap_name: str | None, rrd_name: str | None, metadata: dict,
+             publish: bool = True) -> DrawResult:
     """Replay, measure, judge and record one draw into ``out_dir`` (without ``mcap_name``:
-    measure and judge only, as a sweep of many draws does)."""
+    measure and judge only, as a sweep of many draws does). With ``publish`` false the MCAP
+    stays complete under its ``.partial`` name: a campaign publishes it only once the draw is
+    in its log, so that a draw whose file has its final name is never run again."""
     from validate.scenario import for_plan
 
     scenario = for_plan(scenario, plan)
@@ -120,7 +123,8 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
     mcap_path = out_dir / mcap_name
     recorder = record_mcap.write(mcap_path, meta, plan, pv, trace, X_sim, body_names,
                                  {"passed": verdict.passed, **{k: v["value"] for k, v in
-                                                               verdict.criteria.items()}})
+                                                               verdict.criteria.items()}},
+                                 publish)
     files[mcap_name] = mcap_path
     if rrd_name:  # the first draw also gets the viewer recording and the report's figure
         clock = cycles.on_twin_clock(plan, trace, scenario.settings.cycles)
@@ -157,12 +161,12 @@ def result_from_json(d: dict) -> DrawResult:
 
 
 def _draw_job(args) -> DrawResult:
-    _, plan_path, scenario, seed, index, out_dir, mcap_name, rrd_name, meta = args
+    _, plan_path, scenario, seed, index, out_dir, mcap_name, rrd_name, meta, publish = args
     from planner import systems
 
     plan = Plan.load(plan_path)
     return run_draw(systems.of_plan(plan), plan, scenario, seed, index, Path(out_dir),
-                    mcap_name, rrd_name, meta)
+                    mcap_name, rrd_name, meta, publish)
 
 
 def campaign(system, plan_path: Path, scenario, seed: int, draws: int, out_dir: Path,
@@ -172,7 +176,9 @@ def campaign(system, plan_path: Path, scenario, seed: int, draws: int, out_dir: 
     or on the Dask cluster at ``scheduler``, each result handed to ``on_result`` as it comes
     in (results are not kept: memory does not grow with the draws); draw 0 also writes
     ``view.rrd``. ``record``: "all" draws get their MCAP, only the "first", or "none"
-    (measured and judged only). Draws in ``done`` (from an interrupted run) are not run."""
+    (measured and judged only). Draws in ``done`` (from an interrupted run) are not run. With
+    ``on_result`` a draw's MCAP is left under its ``.partial`` name for ``on_result`` to
+    publish once it has recorded the draw (``record_mcap.publish_file``)."""
     width = len(str(draws - 1))
 
     def mcap(i: int) -> str | None:
@@ -181,7 +187,8 @@ def campaign(system, plan_path: Path, scenario, seed: int, draws: int, out_dir: 
         return "replay.mcap" if draws == 1 else f"draw-{i:0{width}d}.mcap"
 
     work = ((system.name, str(plan_path), scenario, draw_seed(seed, i, draws), i, str(out_dir),
-             mcap(i), "view.rrd" if i == 0 and record != "none" else None, metadata)
+             mcap(i), "view.rrd" if i == 0 and record != "none" else None, metadata,
+             on_result is None)
             for i in range(draws) if i not in done)
     _run(work, draws - len(done), jobs, progress, scheduler,
          None if on_result is None else lambda _, r: on_result(r), len(done))
@@ -190,7 +197,7 @@ def campaign(system, plan_path: Path, scenario, seed: int, draws: int, out_dir: 
 def sweep(system, plan_path: Path, scenarios: list, seeds: list[int], jobs: int,
           progress: bool) -> list[list[DrawResult]]:
     """Every scenario on the same seeds, measured and judged without recording, on one pool."""
-    work = [(system.name, str(plan_path), sc, s, i, "", None, None, {})
+    work = [(system.name, str(plan_path), sc, s, i, "", None, None, {}, True)
             for sc in scenarios for i, s in enumerate(seeds)]
     results: list = [None] * len(work)
 

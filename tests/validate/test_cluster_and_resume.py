@@ -67,3 +67,25 @@ def test_a_killed_campaign_resumes_without_redoing_finished_draws(swing_up_plan,
         d["sim_state_sha256"] for d in _draws(tmp_path / "cart_pendulum" / "w")]
     again = twinplan("resume", str(run))
     assert again.returncode == 2 and "complete" in again.stderr
+
+
+def test_a_campaign_draws_mcap_gets_its_final_name_only_once_the_draw_is_logged(swing_up_plan,
+                                                                               tmp_path):
+    """A stop between a draw's file and its log line left a published file that the resume
+    ran again; the campaign now hands the draw over with its MCAP still ``.partial``, and the
+    log's writer publishes it after the line, a stop held back between the two."""
+    from planner import systems
+    from validate import scenario
+    from validate.validation import campaign
+
+    system = systems.get("cart_pendulum")
+    seen = []
+
+    def on_result(r):
+        names = [n for n in r.files if n.endswith(".mcap")]
+        seen.append([((tmp_path / n).exists(), (tmp_path / f"{n}.partial").exists())
+                     for n in names])
+
+    campaign(system, swing_up_plan, scenario.load(system, None), 1, 2, tmp_path, {}, 1,
+             False, "all", None, on_result)
+    assert seen == [[(False, True)], [(False, True)]]
