@@ -1,4 +1,5 @@
-"""Errors that carry their exit code (DESIGN.md, "Exit codes"), raised anywhere, mapped by the CLI.
+"""Errors that carry their exit code (listed in docs/layout.md), raised anywhere, mapped by the
+CLI.
 
 Each message is one line naming the file, key or element at fault.
 """

@@ -106,7 +106,7 @@ class Twin:
 
 @dataclass(frozen=True)
 class System:
-    """What a registered system provides (DESIGN.md, "Contracts")."""
+    """What a registered system provides (docs/adding_a_system.md)."""
 
     name: str
     summary: str

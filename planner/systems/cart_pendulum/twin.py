@@ -18,7 +18,7 @@ from planner.systems.cart_pendulum.model import (
 
 @cache  # immutable, and every draw of a campaign asks for it
 def twin(rotation: Literal["quat", "dcm"] = "quat") -> Twin:
-    """How plans in ``rotation`` form drive the MJCF twin (DESIGN.md, "System")."""
+    """How plans in ``rotation`` form drive the MJCF twin (docs/adding_a_system.md)."""
     model = Model(rotation)
     r, b, n = model.wheel_radius, model.half_track, model.n_rot
 

@@ -10,9 +10,9 @@ with the stance foot at the origin,
     Gᵀ M G ν̇ = Gᵀ (τ − b(q, v) − M Ġ ν),
 
 where φ are the twin's hinge angles, G and Ġ ν derived from the chart by AD. States are in the
-published convention (REFERENCE.md): absolute leg angles from the vertical
-x = (θ_st, θ_sw, θ̇_st, θ̇_sw), θ = −φ, a foot at hip + l (sin θ, −cos θ), walking downhill
-towards +x on a slope γ.
+published convention (Goswami, Thuilot, Espiau, INRIA RR-2996, 1996): absolute leg angles
+from the vertical x = (θ_st, θ_sw, θ̇_st, θ̇_sw), θ = −φ, a foot at hip + l (sin θ, −cos θ),
+walking downhill towards +x on a slope γ.
 
 Heel strike (the guard): the swing foot reaches the slope in front, θ_st + θ_sw + 2γ = 0 with
 θ_sw > θ_st. The impact is plastic: the new stance foot stops, M (v⁺ − v⁻) = J_newᵀ Λ,
