@@ -1,4 +1,4 @@
-"""Fixed-step integrators for states that carry rotations (REFERENCE.md, chapter 4).
+"""Fixed-step integrators for states that carry rotations (docs/planning.md).
 
 All share one signature: ``integrator(method, ode, layout, n_sub=1, kappa=...)`` returns a
 ``casadi.Function`` ``step(x0, u, h) -> (xf, qf)`` that advances ``n_sub`` equal sub-steps over an

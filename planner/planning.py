@@ -144,7 +144,7 @@ def solve_transcription(tr, config, log_path: Path | None = None, progress: bool
 
 
 def periodic_report(tr, result, config) -> dict:
-    """The periodic section of a plan (DESIGN.md), the multipliers from the sensitivities of
+    """The periodic section of a plan (docs/planning.md), the multipliers from the sensitivities of
     the transcription's own integrator (RK4 for collocation)."""
     from planner.ocp import periodic
 

@@ -1,4 +1,4 @@
-"""MuJoCo's conventions, translated here and nowhere else (DESIGN.md, "Conventions").
+"""MuJoCo's conventions, translated here and nowhere else (docs/validation.md).
 
 - Systems describe their twin by joint and actuator *names*; ``TwinMap`` resolves the names to
   ``qpos``/``qvel``/``ctrl`` addresses of one compiled model and moves values both ways.

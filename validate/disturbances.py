@@ -1,4 +1,4 @@
-"""Disturbances injected into a replay (DESIGN.md, "Disturbances"), described in scenario TOML.
+"""Disturbances injected into a replay (docs/validation.md), described in scenario TOML.
 
 A scenario is a list of ``[[disturbance]]`` tables, each with a ``kind``:
 

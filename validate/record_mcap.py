@@ -1,4 +1,4 @@
-"""MCAP recording of a replay, plan and simulation in one file (DESIGN.md, "MCAP").
+"""MCAP recording of a replay, plan and simulation in one file (docs/validation.md).
 
 Protobuf throughout: Foxglove's well-known schemas where one fits (``foxglove.FrameTransforms``
 for bodies, ``foxglove.SceneUpdate`` for contact-force arrows, ``foxglove.Log`` for events) and

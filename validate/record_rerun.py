@@ -1,4 +1,4 @@
-"""Rerun recording of a replay: ``view.rrd`` with plan beside simulation (DESIGN.md, "Rerun").
+"""Rerun recording of a replay: ``view.rrd`` with plan beside simulation (docs/validation.md).
 
 Entities: ``world/plan/<body>`` (the planned motion, drawn as a translucent ghost) and
 ``world/sim/<body>`` (the twin), their geometry logged once in body coordinates; contact-force

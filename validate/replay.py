@@ -21,9 +21,10 @@ geoms would count twice, and none of the twins has one). With ``contacts=True`` 
 recomputes every step's contacts (``mj_forward`` at the recorded state and inputs) for their
 positions, forces and geom pairs, as the recordings draw them.
 
-Time alignment (notes/apis.md §1.3): state k (t_k, qpos_k, qvel_k) is before step k; the poses and
-contacts of step k are computed inside it and belong to t_k too (rollout's sensor row k; its
-state row k is state k+1). After the last step one ``mj_forward`` gives the poses at the end.
+Time alignment (MuJoCo computes a step's poses from its pre-step state): state k (t_k, qpos_k,
+qvel_k) is before step k; the poses and contacts of step k are computed inside it and belong
+to t_k too (rollout's sensor row k; its state row k is state k+1). After the last step one
+``mj_forward`` gives the poses at the end.
 
 Divergence: auto-reset is disabled, so MuJoCo never silently rewinds; rollout ends a chunk at the
 first MuJoCo warning (padding the rest with the last state), and a non-finite value or a runaway

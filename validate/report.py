@@ -1,5 +1,5 @@
-"""``report.json`` (the verdict users' CI reads; DESIGN.md, schema 1), ``report.md`` and the
-PNG of the key plan-vs-sim curves."""
+"""``report.json`` (the verdict users' CI reads; schema 1, docs/validation.md), ``report.md``
+and the PNG of the key plan-vs-sim curves."""
 
 from __future__ import annotations
 

@@ -1,4 +1,4 @@
-"""Run directories (DESIGN.md): ``<root>/<system>/<run-id>/``, never shared between runs.
+"""Run directories (docs/validation.md): ``<root>/<system>/<run-id>/``, never shared between runs.
 
 Every file is written as ``<name>.partial`` and renamed when complete, so a final name always
 holds a complete file; the directory is created exclusively, so two runs never write into one;

@@ -82,7 +82,7 @@ def spectral_radius(multipliers: list[dict]) -> float:
 
 def report(problem: Problem, segments, convention: str, params=None, method: Method = "rk4",
            n_sub: int = 1) -> dict:
-    """A periodic plan's report (DESIGN.md ``periodic``): period, fixed point (the first
+    """A periodic plan's report (``periodic`` in report.json): period, fixed point (the first
     state), Floquet multipliers and spectral radius, of the coordinates but the problem's
     ``neutral`` ones (each would only add a multiplier 1)."""
     M = monodromy(problem, segments, params, method, n_sub)

@@ -1,4 +1,4 @@
-"""The plan artifact (DESIGN.md "Plan"): one self-describing JSON file that can be validated again
+"""The plan artifact (docs/planning.md): one self-describing JSON file that can be validated again
 without re-planning.
 
 It holds the system id, the task and its resolved configuration, the time grid, states, controls

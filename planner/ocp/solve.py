@@ -49,7 +49,7 @@ class Status(enum.Enum):
     FAILED = "failed"  # any other IPOPT outcome (search direction too small, step error, …)
 
     def exit_code(self, strict: bool = False) -> int:
-        """DESIGN.md exit codes: 0 ok (acceptable too unless ``strict``), 4 plan failed,
+        """The exit codes: 0 ok (acceptable too unless ``strict``), 4 plan failed,
         5 solver limit."""
         if self is Status.SUCCESS or (self is Status.ACCEPTABLE and not strict):
             return 0
