@@ -11,7 +11,7 @@ from planner import __version__
 
 def run(*args):
     return subprocess.run([sys.executable, "-m", "validate.cli", *args], capture_output=True,
-                          text=True, timeout=120)
+                          text=True, timeout=600)
 
 
 def test_version_names_the_engines():

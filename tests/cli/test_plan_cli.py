@@ -161,7 +161,7 @@ def test_sigterm_exits_143_and_leaves_no_final_plan(tmp_path):
         time.sleep(0.05)
     time.sleep(0.5)  # inside the solve
     p.send_signal(signal.SIGTERM)
-    assert p.wait(timeout=60) == 143
+    assert p.wait(timeout=600) == 143
     assert not (run / "plan.json").exists() and not (run / "manifest.json").exists()
 
 

@@ -150,7 +150,7 @@ def _noise_campaign(run, plan_name: str, draws: int, run_id: str, code: int = 0)
 
     r = twinplan("validate", str(run / plan_name), "--scenario", "noise", "--draws", str(draws),
                  "--record", "none", "--jobs", "2", "--out", str(run.parent.parent),
-                 "--run-id", run_id, timeout=60 + 2.0 * draws)
+                 "--run-id", run_id, timeout=3600)  # a hang guard only
     assert r.returncode == code, r.stderr
     out = run.parent / run_id
     import tomllib

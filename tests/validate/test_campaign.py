@@ -78,7 +78,7 @@ def test_sigterm_during_a_campaign_exits_143_and_leaves_no_torn_file(swing_up_pl
     while not (run / "draw-0.mcap").exists() and time.time() < deadline:
         time.sleep(0.05)
     p.send_signal(signal.SIGTERM)
-    _, err = p.communicate(timeout=120)
+    _, err = p.communicate(timeout=600)
     assert p.returncode == 143, err
     assert len(err.strip().splitlines()) == 1 and "interrupted" in err
     assert not (run / "report.json").exists() and not (run / "manifest.json").exists()

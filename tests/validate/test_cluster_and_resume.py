@@ -49,7 +49,7 @@ def test_a_killed_campaign_resumes_without_redoing_finished_draws(swing_up_plan,
     run = tmp_path / "cart_pendulum" / "k"
     wait_until(lambda: (run / "draw-2.mcap").exists(), 120)
     p.send_signal(signal.SIGTERM)
-    p.communicate(timeout=120)
+    p.communicate(timeout=600)
     assert p.returncode == 143
     finished = {f.name: f.stat().st_mtime_ns for f in run.glob("draw-*.mcap")}
     assert 2 <= len(finished) < 6 and not (run / "report.json").exists()

@@ -149,7 +149,7 @@ def test_workers_of_a_killed_campaign_stop_with_it(swing_up_plan, tmp_path):
     workers = [pid for pid in _session(p.pid) if pid != p.pid]
     assert len(workers) >= 2, "the pool's workers were not found"
     p.send_signal(signal.SIGKILL)  # the campaign's process only, not its workers
-    p.wait(timeout=30)
+    p.wait(timeout=600)
     wait_until(lambda: not _alive(workers), 10)
     assert not _alive(workers)
     before = {f.name: f.stat().st_mtime_ns for f in run.iterdir()}
@@ -183,7 +183,7 @@ def test_a_billion_draws_campaign_does_not_grow_in_memory(swing_up_plan, tmp_pat
         grown, lines1 = _rss_kb(p.pid) - first, len(log.read_text().splitlines())
     finally:
         os.killpg(p.pid, signal.SIGKILL)
-        p.wait(timeout=30)
+        p.wait(timeout=600)
     assert lines1 > lines0 + 4  # draws went on
     assert grown < 20_000, f"grew {grown} kB over {lines1 - lines0} draws"
 

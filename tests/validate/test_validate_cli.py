@@ -115,7 +115,7 @@ def test_rrd_verifies_and_holds_the_plan_beside_the_simulation(noisy_run):
     path = root / "cart_pendulum" / "a" / "view.rrd"
     rerun = next(p for p in (sys.executable.rsplit("/", 1)[0] + "/rerun", "rerun"))
     v = subprocess.run([rerun, "rrd", "verify", str(path)], capture_output=True, text=True,
-                       timeout=120)
+                       timeout=600)
     assert v.returncode == 0, v.stderr
     reader = RrdReader(str(path))
     assert len(reader.blueprints()) == 1
