@@ -207,8 +207,11 @@ def _left_out_flag(d: dict) -> str:
 def rockit(d: dict) -> list[str]:
     """The swing-up by twinplan and by rockit from the same functions, guess and bounds."""
     best = d["configurations"][d["peer_best"]]["median_solve_s"] if d["peer_best"] else None
-    rows = []
+    rows, failed = [], []
     for name, c in d["configurations"].items():
+        if "failed" in c:
+            failed.append(f"{name}: {c['failed'].rstrip('.')}")
+            continue
         rows.append((name, c["iterations"][-1], _s(c["median_solve_s"]),
                      f"{c['eval_share']:.0%}", f"{c['cost']:.10f}",
                      "yes" if c["same_optimum"] else "no",
@@ -228,8 +231,10 @@ def rockit(d: dict) -> list[str]:
                f"{'met' if d['goal_met'] else 'not met'}"
                f"{' against the configurations measured here' if d.get('left_out') else ''}."
                if d["ratio_to_best_peer"] is not None else None)
-    left = (f"Left out: {', '.join(d['left_out'])} — {d['left_out_reason']}."
-            if d.get("left_out") else None)
+    left = " ".join(
+        ([f"Left out: {', '.join(d['left_out'])} — {d['left_out_reason']}."]
+         if d.get("left_out") else [])
+        + [f"Tried, and refused by CasADi: {f}." for f in failed]) or None
     return _section(intro, ("configuration", "iterations", "solve", "in function evaluations",
                             "cost", "same optimum", "÷ best peer", "build"), rows, verdict, left)
 

@@ -57,11 +57,12 @@ def _config():
 
 
 def ours(compiled: bool, repeats: int, threads: int = 1, solver: str = "ipopt",
-         hessian: str = "exact") -> dict:
+         hessian: str = "exact", step: str = "auto") -> dict:
     system = systems.get("cart_pendulum")
     config = systems.get("cart_pendulum").load_config("swing_up", [
         *SETS, f"transcription.threads={threads}", f"solver.name={solver}",
-        f"solver.compiled={str(compiled).lower()}", f"solver.hessian={hessian}"])
+        f"solver.compiled={str(compiled).lower()}", f"solver.hessian={hessian}",
+        f"transcription.step={step}"])
     tr = transcribe(config, system.build(config))
     options = config.solver.options_for(tr)
     t0 = time.perf_counter()
@@ -73,6 +74,14 @@ def ours(compiled: bool, repeats: int, threads: int = 1, solver: str = "ipopt",
             "median_solve_s": float(np.median([r.wall_s for r in runs])),
             "eval_share": float(np.median([r.eval_wall_s / r.wall_s for r in runs])),
             **({"build_s": build_s} if compiled else {})}
+
+
+def _first_line(error: Exception) -> str:
+    """What a CasADi error says failed: the sentence after its failed assertion."""
+    lines = [ln.strip() for ln in str(error).splitlines() if ln.strip()]
+    at = next((i for i, ln in enumerate(lines) if "Assertion" in ln), None)
+    line = lines[at + 1] if at is not None and at + 1 < len(lines) else lines[-1]
+    return line.split(" Structure is:")[0][:300]
 
 
 def _bounded(ocp, expr, lb, ub) -> None:
@@ -167,6 +176,8 @@ def main() -> None:
     runs = {"twinplan, IPOPT, interpreted": lambda: ours(False, args.repeats),
             "twinplan, IPOPT, interpreted, 2 threads": lambda: ours(False, args.repeats, 2),
             "twinplan, IPOPT, compiled": lambda: ours(True, args.repeats),
+            "twinplan, IPOPT, compiled, step written out":
+                lambda: ours(True, args.repeats, step="inline"),
             "twinplan, IPOPT, compiled, limited-memory Hessian":
                 lambda: ours(True, args.repeats, hessian="limited-memory"),
             "twinplan, FATROP, interpreted": lambda: ours(False, args.repeats, solver="fatrop"),
@@ -181,12 +192,15 @@ def main() -> None:
     with tempfile.TemporaryDirectory() as cache:
         os.environ["TWINPLAN_CACHE"] = cache  # the build measured, not found in a cache
         for name, run in runs.items():
-            configs[name] = run()
+            try:
+                configs[name] = run()
+            except RuntimeError as e:  # a configuration CasADi cannot build is reported
+                configs[name] = {"failed": _first_line(e)}
             print(f"{name}: {json.dumps(configs[name])}", file=sys.stderr, flush=True)
     reference = configs["twinplan, IPOPT, interpreted"]["cost"]
     for c in configs.values():
-        c["same_optimum"] = abs(c["cost"] - reference) <= SAME * abs(reference)
-    ours_best = min((k for k in configs if k.startswith("twinplan")),
+        c["same_optimum"] = "cost" in c and abs(c["cost"] - reference) <= SAME * abs(reference)
+    ours_best = min((k for k in configs if k.startswith("twinplan") and "cost" in configs[k]),
                     key=lambda k: configs[k]["median_solve_s"])
     peers = [k for k in configs if k.startswith("rockit") and configs[k]["same_optimum"]]
     peer_best = min(peers, key=lambda k: configs[k]["median_solve_s"]) if peers else None

@@ -11,6 +11,7 @@ from pathlib import Path
 
 from planner import __version__, interrupt, systems
 from planner.errors import ConfigError, Interrupted, TwinplanError
+from validate.progress import ProgressLine
 
 log = logging.getLogger(__name__)
 
@@ -289,17 +290,9 @@ def cmd_study(args: argparse.Namespace) -> int:
                           f"{', '.join(n for n, s in systems.load_all().items() if s.study_task)})")
     system.load_config(system.study_task, args.set)  # bad overrides fail before any work
     run = RunDir(args.out, system.name, args.run_id)
-    tty = sys.stderr.isatty()
-
-    def progress(i, n):
-        if tty:
-            sys.stderr.write(f"\r  solved {i}/{n}")
-            sys.stderr.flush()
-
     result = study.run_study(system.name, args.tasks, args.seed, args.jobs or os.cpu_count(),
-                             task=system.study_task, extra=tuple(args.set), progress=progress)
-    if tty:
-        sys.stderr.write("\n")
+                             task=system.study_task, extra=tuple(args.set),
+                             progress=ProgressLine("solves", sys.stderr.isatty()))
     run.write_text("study.json", study.to_json(result, args.tasks, args.seed))
     md = study.markdown(result.table, args.tasks, args.seed, system.name, system.study_task)
     run.write_text("study.md", md)
@@ -344,7 +337,7 @@ def _sweep_study(system, args: argparse.Namespace) -> int:
     run = RunDir(args.out, system.name, args.run_id)
     t0 = time.perf_counter()
     points = run_sweep(system.name, sweep, args.jobs or os.cpu_count(), tuple(args.set),
-                       out_dir=run.path)
+                       progress=ProgressLine("curves", sys.stderr.isatty()), out_dir=run.path)
     wall = time.perf_counter() - t0
     rows = [row for row, _ in points]
     for row, plan in points:

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import concurrent.futures as cf
 import os
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -25,6 +24,7 @@ from validate import metrics as metrics_mod
 from validate import report as report_mod
 from validate.contacts import contact_events, phase_events
 from validate.disturbances import Disturbances
+from validate.progress import ProgressLine
 from validate.replay import plan_states_of, replay
 
 
@@ -218,13 +218,15 @@ def _run(work, total: int, jobs: int, progress: bool, scheduler: str | None = No
     process pool, or on a Dask cluster, with at most ``IN_FLIGHT`` per worker submitted at a
     time; each result is handed to ``on_result`` as soon as it is in."""
     count = {"in": 0, "passed": 0}
+    line = ProgressLine("draws", progress, already)
 
     def take(pos: int, r: DrawResult) -> None:
         count["in"] += 1
         count["passed"] += bool(r.passed)
         if on_result is not None:
             on_result(pos, r)
-        _progress(progress, already + count["in"], already + total, count["passed"])
+        interrupt.check()
+        line(already + count["in"], already + total, f"passed {count['passed']}")
 
     if scheduler:
         _run_dask(work, scheduler, take)
@@ -303,12 +305,3 @@ def _run_dask(work, scheduler: str, take) -> None:
         client.close()
 
 
-def _progress(on: bool, i: int, n: int, passed: int) -> None:
-    interrupt.check()
-    if not on:
-        return
-    bar = "#" * (30 * i // n)
-    sys.stderr.write(f"\r  draws [{bar:<30s}] {i}/{n}  passed {passed}")
-    if i == n:
-        sys.stderr.write("\n")
-    sys.stderr.flush()
