@@ -189,7 +189,8 @@ def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
     nodes but its last, then the last phase's last node (so a node where one phase ends holds
     the next phase's first state, after the jump; the states before each jump are in
     ``extra.phase_ends``); a converged periodic problem carries its ``periodic`` report, a
-    converged problem with an energy account its ``energy_ledger``, a contact-implicit one its
+    converged problem with an energy account its ``energy_ledger``, one whose phases declare
+    friction or impacts its ``validity`` between the nodes, a contact-implicit one its
     ``complementarity`` report (residual, the contacts it found, their forces), one that plans
     contact forces those forces per interval (``contact_forces``)."""
     problem = tr.problem
@@ -201,6 +202,11 @@ def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
         from planner.ocp.ledger import ledger
 
         extra["energy_ledger"] = ledger(problem, segments, tr.nlp.p0)
+    if result.status.converged:
+        from planner.ocp import validity
+
+        if validity.checked(problem):
+            extra["validity"] = validity.check(problem, segments, tr.nlp.p0)
     if problem.contact_points and result.status.converged:
         from planner.ocp.complementarity import report
 

@@ -78,7 +78,40 @@ def _row(curve: Curve, value: float, outcome, started: str, wall: float) -> dict
     row["residual_relative"] = (abs(books["residual"]) / books["positive_work"]
                                 if books.get("positive_work") else None)
     row["spectral_radius"] = (extra.get("periodic") or {}).get("spectral_radius")
+    row["validity"] = _validity(extra.get("validity"))
     return row
+
+
+def _validity(v: dict | None) -> dict | None:
+    """What a study row keeps of a plan's validity check (``planner.ocp.validity``)."""
+    if v is None:
+        return None
+    return {"passed": v["passed"], "failed": v["failed"], "force": v["force"],
+            "impulse": v["impulse"], "worst_between_nodes": v["path"]}
+
+
+def recheck(doc: dict, plans: Path) -> dict:
+    """A study's ``doc`` (its ``study.json``) with every converged point's validity checked
+    again from its plan in ``plans`` (``plan_name``), as the study run would have."""
+    from planner import systems
+    from planner.ocp import validity
+    from planner.ocp.plan import Plan
+    from planner.planning import config_of_plan, segments_of
+
+    system = systems.get(doc["system"])
+    points = []
+    for row in doc["points"]:
+        row = dict(row)
+        if row["converged"]:
+            path = plans / plan_name(row)
+            plan = Plan.load(path)
+            config = config_of_plan(plan, system, str(path))
+            tr_problem = system.build(config).problem
+            p = np.concatenate([np.atleast_1d(q.value) for q in tr_problem.parameters]) \
+                if tr_problem.parameters else np.zeros(0)
+            row["validity"] = _validity(validity.check(tr_problem, segments_of(plan), p))
+        points.append(row)
+    return {**doc, "points": points}
 
 
 def solve_from(system, config, segments):

@@ -1,6 +1,8 @@
 """What a gait sweep (``planner.sweep``) found: its table, its findings and its figure.
 
-Findings, from the rows alone (the physical ones, ``physical``): for each actuation, the speed
+Findings, from the rows alone (the physical ones, ``physical``: converged, fed by the robot and
+not its integrator, and passing the validity check between nodes, ``planner.ocp.validity``;
+a point not checked is no finding): for each actuation, the speed
 where walking and running cost the same (the cost-of-transport curves crossing between two
 grid points where both gaits exist, interpolated linearly); for each gait, the speeds where
 series-elastic actuation spends less than rigid and where it spends more.
@@ -19,10 +21,33 @@ MEASURE = "cot_positive_work"
 DISCRETISATION_LIMIT = 0.01
 
 
-def physical(r: dict) -> bool:
+def fed(r: dict) -> bool:
     """A converged point whose energy the robot, not its integrator, supplies."""
     return bool(r["converged"]) and abs(r["discretisation"]) <= \
         DISCRETISATION_LIMIT * r["positive_work"]
+
+
+def valid(r: dict) -> bool:
+    """A converged point whose plan passed the validity check (None: not checked)."""
+    return bool((r.get("validity") or {}).get("passed"))
+
+
+def physical(r: dict) -> bool:
+    """A point that can be a finding: fed by the robot and valid between its nodes."""
+    return fed(r) and valid(r)
+
+
+def mark(r: dict) -> str:
+    """† fed by its integrator, ‡ failed (or had no) validity check."""
+    return ("" if fed(r) else " †") + ("" if valid(r) else " ‡")
+
+
+def flaws(r: dict) -> str:
+    """What a converged point's validity check found, shortest first: "–" if nothing."""
+    v = r.get("validity")
+    if v is None:
+        return "not checked"
+    return "; ".join(sorted(v["failed"], key=len)) or "–"
 
 
 def _fmt(v, fmt: str) -> str:
@@ -32,22 +57,25 @@ def _fmt(v, fmt: str) -> str:
 def table(rows: list[dict], key: str, unit: str) -> str:
     head = (f"| curve | {key} [{unit}] | status | from | CoT (positive work) | CoT (electrical) "
             "| step [m] | half-cycle [s] | peak power [W] | spring share | spectral radius | "
-            "discretisation / work | ledger residual / work | IPOPT its | solve [s] |")
+            "discretisation / work | ledger residual / work | IPOPT its | solve [s] | "
+            "validity: what failed |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
         if not r["converged"]:
             lines.append(f"| {r['curve']} | {r['value']:.2f} | {r['status']} | "
                          f"{r.get('started_from', '–')} |" + " – |" * 9 +
-                         f" {_fmt(r.get('iterations'), 'd')} | {_fmt(r.get('wall_s'), '.0f')} |")
+                         f" {_fmt(r.get('iterations'), 'd')} | {_fmt(r.get('wall_s'), '.0f')} "
+                         "| – |")
             continue
         lines.append(
-            f"| {r['curve']} | {r['value']:.2f} | {r['status']}{'' if physical(r) else ' †'} | "
+            f"| {r['curve']} | {r['value']:.2f} | {r['status']}{mark(r)} | "
             f"{r['started_from']} | "
             f"{r['cot_positive_work']:.4f} | {r['cot_electrical']:.4f} | "
             f"{r['distance']:.3f} | {r['period']:.3f} | {r['peak_power']:.1f} | "
             f"{r['spring_share']:.2f} | {_fmt(r['spectral_radius'], '.3g')} | "
             f"{r['discretisation'] / r['positive_work']:+.3f} | "
-            f"{_fmt(r['residual_relative'], '.1e')} | {r['iterations']} | {r['wall_s']:.0f} |")
+            f"{_fmt(r['residual_relative'], '.1e')} | {r['iterations']} | {r['wall_s']:.0f} | "
+            f"{flaws(r)} |")
     return "\n".join(lines) + "\n"
 
 
@@ -73,15 +101,18 @@ def compact(rows: list[dict], curves, key: str, unit: str) -> str:
             r = by.get((c.name, v))
             cells.append("–" if r is None or not r["converged"] else
                          f"{r['cot_positive_work']:.3f} ({r['cot_electrical']:.3f})"
-                         + ("" if physical(r) else " †"))
+                         + mark(r))
         lines.append(f"| {v:.1f} | " + " | ".join(cells) + " |")
     return "\n".join(lines) + "\n" + FOOTNOTE
 
 
 FOOTNOTE = (f"\n† the transcription's integrator supplied more than "
             f"{DISCRETISATION_LIMIT:.0%} of the positive motor work (the ledger's "
-            "discretisation term): a gait of the discretised model, not of the robot; left out "
-            "of the findings.\n")
+            "discretisation term): a gait of the discretised model, not of the robot. "
+            "‡ the plan failed the validity check on its fine re-integration (a contact force "
+            "or impulse that pulls or leaves its friction cone, a constraint violated between "
+            "nodes, a phase on its duration bound): not a physical gait. Both are left out of "
+            "the findings.\n")
 
 
 def _curve(rows, name):
@@ -103,6 +134,9 @@ def crossing(a: dict, b: dict) -> float | None:
 
 
 def findings(rows: list[dict], curves, unit: str) -> list[str]:
+    if not any(physical(r) for r in rows):
+        return ["No gait of the study is a physical one (each fails the validity check or "
+                "is fed by its integrator, as the table says): no finding is drawn from it."]
     out = []
     gaits = list(dict.fromkeys(c.gait for c in curves))
     actuations = list(dict.fromkeys(c.actuation for c in curves))
@@ -120,7 +154,8 @@ def findings(rows: list[dict], curves, unit: str) -> list[str]:
                        f"({common[0]:.2f}–{common[-1]:.2f} {unit}); the curves do not cross.")
         else:
             out.append(f"{act}: no speed where both {gaits[0]} and {gaits[1]} were found "
-                       "(gaits fed by their integrator left out).")
+                       "(gaits fed by their integrator or failing the validity check left "
+                       "out).")
     if len(actuations) >= 2:
         for g in gaits:
             s, r = _curve(rows, f"{g}/{actuations[0]}"), _curve(rows, f"{g}/{actuations[1]}")
@@ -129,7 +164,8 @@ def findings(rows: list[dict], curves, unit: str) -> list[str]:
             more = [v for v in common if s[v] >= r[v]]
             if not common:
                 out.append(f"{g}: no speed where both {actuations[0]} and {actuations[1]} "
-                           "were found (gaits fed by their integrator left out).")
+                           "were found (gaits fed by their integrator or failing the validity "
+                           "check left out).")
                 continue
             out.append(f"{g}: {actuations[0]} spends less than {actuations[1]} at "
                        f"{_speeds(less, unit)}, more at {_speeds(more, unit)}.")
@@ -162,7 +198,7 @@ def figure(rows: list[dict], curves, key: str, unit: str, path) -> None:
             odd = [r for r in mine if r["converged"] and not physical(r)]
             ax.plot([r["value"] for r in odd], [r[measure] for r in odd], "o", mfc="none",
                     color=colour, markersize=9,
-                    label=f"{c.name}: fed by its integrator †" if odd else None)
+                    label=f"{c.name}: not physical † ‡" if odd else None)
             bad = [r["value"] for r in mine if not r["converged"]]
             ax.plot(bad, [0.0] * len(bad), "x", color=colour, markersize=9,
                     label=f"{c.name}: not found" if bad else None)

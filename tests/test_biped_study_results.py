@@ -7,7 +7,7 @@ from pathlib import Path
 
 import pytest
 
-from planner.sweep_report import compact, markdown, physical
+from planner.sweep_report import compact, fed, markdown
 from planner.systems.biped import SWEEP
 
 ROOT = Path(__file__).resolve().parents[1]
@@ -21,7 +21,7 @@ def test_every_converged_gait_of_the_study_is_kept_and_its_physical_ones_closed_
     for p in converged:
         name = f"{p['curve'].replace('/', '-')}-{p['value']:.2f}.json"
         assert (PLANS / f"plan.{name}").is_file()
-        if physical(p):
+        if fed(p):
             assert abs(p["residual"]) <= 1e-6 * p["positive_work"], (p["curve"], p["value"])
 
 
@@ -64,4 +64,37 @@ def test_the_walks_are_the_robots_at_their_12_rk4_steps():
     the study takes energy from its integrator."""
     walks = [p for p in STUDY["points"] if p["converged"] and p["curve"].startswith("walk")]
     assert len(walks) >= 10
-    assert all(physical(p) for p in walks)
+    assert all(fed(p) for p in walks)
+
+
+def test_the_published_validity_is_what_the_recheck_of_the_stored_plans_finds(tmp_path):
+    """``twinplan study biped --recheck docs/study_biped.json`` writes the study whose table the
+    docs show: every converged point's validity, found again from its stored plan."""
+    import subprocess
+    import sys
+
+    r = subprocess.run([sys.executable, "-m", "validate.cli", "study", "biped", "--recheck",
+                        str(ROOT / "docs" / "study_biped.json"), "--out", str(tmp_path),
+                        "--run-id", "again"], capture_output=True, text=True, timeout=600)
+    assert r.returncode == 0, r.stderr
+    again = json.loads((tmp_path / "biped" / "again" / "study.json").read_text())
+    assert [p.get("validity") for p in again["points"]] == \
+        [p.get("validity") for p in STUDY["points"]]
+    assert again["findings"] == STUDY["findings"]
+
+
+def test_recheck_refuses_what_is_not_a_sweep_study_in_one_line(tmp_path):
+    import subprocess
+    import sys
+
+    def run(*args):
+        return subprocess.run([sys.executable, "-m", "validate.cli", "study", *args, "--out",
+                               str(tmp_path)], capture_output=True, text=True, timeout=600)
+
+    for args in (("cart_pendulum", "--recheck", str(ROOT / "docs" / "study_biped.json")),
+                 ("biped", "--recheck", str(tmp_path / "missing.json")),
+                 ("biped", "--recheck", str(ROOT / "docs" / "study_hopper.json"))):
+        r = run(*args)
+        assert r.returncode == 2, (args, r.stderr)
+        assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
+    assert not list(tmp_path.glob("*/*"))  # no run directory for a refused recheck

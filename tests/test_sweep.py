@@ -28,9 +28,10 @@ def test_crossing_is_interpolated_between_common_points():
     assert crossing({0.4: 0.1, 0.6: 0.2}, {0.4: 0.3, 0.6: 0.4}) is None
 
 
-def _row(curve, v, cot, discretisation=0.0):
+def _row(curve, v, cot, discretisation=0.0, valid=True):
     return {"curve": curve, "value": v, "converged": cot is not None,
-            "cot_positive_work": cot, "positive_work": 1.0, "discretisation": discretisation}
+            "cot_positive_work": cot, "positive_work": 1.0, "discretisation": discretisation,
+            "validity": {"passed": valid, "failed": [] if valid else ["an impulse pulls"]}}
 
 
 def test_findings_name_the_crossing_and_where_elasticity_saves():
@@ -39,14 +40,25 @@ def test_findings_name_the_crossing_and_where_elasticity_saves():
     rows = [_row("walk/sea", 0.5, 0.1), _row("walk/sea", 1.0, 0.5),
             _row("run/sea", 0.5, 0.3), _row("run/sea", 1.0, 0.3),
             _row("walk/rigid", 0.5, 0.2), _row("walk/rigid", 1.0, 0.4),
-            _row("run/rigid", 0.5, None), _row("run/rigid", 1.0, 0.6),
+            _row("run/rigid", 0.5, 0.01, valid=False), _row("run/rigid", 1.0, 0.6),
             _row("walk/rigid", 1.5, 0.01, discretisation=0.5),  # fed by its integrator
-            _row("walk/sea", 1.5, 0.9)]
+            _row("walk/sea", 1.5, 0.9)]  # the invalid rigid run would make the rigid curves cross
     text = findings(rows, curves, "m/s")
     assert text[0] == "sea: walk and run cost the same at 0.75 m/s."
     assert text[1].startswith("rigid: walk is the cheaper gait at every speed where both")
     assert text[2] == "walk: sea spends less than rigid at 0.5 m/s, more at 1.0 m/s."
     assert text[3] == "run: sea spends less than rigid at 1.0 m/s, more at no speed."
+
+
+def test_a_study_with_no_physical_gait_draws_no_finding():
+    curves = [Curve("walk", "sea", "walk", (), 0.5), Curve("run", "sea", "run", (), 1.0)]
+    rows = [_row("walk/sea", 0.5, 0.1, valid=False), _row("run/sea", 0.5, 0.3, valid=False),
+            _row("walk/sea", 1.0, 0.5, discretisation=0.5), _row("run/sea", 1.0, 0.3,
+                                                                  valid=False)]
+    (text,) = findings(rows, curves, "m/s")
+    assert text.startswith("No gait of the study is a physical one")
+    unchecked = [{k: v for k, v in r.items() if k != "validity"} for r in rows]
+    assert findings(unchecked, curves, "m/s") == [text]  # a gait not checked is no finding
 
 
 def test_a_small_sweep_closes_every_ledger_and_continues(tmp_path):
@@ -66,5 +78,6 @@ def test_a_small_sweep_closes_every_ledger_and_continues(tmp_path):
         plan = Plan.load(run / f"plan.walk-rigid-{p['value']:.2f}.json")
         assert plan.extra["energy_ledger"]["cot_positive_work"] == p["cot_positive_work"]
         assert plan.states[-1][0] == pytest.approx(p["value"] * p["period"], rel=1e-6)
+        assert p["validity"]["failed"] == plan.extra["validity"]["failed"]  # checked as planned
     assert (run / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
-    assert "| walk/rigid | 0.60 | success | neighbour |" in (run / "study.md").read_text()
+    assert "| walk/rigid | 0.60 | success" in (run / "study.md").read_text()

@@ -283,6 +283,8 @@ def cmd_study(args: argparse.Namespace) -> int:
     system = systems.get(args.system)
     if system.sweep is not None:
         return _sweep_study(system, args)
+    if args.recheck:
+        raise ConfigError(f"--recheck: {system.name} has no sweep study to check again")
     if args.tasks < 1:
         raise ConfigError(f"--tasks {args.tasks}: need at least 1")
     if not system.study_task:
@@ -308,15 +310,15 @@ def cmd_study(args: argparse.Namespace) -> int:
 def _sweep_study(system, args: argparse.Namespace) -> int:
     """A system's sweep (the biped's cost of transport against speed): a table, findings, a
     figure and every converged point's plan."""
-    import json
     import os
     import time
     from dataclasses import replace
 
-    from planner import sweep_report
     from planner.sweep import plan_name, run_sweep
     from validate.rundir import RunDir
 
+    if args.recheck:
+        return _recheck_study(system, args)
     sweep = system.sweep
     if args.grid:
         try:
@@ -346,8 +348,19 @@ def _sweep_study(system, args: argparse.Namespace) -> int:
     jobs = args.jobs or os.cpu_count()
     doc = {"system": system.name, "key": sweep.key, "unit": sweep.unit,
            "values": list(sweep.values), "curves": [c.name for c in sweep.curves],
-           "jobs": jobs, "wall_s": wall,
-           "findings": sweep_report.findings(rows, sweep.curves, sweep.unit), "points": rows}
+           "jobs": jobs, "wall_s": wall, "points": rows}
+    return _write_sweep(run, doc, sweep, args)
+
+
+def _write_sweep(run, doc: dict, sweep, args: argparse.Namespace) -> int:
+    """A sweep study's outputs in ``run``: its findings from its rows, study.json, study.md,
+    study.png."""
+    import json
+
+    from planner import sweep_report
+
+    rows = doc["points"]
+    doc = {**doc, "findings": sweep_report.findings(rows, sweep.curves, sweep.unit)}
     md = sweep_report.markdown(doc, sweep.curves)
     run.write_text("study.json", json.dumps(doc, indent=2))
     run.write_text("study.md", md)
@@ -355,10 +368,42 @@ def _sweep_study(system, args: argparse.Namespace) -> int:
     run.publish("study.png")
     run.write_manifest(command="study", grid=list(sweep.values),
                        curves=[c.name for c in sweep.curves], overrides=list(args.set),
-                       exit_code=0)
+                       exit_code=0, **({"recheck": args.recheck} if args.recheck else {}))
     print(md, end="")
     print(f"{run.path}: study.json, study.md, study.png")
     return 0
+
+
+def _recheck_study(system, args: argparse.Namespace) -> int:
+    """A sweep study's converged plans checked again (``planner.sweep.recheck``): its plans
+    beside its study.json (a run directory) or in the directory named after it."""
+    import json
+    from dataclasses import replace
+
+    from planner.sweep import plan_name, recheck
+    from validate.rundir import RunDir
+
+    source = Path(args.recheck)
+    try:
+        doc = json.loads(source.read_text())
+    except (OSError, ValueError) as e:
+        raise ConfigError(f"--recheck {source}: cannot read a study ({e})") from None
+    if doc.get("system") != system.name or "points" not in doc:
+        raise ConfigError(f"--recheck {source}: not a {system.name} sweep study")
+    first = next((r for r in doc["points"] if r["converged"]), None)
+    plans = next((d for d in (source.parent, source.with_suffix(""))
+                  if first is None or (d / plan_name(first)).is_file()), None)
+    if plans is None:
+        raise ConfigError(f"--recheck {source}: its plans are neither beside it nor in "
+                          f"{source.with_suffix('')}/")
+    known = {c.name: c for c in system.sweep.curves}
+    missing = [c for c in doc["curves"] if c not in known]
+    if missing:
+        raise ConfigError(f"--recheck {source}: curve {missing[0]!r} unknown to {system.name}")
+    sweep = replace(system.sweep, values=tuple(doc["values"]),
+                    curves=tuple(known[c] for c in doc["curves"]))
+    run = RunDir(args.out, system.name, args.run_id)
+    return _write_sweep(run, recheck(doc, plans), sweep, args)
 
 
 class _Parser(argparse.ArgumentParser):
@@ -405,6 +450,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--seed", type=int, default=0, help="root seed of the tasks")
     p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
     p.add_argument("--grid", help="a sweep's values, comma-separated (default: the system's)")
+    p.add_argument("--recheck", metavar="STUDY_JSON",
+                   help="a sweep study's plans checked again for validity between their "
+                        "nodes: its table and findings rewritten into a new run directory")
     p.add_argument("--curve", action="append", default=[],
                    help="a sweep's curve to run, e.g. walk/rigid (default: all)")
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
@@ -447,6 +495,9 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", metavar="RUN_DIR")
     p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
     p.add_argument("--grid", help="a sweep's values, comma-separated (default: the system's)")
+    p.add_argument("--recheck", metavar="STUDY_JSON",
+                   help="a sweep study's plans checked again for validity between their "
+                        "nodes: its table and findings rewritten into a new run directory")
     p.add_argument("--curve", action="append", default=[],
                    help="a sweep's curve to run, e.g. walk/rigid (default: all)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask cluster instead")

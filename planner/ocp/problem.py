@@ -78,6 +78,18 @@ class ImplicitDynamics:
 
 
 @dataclass(frozen=True)
+class Impact:
+    """A phase's impact at its end, for the validity check (``planner.ocp.validity``): ``fn``
+    (x⁻ → impulse) gives the (tangential, normal) impulse on each of ``contacts`` in turn —
+    the feet held down through it and the one landing — under friction coefficient
+    ``friction``."""
+
+    fn: ca.Function
+    contacts: tuple[str, ...]
+    friction: float
+
+
+@dataclass(frozen=True)
 class Phase:
     """One phase on N equal intervals. ``duration`` is the fixed duration, or with
     ``duration_bounds`` the guess of a free one."""
@@ -102,6 +114,11 @@ class Phase:
     contact_force: ca.Function | None = None
     # the same dynamics in inverse-dynamics form, for an implicit collocation (or None)
     implicit: ImplicitDynamics | None = None
+    # the impulses of the jump at its end (None: no impact, or none to check)
+    impact: Impact | None = None
+    # the friction coefficient of ``contacts``: with it the validity check holds each
+    # ``contact_force`` to its friction cone (``planner.ocp.validity``)
+    friction: float | None = None
 
     @property
     def free(self) -> bool:

@@ -215,6 +215,16 @@ class Model:
             out = out[list(self.swap)]
         return ca.Function(f"touchdown_{landing}", [x], [ca.cse(out)], ["x_minus"], ["x_plus"])
 
+    def touchdown_impulse(self, landing: str, held: tuple[str, ...] = ()) -> ca.Function:
+        """x⁻ → Λ: the (tangential, normal) impulse of the plastic impact of ``touchdown`` on
+        each of the feet in ``held``, then on the ``landing`` foot (before any relabelling)."""
+        x = ca.SX.sym("x", self.nx)
+        q, v, _ = self.split(x)
+        J, _ = self._held(q, v, (*held, landing))
+        _, impulse = plastic_impact(self.tree.dynamics.mass_matrix(q), J, v)
+        return ca.Function(f"impulse_{landing}", [x], [ca.cse(impulse)], ["x_minus"],
+                           ["impulse"])
+
     def relabel(self) -> ca.Function:
         """x → the same state with legs a and b swapped."""
         x = ca.SX.sym("x", self.nx)

@@ -41,6 +41,7 @@ from planner.ocp.problem import (
     Constraint,
     EnergyAccount,
     Guess,
+    Impact,
     Parameter,
     Phase,
     Problem,
@@ -202,13 +203,17 @@ def build_problem(config: Config) -> Build:
     N = ts.intervals
     bounds = tuple(task.phase_time_bounds)
 
-    def phase(name, stance, swinging, intervals, guard, jump, lifted=()):
+    def phase(name, stance, swinging, intervals, guard, jump, lifted=(), held=None):
+        impact = None if held is None else Impact(
+            model.touchdown_impulse(b, held), tuple(f"foot_{leg}" for leg in (*held, b)),
+            model.friction)
         return Phase(name, model.dynamics(stance, slack.size), intervals,
                      task.guess_step_time * intervals / N, running, -u_max, u_max,
                      duration_bounds=bounds, guard=guard, jump=jump,
                      path=(power_bound, *_phase_constraints(model, stance, swinging, lifted)),
                      algebraic=(slack,), contacts=tuple(f"foot_{leg}" for leg in stance),
-                     contact_force=model.contact_forces(stance) if stance else None)
+                     contact_force=model.contact_forces(stance) if stance else None,
+                     impact=impact, friction=model.friction if stance else None)
 
     height_b = ca.Function("touchdown", [x], [model.foot_height(model.split(x)[0], "b")],
                            ["x"], ["g"])
@@ -222,14 +227,14 @@ def build_problem(config: Config) -> Build:
     if task.kind == "walk" and task.double_stance:
         phases = (phase("double", (a, b), (), max(N // 2, 2), lift_off((a, b), b), None),
                   phase("single", (a,), (b,), N, height_b,
-                        model.touchdown(b, (a,), swap=True), lifted=(b,)))
+                        model.touchdown(b, (a,), swap=True), lifted=(b,), held=(a,)))
     elif task.kind == "walk":  # foot b was a, in stance until the touchdown
         phases = (phase("single", (a,), (b,), N, height_b, model.touchdown(b, (), swap=True),
-                        lifted=(b,)),)
+                        lifted=(b,), held=()),)
     else:
         phases = (phase("stance", (a,), (b,), N, lift_off((a,), a), None),
                   phase("flight", (), (a, b), N, height_b, model.touchdown(b, (), swap=True),
-                        lifted=(a,)))
+                        lifted=(a,), held=()))
     names = list(model.state_names)
     ix, iE = names.index("x"), names.index("energy")
     down = (a, b) if task.kind == "walk" and task.double_stance else (a,)  # at the start
