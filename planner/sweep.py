@@ -106,10 +106,10 @@ def recheck(doc: dict, plans: Path) -> dict:
             path = plans / plan_name(row)
             plan = Plan.load(path)
             config = config_of_plan(plan, system, str(path))
-            tr_problem = system.build(config).problem
-            p = np.concatenate([np.atleast_1d(q.value) for q in tr_problem.parameters]) \
-                if tr_problem.parameters else np.zeros(0)
-            row["validity"] = _validity(validity.check(tr_problem, segments_of(plan), p))
+            problem = system.build(config).problem
+            p = np.concatenate([np.atleast_1d(q.value) for q in problem.parameters]) \
+                if problem.parameters else np.zeros(0)
+            row["validity"] = _validity(validity.check(problem, segments_of(plan), p))
         points.append(row)
     return {**doc, "points": points}
 

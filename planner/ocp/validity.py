@@ -48,13 +48,13 @@ def _fine_path(phase: Phase, problem: Problem, substeps: int) -> ca.Function:
     return ca.Function("fine_path", [x, u, z, p, h], [ca.horzcat(x, X)])
 
 
-def _along(fn: ca.Function, X: np.ndarray, u, z, p) -> np.ndarray:
-    """``fn`` (named inputs from x, u, z, p) at each column of ``X`` under the interval's
-    inputs: one column per point."""
+def _along(mapped: ca.Function, X: np.ndarray, u, z, p) -> np.ndarray:
+    """A function of named inputs from x, u, z, p, ``mapped`` over the columns of ``X``, at
+    each of them under the interval's inputs: one column per point."""
     m = X.shape[1]
     args = {"x": X, **{k: np.tile(np.asarray(v, dtype=float)[:, None], m)
                        for k, v in (("u", u), ("z", z), ("p", p))}}
-    return np.asarray(fn.map(m).call({a: args[a] for a in fn.name_in()})[fn.name_out(0)])
+    return np.asarray(mapped.call({a: args[a] for a in mapped.name_in()})[mapped.name_out(0)])
 
 
 def _cone(forces: np.ndarray, friction: float) -> tuple[float, float]:
@@ -91,20 +91,23 @@ def check(problem: Problem, segments, p, substeps: int = SUBSTEPS) -> dict:
         h = seg.duration / n
         stored = seg.algebraic is not None and seg.algebraic.size
         Z = seg.algebraic if stored else np.zeros((n, phase.nz))
-        path = [c for c in phase.path if stored or "z" not in c.fn.name_in()]
+        path = [(c, c.fn.map(substeps + 1)) for c in phase.path
+                if stored or "z" not in c.fn.name_in()]
+        cone = phase.contact_force.map(substeps + 1) \
+            if phase.contact_force is not None and phase.friction is not None else None
         fine = _fine_path(phase, problem, substeps)
         for k in range(n):
             X = np.asarray(fine(seg.states[k], seg.controls[k], Z[k], p, h))
-            for c in path:
+            for c, mapped in path:
                 if k < c.first_node:
                     continue
-                g = _along(c.fn, X, seg.controls[k], Z[k], p)
+                g = _along(mapped, X, seg.controls[k], Z[k], p)
                 lb, ub = np.asarray(c.lb, float)[:, None], np.asarray(c.ub, float)[:, None]
                 v = float(np.max(np.maximum(np.maximum(lb - g, g - ub), 0.0)))
                 key = f"{phase.name}.{c.name}"
                 worst[key] = max(worst.get(key, 0.0), v)
-            if phase.contact_force is not None and phase.friction is not None:
-                lam = _along(phase.contact_force, X, seg.controls[k], Z[k], p)
+            if cone is not None:
+                lam = _along(cone, X, seg.controls[k], Z[k], p)
                 tensile, ratio = _cone(lam, phase.friction)
                 force["tensile"] = min(force["tensile"], tensile)
                 force["cone_ratio"] = max(force["cone_ratio"], ratio)
