@@ -24,7 +24,7 @@ import casadi as ca
 import numpy as np
 
 from planner.lie import quat, se3, so3
-from planner.multibody import articulated, spatial
+from planner.multibody import articulated, lifted, spatial
 from planner.multibody.spatial import twist_to_child
 from planner.multibody.tree import ROT_SIZE, Joint, Rotation, TreeSpec
 
@@ -209,9 +209,50 @@ class Dynamics:
 
     @cached_property
     def inverse_dynamics(self) -> ca.Function:
-        """τ = M(q) a + b(q, v): generalized forces that produce acceleration ``a``."""
+        """τ = M(q) a + b(q, v): generalized forces that produce acceleration ``a``, the joints'
+        and tendons' armature included."""
         return self._fn("inverse_dynamics", ("q", "v", "a"),
-                        {"tau": self._rnea(self.q, self.v, self.a)})
+                        {"tau": self._rnea(self.q, self.v, self.a) + self._armature @ self.a})
+
+    @cached_property
+    def _armature(self) -> ca.DM:
+        """The armature's constant part of M: the joints' on the diagonal, the tendons' within
+        the tree's sparsity (as ``_M`` adds them)."""
+        A = np.diag(self._joint_vector("armature")) if self.nv else np.zeros((0, 0))
+        for t in self.spec.tendons:
+            if t.armature:
+                c = np.array(self._tendon_coefs(t)).ravel()
+                A = A + t.armature * np.outer(c, c) * self._tree_pattern
+        return ca.DM(A)
+
+    @cached_property
+    def _lifted_links(self):
+        links = self._links(self.q, self.v, self.a)
+        inertias = [_body_inertia(self.spec.bodies[L.body]) if L.body >= 0 else None
+                    for L in links]
+        return links, inertias
+
+    @cached_property
+    def lifted_size(self) -> int:
+        """The number of variables of the lifted recursion (``lifted.py``)."""
+        return lifted.size(self._lifted_links[0])
+
+    @cached_property
+    def lifted_inverse_dynamics(self) -> ca.Function:
+        """(q, v, a, w) → (r, τ): the lifted Newton–Euler equations r = 0 on the links'
+        twists, accelerations and wrenches w (``lifted.py``), and τ = M(q) a + b(q, v), armature
+        included, read from w; at w = ``lift``(q, v, a), r = 0 and τ is ``inverse_dynamics``'."""
+        w = SX.sym("w", self.lifted_size)
+        rows, tau = lifted.recursion(*self._lifted_links, self.spec.gravity, w)
+        return ca.Function("lifted_inverse_dynamics", [self.q, self.v, self.a, w],
+                           [rows, tau + self._armature @ self.a], ["q", "v", "a", "w"],
+                           ["r", "tau"])
+
+    @cached_property
+    def lift(self) -> ca.Function:
+        """(q, v, a) → w: the lifted variables' values, the recursion evaluated."""
+        w, _ = lifted.recursion(*self._lifted_links, self.spec.gravity)
+        return self._fn("lift", ("q", "v", "a"), {"w": w})
 
     @cached_property
     def _M(self) -> SX:

@@ -75,6 +75,19 @@ class ImplicitDynamics:
     kinematics: ca.Function  # x -> the coordinates' rates (nx − na)
     residual: ca.Function  # named inputs from x, a, u, z, p -> r (na)
     na: int
+    lifted: Lifted | None = None  # the same residual with the recursion's steps lifted
+
+
+@dataclass(frozen=True)
+class Lifted:
+    """An inverse-dynamics residual in lifted form (``planner.multibody.lifted``): ``nw`` more
+    variables w per collocation point, ``residual`` (named inputs from x, a, w, u, z, p) the
+    recursion's equations on them and then the na rows of the residual proper, ``lift``
+    (x, a → w) the values w takes, for a consistent guess."""
+
+    residual: ca.Function
+    lift: ca.Function
+    nw: int
 
 
 @dataclass(frozen=True)
@@ -233,19 +246,22 @@ def call(fn: ca.Function, **args):
 
 
 def with_inputs(fn: ca.Function, phase: Phase, problem: Problem, what: str,
-                accelerations: int = 0) -> ca.Function:
+                accelerations: int = 0, lifted: int = 0) -> ca.Function:
     """``fn`` as a function of (x, v), v = [u; z; p] stacked: the form the integrators and the
     transcriptions map over the intervals; with ``accelerations`` > 0 of (x, a, v), ``fn``
-    naming ``a`` among its inputs (an inverse-dynamics residual, ``ImplicitDynamics``)."""
-    known = ARGUMENTS + (("a",) if accelerations else ())
+    naming ``a`` among its inputs (an inverse-dynamics residual, ``ImplicitDynamics``), and
+    with ``lifted`` > 0 of (x, a, w, v) (a lifted one, ``Lifted``)."""
+    known = ARGUMENTS + (("a",) if accelerations else ()) + (("w",) if lifted else ())
     unknown = [n for n in fn.name_in() if n not in known]
     if unknown:
         raise ValueError(f"{phase.name}.{what}: inputs must be named from {known}, "
                          f"got {unknown}")
-    x, a = ca.SX.sym("x", problem.nx), ca.SX.sym("a", accelerations)
+    x, a, w = ca.SX.sym("x", problem.nx), ca.SX.sym("a", accelerations), ca.SX.sym("w", lifted)
     u, z, p = ca.SX.sym("u", problem.nu), ca.SX.sym("z", phase.nz), ca.SX.sym("p", problem.n_params)
-    out = call(fn, x=x, a=a, u=u, z=z, p=p)
+    out = call(fn, x=x, a=a, w=w, u=u, z=z, p=p)
     v = ca.vertcat(u, z, p)
+    if lifted:
+        return ca.Function(f"{fn.name()}_v", [x, a, w, v], [out], ["x", "a", "w", "u"], [what])
     if accelerations:
         return ca.Function(f"{fn.name()}_v", [x, a, v], [out], ["x", "a", "u"], [what])
     return ca.Function(f"{fn.name()}_v", [x, v], [out], ["x", "u"], [what])

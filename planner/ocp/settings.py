@@ -33,7 +33,9 @@ class TranscriptionConfig:
     its integrator is one where that pays (``CALLS_PAY``), and inlines otherwise.
     ``dynamics``: ``implicit`` collocates the inverse-dynamics form of a phase that has one
     (``Phase.implicit``: accelerations as variables, M(q) a + b(q, v) − τ = 0 at every
-    collocation point), ``explicit`` its ODE."""
+    collocation point), ``lifted`` the same with the recursion's link twists, accelerations
+    and wrenches variables too (``Lifted``: derivatives local to each link), ``explicit`` its
+    ODE."""
 
     method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
     integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection",
@@ -46,7 +48,7 @@ class TranscriptionConfig:
     scheme: Literal["legendre", "radau"] = "legendre"
     threads: int = 1
     step: Literal["auto", "inline", "calls"] = "auto"
-    dynamics: Literal["explicit", "implicit"] = "explicit"
+    dynamics: Literal["explicit", "implicit", "lifted"] = "explicit"
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -66,7 +68,8 @@ class TranscriptionConfig:
         mapped = Mapping(1 if compiled else self.threads)
         if self.method == "collocation":
             return collocation(problem, self.degree, self.scheme, mapped,
-                               implicit=self.dynamics == "implicit")
+                               implicit=self.dynamics != "explicit",
+                               lifted=self.dynamics == "lifted")
         calls = self.step == "calls" or (self.step == "auto" and compiled
                                           and self.integrator in CALLS_PAY)
         return multiple_shooting(problem, self.integrator, self.substeps, self.kappa, mapped,
@@ -75,7 +78,7 @@ class TranscriptionConfig:
     @property
     def label(self) -> str:
         if self.method == "collocation":
-            implicit = "/implicit" if self.dynamics == "implicit" else ""
+            implicit = "" if self.dynamics == "explicit" else f"/{self.dynamics}"
             return f"collocation/{self.scheme}{self.degree}{implicit}/{self.rotation}"
         return f"multiple_shooting/{self.integrator}/{self.rotation}"
 

@@ -82,6 +82,7 @@ class Transcription:
     degree: int = 0  # collocation only
     scheme: str = ""
     implicit: bool = False  # collocation with accelerations as variables
+    lifted: bool = False  # and the inverse dynamics' link quantities too
     integrator: str = ""  # multiple shooting only
     substeps: int = 1
     calls: bool = False  # multiple shooting: its step calls the ODE at each stage
@@ -117,7 +118,12 @@ class Transcription:
                                  for k in range(len(X) - 1)])
             self.nlp.set_guess(f"{phase}.xc", Xc.T)
             if self.implicit:
-                self.nlp.set_guess(f"{phase}.ac", self._accelerations(phase, Xc, U, Z))
+                Ac = self._accelerations(phase, Xc, U, Z)
+                self.nlp.set_guess(f"{phase}.ac", Ac)
+                if self.lifted:
+                    lift = self.problem.phase(phase).implicit.lifted.lift
+                    self.nlp.set_guess(f"{phase}.wc",
+                                       np.asarray(lift.map(Ac.shape[1])(Xc.T, Ac)))
         if self.carried and self.problem.periodic and phase == self.problem.phases[0].name:
             self.nlp.set_guess("periodic.start", X[0, _kept(self.problem)])
         if U is not None:
@@ -280,11 +286,14 @@ def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1
 
 
 def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
-                mapped: Mapping = Mapping(), implicit: bool = False) -> Transcription:
+                mapped: Mapping = Mapping(), implicit: bool = False,
+                lifted: bool = False) -> Transcription:
     """Direct collocation of ``degree`` at Legendre or Radau points. With ``implicit`` the
     accelerations at the collocation points are variables (``<phase>.ac``), the states' rates
     there (kinematics(x), a), and each phase's inverse-dynamics residual vanishes at every
-    collocation point (``<phase>.inverse_dynamics``; ``Phase.implicit``)."""
+    collocation point (``<phase>.inverse_dynamics``; ``Phase.implicit``); with ``lifted`` too,
+    in its lifted form, the recursion's link quantities variables as well (``<phase>.wc``;
+    ``Lifted``)."""
     if scheme not in ("legendre", "radau"):
         raise ValueError(f"unknown collocation scheme {scheme!r}")
     if implicit:
@@ -292,6 +301,12 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
         if lacking:
             raise ConfigError(f"transcription.dynamics: phase {lacking[0]!r} of "
                               f"{problem.name} has no inverse-dynamics form; use explicit")
+    if lifted:
+        lacking = [p.name for p in problem.phases if p.implicit.lifted is None]
+        if lacking:
+            raise ConfigError(f"transcription.dynamics: phase {lacking[0]!r} of "
+                              f"{problem.name} has no lifted inverse-dynamics form; use "
+                              "implicit")
     nlp = NLP()
     d = degree
     phases, P, _ = _variables(problem, nlp, d)
@@ -307,9 +322,15 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
             na = p.implicit.na
             Ac = nlp.variable(f"{p.name}.ac", na, N * d, -np.inf, np.inf)
             F = ca.vertcat(mapped(p.implicit.kinematics, N * d)(Xc), Ac)
-            nlp.constrain(f"{p.name}.inverse_dynamics",
-                          mapped(with_inputs(p.implicit.residual, p, problem, "r", na),
-                                 N * d)(Xc, Ac, Vc))
+            if lifted:
+                lf = p.implicit.lifted
+                Wc = nlp.variable(f"{p.name}.wc", lf.nw, N * d, -np.inf, np.inf)
+                residual = mapped(with_inputs(lf.residual, p, problem, "r", na, lf.nw),
+                                  N * d)(Xc, Ac, Wc, Vc)
+            else:
+                residual = mapped(with_inputs(p.implicit.residual, p, problem, "r", na),
+                                  N * d)(Xc, Ac, Vc)
+            nlp.constrain(f"{p.name}.inverse_dynamics", residual)
         else:
             F = mapped(with_inputs(p.ode, p, problem, "xdot"), N * d)(Xc, Vc)
         L = mapped(with_inputs(p.running_cost, p, problem, "l"), N * d)(Xc, Vc)
@@ -322,5 +343,6 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
         nlp.constrain(f"{p.name}.continuity", ca.horzcat(*finals) - X[:, 1:])
         nlp.minimize(h * (L @ ca.repmat(ca.DM(B), N, 1)))
     _ends(problem, nlp, phases, P)
-    label = f"collocation/{scheme}{d}" + ("/implicit" if implicit else "")
-    return Transcription(problem, label, nlp, d, scheme, implicit=implicit)
+    label = f"collocation/{scheme}{d}" + ("/lifted" if lifted else
+                                          "/implicit" if implicit else "")
+    return Transcription(problem, label, nlp, d, scheme, implicit=implicit, lifted=lifted)

@@ -84,3 +84,40 @@ def test_a_phase_without_an_inverse_dynamics_form_is_refused_by_name():
     with pytest.raises(ConfigError, match=r"transcription\.dynamics: phase .* has no "
                                           r"inverse-dynamics form"):
         transcribe(config, system.build(config))
+
+
+@pytest.mark.parametrize("joint", ["hinge", "ball"])
+def test_the_lifted_optimum_is_an_implicit_optimum(tmp_path, joint):
+    """The lifted NLP is the implicit one with the recursion's intermediate quantities as
+    variables: its optimum, its w dropped, is the implicit NLP's (started there, the implicit
+    solve stays). Each may find another local optimum from the same guess (the ball chain's
+    two forms do, 4e-4 apart), so the optimum is carried over, not searched twice."""
+    config, lifted = _transcribed(tmp_path, joint, "lifted")
+    assert lifted.method == "collocation/radau3/lifted" and lifted.lifted
+    r = solve(lifted.nlp, config.solver.options_for(lifted))
+    assert r.status.converged
+    config, implicit = _transcribed(tmp_path, joint, "implicit")
+    for k in ("x", "u", "xc", "ac"):
+        implicit.nlp.set_guess(f"motion.{k}", lifted.nlp.value(f"motion.{k}", r.x))
+    r2 = solve(implicit.nlp, config.solver.options_for(implicit))
+    assert r2.status.converged and r2.iterations <= 25
+    assert r2.cost == pytest.approx(r.cost, rel=1e-5)
+    if joint == "hinge":  # the ball chain's optimum is flat: 1e-6 in cost moves its rates
+        for k in ("x", "u", "ac"):
+            a = lifted.nlp.value(f"motion.{k}", r.x)
+            b = implicit.nlp.value(f"motion.{k}", r2.x)
+            np.testing.assert_allclose(b, a, atol=1e-5 * max(np.abs(a).max(), 1.0))
+
+
+def test_the_lifted_guess_satisfies_the_lifted_recursion(tmp_path):
+    _, lifted = _transcribed(tmp_path, "ball", "lifted")
+    phase = lifted.problem.phases[0]
+    lf = phase.implicit.lifted
+    x0 = lifted.nlp.x0
+    Xc, Ac, Wc = (lifted.nlp.value(f"motion.{k}", x0) for k in ("xc", "ac", "wc"))
+    assert Wc.shape == (lf.nw, Xc.shape[1]) and np.abs(Wc).max() > 1.0
+    U = lifted.nlp.value("motion.u", x0)
+    r = np.asarray(with_inputs(lf.residual, phase, lifted.problem, "r", phase.implicit.na,
+                               lf.nw).map(Xc.shape[1])(Xc, Ac, Wc, np.repeat(U, 3, axis=1)))
+    rows = r[:-phase.implicit.na]
+    np.testing.assert_allclose(rows, 0.0, atol=1e-10)

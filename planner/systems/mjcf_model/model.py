@@ -38,7 +38,7 @@ from planner.errors import ModelError
 from planner.integrators import RotationBlock, StateLayout
 from planner.multibody.facade import Tree
 from planner.multibody.mjcf import compile_mjcf, tree_from_model
-from planner.ocp.problem import ImplicitDynamics
+from planner.ocp.problem import ImplicitDynamics, Lifted
 
 GAIN_FIXED = int(mujoco.mjtGain.mjGAIN_FIXED)
 BIAS_KINDS = (int(mujoco.mjtBias.mjBIAS_NONE), int(mujoco.mjtBias.mjBIAS_AFFINE))
@@ -290,12 +290,21 @@ class Model:
         u = ca.SX.sym("u", len(self.actuators))
         q, v = x[:self.nq], x[self.nq:]
         dyn = self.tree.dynamics
-        r = dyn.inverse_dynamics(q, v, a) - dyn.passive_forces(q, v) - self._tau(x, u)
+        applied = dyn.passive_forces(q, v) + self._tau(x, u)
+        r = dyn.inverse_dynamics(q, v, a) - applied
+        w = ca.SX.sym("w", dyn.lifted_size)
+        rows, tau = dyn.lifted_inverse_dynamics(q, v, a, w)
+        lifted = Lifted(
+            residual=ca.Function("mjcf_lifted_inverse_dynamics", [x, a, w, u],
+                                 [ca.cse(ca.vertcat(rows, tau - applied))],
+                                 ["x", "a", "w", "u"], ["r"]),
+            lift=ca.Function("mjcf_lift", [x, a], [dyn.lift(q, v, a)], ["x", "a"], ["w"]),
+            nw=dyn.lifted_size)
         return ImplicitDynamics(
             kinematics=ca.Function("mjcf_kinematics", [x], [dyn.qdot(q, v)], ["x"], ["qdot"]),
             residual=ca.Function("mjcf_inverse_dynamics", [x, a, u], [ca.cse(r)],
                                  ["x", "a", "u"], ["r"]),
-            na=self.nv)
+            na=self.nv, lifted=lifted)
 
     def site_position(self, name: str) -> ca.Function:
         """p_world_site(x)."""
