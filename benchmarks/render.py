@@ -14,7 +14,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))  # planner's settings, where a figure follows from them
 
-from benchmarks.scaling import exponents  # noqa: E402  (the one definition of the growth)
+from benchmarks.scaling import exponents, fit_exponent  # noqa: E402  (the one definition of the growth)
 
 RESULTS = ROOT / "benchmarks" / "results"
 PAGE = ROOT / "docs" / "benchmarks.md"
@@ -498,7 +498,8 @@ def floors(d: dict) -> list[str]:
 FORM_NAMES = {("shooting", "crba"): "shooting, mass matrix LDLᵀ (before)",
               ("shooting", "aba"): "shooting, articulated-body",
               ("radau", "aba"): "Radau, articulated-body",
-              ("radau", "rnea"): "Radau, implicit (RNEA)"}
+              ("radau", "rnea"): "Radau, implicit (RNEA)",
+              ("radau", "lifted"): "Radau, lifted Newton–Euler"}
 
 
 def _scaling_rows(d: dict, joint: str, compiled: bool) -> list[tuple]:
@@ -532,7 +533,7 @@ def scaling(d: dict) -> list[str]:
            "configuration, each in a fresh process with an empty build cache. CPU time per "
            "iteration (a busy machine distorts it least); the share of the wall time in the "
            "NLP's evaluations; the build, symbolic NLP + compilation (s); the generated C; the "
-           "process's peak memory.", ""]
+           "process's peak memory." + _scaling_dates(d), ""]
     for joint, title in (("hinge", "Planar chains (hinges)"), ("ball", "3-D chains (ball "
                                                                         "joints)")):
         for compiled in (False, True):
@@ -564,6 +565,59 @@ def scaling(d: dict) -> list[str]:
             "compiled configuration over the source limit is drawn where it ran interpreted).",
             "", "![time per iteration against links](scaling.png)", ""]
     return out
+
+
+def _scaling_dates(d: dict) -> str:
+    """Which forms were re-measured on their own (``scaling.py --update``), and when."""
+    dated = {}
+    for r in d["runs"]:
+        if "measured" in r:
+            dated.setdefault((r["transcription"], r["algorithm"]), set()).add(r["measured"])
+    if not dated or len(dated) == len(FORM_NAMES):
+        return ""
+    return (" Measured in separate runs on the same machine: " + "; ".join(
+        f"{FORM_NAMES[f]} on {', '.join(sorted(ds))}" for f, ds in dated.items())
+        + "; the other forms in one earlier run.")
+
+
+def _lifted_verdict(rows: list[dict], top: int) -> list[str]:
+    """The lifted recursion against the recursive residual it lifts, at the largest n."""
+    def at(alg, n, compiled=False):
+        return next((r for r in rows if r["algorithm"] == alg and r["n"] == n
+                     and r["compiled"] == compiled and r["transcription"] == "radau"), None)
+    rnea, lifted = at("rnea", top), at("lifted", top)
+    if rnea is None or lifted is None:
+        return []
+    sizes = {alg: [(r["n"], r["c_source_mb"]) for r in rows if r["algorithm"] == alg
+                   and r["compiled"] and r.get("c_source_mb")] for alg in ("rnea", "lifted")}
+    growth = {alg: fit_exponent([{"n": n, "c": c} for n, c in pts], "c", 4, top)
+              for alg, pts in sizes.items()}
+    line = (f"Lifting the recursion (each link's twist, acceleration and wrench variables) at "
+            f"n = {top}, interpreted: {lifted['cpu_per_iteration_s'] * 1e3:.3g} ms per iteration "
+            f"against {rnea['cpu_per_iteration_s'] * 1e3:.3g} for the recursive residual, "
+            f"{lifted['eval_fraction']:.0%} of it in evaluations against "
+            f"{rnea['eval_fraction']:.0%}")
+    if all(g is not None for g in growth.values()):
+        line += (f"; its generated C grows as n^{growth['lifted']:.2f} (the recursive "
+                 f"residual's as n^{growth['rnea']:.2f})")
+    ratio = lifted["cpu_per_iteration_s"] / rnea["cpu_per_iteration_s"]
+    than = ("more than" if ratio > 1.1 else "less than" if ratio < 0.9 else "about as much as")
+    return [line + ". The derivatives shrink to O(n) non-zeros, and the factorizations of the "
+            "KKT systems, with about 18 more variables per link and collocation point, cost "
+            f"{than} the dense blocks they replace ({ratio:.2f}× the time per iteration)."
+            + _per_n(rows, at)]
+
+
+def _per_n(rows: list[dict], at) -> str:
+    ns = sorted({r["n"] for r in rows if r["algorithm"] == "lifted" and not r["compiled"]})
+    ratios = {n: at("lifted", n)["cpu_per_iteration_s"] / at("rnea", n)["cpu_per_iteration_s"]
+              for n in ns if at("rnea", n) is not None}
+    slower = [n for n, x in ratios.items() if x > 1.1]
+    return (" Lifted over recursive, interpreted, per n: " + ", ".join(
+        f"{x:.2f}× at n = {n}" for n, x in ratios.items()) + "; "
+        + ("`implicit` stays the default, faster at the sizes people plan most "
+           f"(n = {', '.join(map(str, slower))}), and `lifted` is offered for larger trees."
+           if slower else "lifted is at least as fast at every n measured."))
 
 
 def _scaling_verdict(d: dict) -> list[str]:
@@ -613,6 +667,7 @@ def _scaling_verdict(d: dict) -> list[str]:
                 "collocation point (the dynamics' dependence on every coordinate), and the IPOPT "
                 "log of the 8-link implicit solve shows the Hessian regularised in every "
                 "iteration (its lg(rg) column), each regularisation a further factorization."]
+    out += _lifted_verdict(ok, top)
     builds = [r for r in ok if r["compiled"] and r["native"] == "native"]
     if builds:
         by_form = {}

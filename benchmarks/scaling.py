@@ -16,7 +16,10 @@ Configurations, side by side in one run:
 - ``aba``: the articulated-body algorithm (``Dynamics.forward_dynamics``), and
 - ``rnea``: implicit collocation, the accelerations variables and the recursive Newton–Euler
   residual M(q) a + b(q, v) − τ = 0 a constraint at every collocation point
-  (``transcription.dynamics = implicit``);
+  (``transcription.dynamics = implicit``), and
+- ``lifted``: the same with every link's twist, acceleration and wrench variables too, the
+  recursion's steps equations between neighbouring links (``transcription.dynamics = lifted``:
+  derivatives with O(n) non-zeros, where the RNEA residual's are dense);
 - ``shooting``: multiple shooting with one RK4 step per interval (the task file's defaults), and
   ``radau``: Radau IIA collocation of degree 3 (L-stable: the chain's fastest gravity mode,
   about 7.5 n rad/s, is past RK4's stability limit on a 50 ms step from n ≈ 8 on);
@@ -31,6 +34,11 @@ interpreted (``native`` says so), its source's size reported; the old form is no
 above 8 links.
 
     python benchmarks/scaling.py [--links 2 4 8 16 32] [--iterations 5] [--max-ball 8]
+                                 [--forms radau/lifted ...] [--update results/scaling.json]
+
+``--forms`` measures only the forms named (transcription/algorithm); ``--update`` then writes
+the file given with those forms' runs replaced by the new ones and every other run kept, each
+run stamped with the date it was measured.
 """
 
 from __future__ import annotations
@@ -56,7 +64,8 @@ HORIZON_S, INTERVALS = 1.5, 30
 # source's size is still reported.
 SOURCE_LIMIT_MB = 20.0
 CRBA_COMPILED_MAX_N = 8  # chosen: its C grows faster than the new forms' (8.5 MB at n = 8)
-FORMS = (("shooting", "crba"), ("shooting", "aba"), ("radau", "aba"), ("radau", "rnea"))
+FORMS = (("shooting", "crba"), ("shooting", "aba"), ("radau", "aba"), ("radau", "rnea"),
+         ("radau", "lifted"))
 
 
 def task_toml(n: int, joint: str, transcription: str) -> str:
@@ -97,8 +106,9 @@ def measure(model: Path, task: str, spec: dict) -> dict:
     os.environ["TWINPLAN_CACHE"] = str(work / "cache")
     os.environ["TWINPLAN_MAX_NLP_SOURCE_MB"] = str(SOURCE_LIMIT_MB)
     (work / "task.toml").write_text(task)
-    dynamics = "implicit" if spec["algorithm"] == "rnea" else "explicit"
-    overrides = [f"solver.compiled={str(spec['compiled']).lower()}",
+    dynamics = {"rnea": "implicit", "lifted": "lifted"}.get(spec["algorithm"], "explicit")
+    overrides = [*spec.get("overrides", ()),
+                 f"solver.compiled={str(spec['compiled']).lower()}",
                  f"solver.max_iter={spec['max_iter']}",
                  f"solver.time_limit={spec.get('time_limit', 1800)}",
                  f"transcription.dynamics={dynamics}"]
@@ -136,13 +146,13 @@ def child(spec: dict) -> dict:
     return measure(model, task_toml(n, joint, spec["transcription"]), spec)
 
 
-def configurations(links: list[int], iterations: int, max_ball: int):
+def configurations(links: list[int], iterations: int, max_ball: int, forms=FORMS):
     runs, left_out = [], []
     for joint in ("hinge", "ball"):
         for n in links:
             if joint == "ball" and n > max_ball:
                 continue
-            for transcription, algorithm in FORMS:
+            for transcription, algorithm in forms:
                 if joint == "ball" and algorithm == "crba":
                     continue  # the old form is measured on the planar chains
                 for compiled in (False, True):
@@ -193,12 +203,16 @@ def main() -> None:
     parser.add_argument("--links", type=int, nargs="+", default=[2, 4, 8, 16, 32])
     parser.add_argument("--iterations", type=int, default=5)
     parser.add_argument("--max-ball", type=int, default=8)
+    parser.add_argument("--forms", nargs="+", metavar="TRANSCRIPTION/ALGORITHM",
+                        choices=[f"{t}/{a}" for t, a in FORMS])
+    parser.add_argument("--update", type=Path, metavar="JSON")
     parser.add_argument("--child", help=argparse.SUPPRESS)
     args = parser.parse_args()
     if args.child:
         print(json.dumps(child(json.loads(args.child))))
         return
-    runs, left_out = configurations(args.links, args.iterations, args.max_ball)
+    forms = [tuple(f.split("/")) for f in args.forms] if args.forms else FORMS
+    runs, left_out = configurations(args.links, args.iterations, args.max_ball, forms)
     rows = []
     for spec in runs:
         print(f"scaling: {spec}", file=sys.stderr, flush=True)
@@ -209,7 +223,10 @@ def main() -> None:
                          "error": (p.stderr.strip().splitlines() or ["?"])[-1]})
         else:
             rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
+        rows[-1]["measured"] = time.strftime("%Y-%m-%d")
         print(f"scaling: {json.dumps(rows[-1])}", file=sys.stderr, flush=True)
+    if args.update is not None and args.update.exists():
+        rows, left_out = merged(json.loads(args.update.read_text()), forms, rows, left_out)
     out = {"benchmark": "scaling", "horizon_s": HORIZON_S, "intervals": INTERVALS,
            "links": args.links, "iterations": args.iterations, "max_ball": args.max_ball,
            "runs": rows, "left_out": left_out}
@@ -217,7 +234,21 @@ def main() -> None:
     from planner.planning import versions
 
     out["versions"] = versions()
-    print(json.dumps(out, indent=2))
+    text = json.dumps(out, indent=2)
+    if args.update is not None:
+        part = args.update.with_suffix(".json.partial")
+        part.write_text(text + "\n")
+        part.replace(args.update)
+    print(text)
+
+
+def merged(old: dict, forms, rows: list[dict], left_out: list[dict]):
+    """The runs of ``old`` with those of ``forms`` replaced by ``rows`` (and the same for the
+    configurations left out)."""
+    def kept(r):
+        return (r["transcription"], r["algorithm"]) not in forms
+    return ([r for r in old["runs"] if kept(r)] + rows,
+            [r for r in old["left_out"] if kept(r)] + left_out)
 
 
 if __name__ == "__main__":
