@@ -25,15 +25,37 @@ def versions(ipopt: str = "") -> dict:
             "python": platform.python_version()}
 
 
-def resample(plan: Plan, intervals: int) -> tuple[np.ndarray, np.ndarray]:
-    """A plan's states and controls on a grid of ``intervals`` equal intervals (linear in the
-    states, piecewise constant in the controls), for warm starts at another resolution."""
-    s_old = (plan.t - plan.t[0]) / plan.horizon
+def resample(t: np.ndarray, states: np.ndarray, controls: np.ndarray,
+             intervals: int) -> tuple[np.ndarray, np.ndarray]:
+    """Nodes ``t``, ``states`` and controls on a grid of ``intervals`` equal intervals over the
+    same span (linear in the states, piecewise constant in the controls), for warm starts at
+    another resolution."""
+    s_old = (t - t[0]) / (t[-1] - t[0])
     s = np.linspace(0.0, 1.0, intervals + 1)
-    X = np.column_stack([np.interp(s, s_old, plan.states[:, i])
-                         for i in range(plan.states.shape[1])])
-    idx = np.minimum(np.searchsorted(s_old, (s[:-1] + s[1:]) / 2) - 1, len(plan.controls) - 1)
-    return X, plan.controls[np.maximum(idx, 0)]
+    X = np.column_stack([np.interp(s, s_old, states[:, i]) for i in range(states.shape[1])])
+    idx = np.minimum(np.searchsorted(s_old, (s[:-1] + s[1:]) / 2) - 1, len(controls) - 1)
+    return X, controls[np.maximum(idx, 0)]
+
+
+def warm_parts(plan: Plan, problem) -> dict[str, tuple[np.ndarray, np.ndarray, float]]:
+    """Per phase of ``problem``, its guess from a saved plan: (states, controls, duration).
+    A one-phase problem takes the whole plan; a problem of several phases takes each from the
+    plan's phase of the same name, which must all be there (``ConfigError``)."""
+    from planner.errors import ConfigError
+
+    if len(problem.phases) == 1:
+        X, U = resample(plan.t, plan.states, plan.controls, problem.phases[0].intervals)
+        return {problem.phases[0].name: (X, U, plan.horizon)}
+    segments = {s.phase: s for s in segments_of(plan)}
+    want = [p.name for p in problem.phases]
+    if sorted(segments) != sorted(want):
+        raise ConfigError(f"warm start: the plan's phases {sorted(segments)} are not the "
+                          f"problem's {want}")
+    out = {}
+    for p in problem.phases:
+        s = segments[p.name]
+        out[p.name] = (*resample(s.t, s.states, s.controls, p.intervals), s.duration)
+    return out
 
 
 def segments_of(plan: Plan):
@@ -120,13 +142,11 @@ def transcribe(config, build, warm_start: Plan | None = None):
     """The problem of ``build`` transcribed as ``config`` says, started from its guess or
     from a saved plan (resampled onto the problem's grid)."""
     tr = config.transcription.apply(build.problem, config.solver.compiled, config.solver.name)
+    parts = warm_parts(warm_start, build.problem) if warm_start is not None else {}
     for phase in build.problem.phases:
         g = build.guess[phase.name]
-        X, U, T, Z = g.states, g.controls, g.duration, g.algebraic
-        if warm_start is not None:
-            X, U = resample(warm_start, phase.intervals)
-            T = warm_start.horizon
-        tr.set_guess(phase.name, X, U, T, Z)
+        X, U, T = parts.get(phase.name, (g.states, g.controls, g.duration))
+        tr.set_guess(phase.name, X, U, T, g.algebraic)
     return tr
 
 
