@@ -54,6 +54,7 @@ def gait(kind: str, actuation: str, speed: float, repeats: int, compiled: bool) 
 
     naive, naive_s = _timed(lambda: plan_task(system, config(speed + STEP)))
     out = {"gait": kind, "actuation": actuation, "speed": speed,
+           "transcription": naive.plan.transcription,
            "naive": {"speed": speed + STEP, "status": naive.result.status.value,
                      "wall_s": naive_s, "last_stage_iterations": naive.result.iterations}}
     if not naive.result.status.converged:

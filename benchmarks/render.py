@@ -119,8 +119,14 @@ def resimulation(d: dict) -> list[str]:
             "itself.", ""]
 
 
-def gaits(d: dict) -> list[str]:
-    """The biped's gaits: naive and warm-started solves, against TROPIC's published figure."""
+NAIVE_AIM_S = 30.0  # s: the issue's aim for a gait from the naive guess, whole pipeline
+RK4_PRESETS = ("multiple shooting, RK4: 12 steps per interval walking, 4 running (the presets "
+               "before collocation)")
+
+
+def gaits(d: dict, before: dict | None = None) -> list[str]:
+    """The biped's gaits: naive and warm-started solves, against TROPIC's published figure and
+    the RK4 presets' run (``before``: ``biped_gaits_rk4.json``, the same script earlier)."""
     rows = []
     for g in d["gaits"]:
         w, c = g.get("interpreted"), g.get("compiled")
@@ -138,18 +144,43 @@ def gaits(d: dict) -> list[str]:
                      if c else skipped,
                      f"{(c or w)['ratio_to_tropic']:.2f}" if (c or w) else "–"))
     v = d["versions"]
-    return _section(
+    forms = sorted({g.get("transcription", RK4_PRESETS) for g in d["gaits"]})
+    out = _section(
         f"The biped's gaits (`python benchmarks/biped_gaits.py --compiled`; casadi "
         f"{v['casadi']}, {v['machine']}): from the naive guess, the task's whole staged "
         f"pipeline at the speed {d['step_m_s']} m/s above; warm-started from that gait, the "
         f"last stage alone at the speed given, IPOPT with MUMPS, interpreted and compiled, "
-        f"median of {d['repeats']}. The anchor is a published figure, not a run here: "
-        f"TROPIC's {d['tropic_warm_s']} s per warm-started 7-DoF RABBIT gait (IPOPT with "
-        "MA57, a desktop CPU).",
+        f"median of {d['repeats']}; transcribed as {', '.join(forms)}. The anchor is a "
+        f"published figure, not a run here: TROPIC's {d['tropic_warm_s']} s per warm-started "
+        "7-DoF RABBIT gait (IPOPT with MA57, a desktop CPU).",
         ("gait", "speed", "naive guess (last stage its, all stages)",
          "warm-started, interpreted", "function evaluations",
          "warm-started, compiled (first solve with the build)",
          "warm ÷ TROPIC (compiled where run)"), rows, _tropic_verdict(d))
+    if before is not None:
+        out += [f"The same script's earlier run, the gaits transcribed by {RK4_PRESETS}:", ""]
+        out += gaits(before)[2:]
+        out += _speedups(d, before)
+    return out
+
+
+def _speedups(d: dict, before: dict) -> list[str]:
+    """Per gait, the RK4 presets' times over the collocated ones (separate runs, one machine)."""
+    def best(g):
+        c = g.get("compiled") or {}
+        return c.get("median_solve_s") or (g.get("interpreted") or {}).get("median_solve_s")
+
+    old = {(g["gait"], g["actuation"]): g for g in before["gaits"]}
+    parts = []
+    for g in d["gaits"]:
+        o = old.get((g["gait"], g["actuation"]))
+        if o is None or not best(g) or not best(o):
+            continue
+        naive = o["naive"]["wall_s"] / g["naive"]["wall_s"]
+        parts.append(f"{g['gait']}, {g['actuation']} {naive:.1f}× from the naive guess and "
+                     f"{best(o) / best(g):.0f}× warm-started")
+    return ["Collocation against the RK4 presets (each at its fastest, compiled where it "
+            "built): " + "; ".join(parts) + ".", ""] if parts else []
 
 
 def _tropic_verdict(d: dict) -> str:
@@ -159,8 +190,13 @@ def _tropic_verdict(d: dict) -> str:
     if not ratios:
         return "No warm-started solve converged."
     met = sum(r <= 0.5 for r in ratios)
+    naive = [g for g in d["gaits"] if g["naive"]["status"] in ("success", "acceptable")]
+    fast = [f"{g['gait']}, {g['actuation']} ({_s(g['naive']['wall_s'])})" for g in naive
+            if g["naive"]["wall_s"] <= NAIVE_AIM_S]
     return (f"The aim, half TROPIC's time (ratio ≤ 0.5): met by {met} of {len(ratios)} gaits; "
-            f"the ratios run from {min(ratios):.2f} to {max(ratios):.2f}.")
+            f"the ratios run from {min(ratios):.2f} to {max(ratios):.2f}. From the naive guess, "
+            f"the whole pipeline in ≤ {NAIVE_AIM_S:g} s: met by "
+            + (", ".join(fast) if fast else "no gait") + ".")
 
 
 def hopper(d: dict) -> list[str]:
@@ -763,7 +799,8 @@ def render() -> str:
     lines += matrix(_load("swing_up_matrix"))
     lines += resimulation(_load("resimulate_swing_up"))
     if (RESULTS / "biped_gaits.json").is_file():
-        lines += gaits(_load("biped_gaits"))
+        lines += gaits(_load("biped_gaits"), _load("biped_gaits_rk4")
+                       if (RESULTS / "biped_gaits_rk4.json").is_file() else None)
     if (RESULTS / "hopper_strategies.json").is_file():
         lines += hopper(_load("hopper_strategies"))
     r = _load("vs_rockit") if (RESULTS / "vs_rockit.json").is_file() else None

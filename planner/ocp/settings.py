@@ -21,6 +21,11 @@ CALLS_PAY = ("rk4", "baumgarte", "rkmk4", "rk4_projection")
 # there another ordering moved the iterates of solves that had converged, so it keeps MUMPS's
 # own pick (the figures, and how to measure them: docs/planning.md)
 AUTO_ORDERING = {"collocation": "qamd", "multiple_shooting": "mumps"}
+# MUMPS's relative pivot tolerance by transcription (None: IPOPT's default, 1e-6). Collocation
+# takes 1e-4: with 1e-6 the KKT factorizations of the biped's Radau NLP and of an 8-link chain's
+# misreport their inertia, IPOPT regularizes the Hessian in every iteration and stalls
+# (docs/planning.md gives the measurements)
+AUTO_PIVOT_TOLERANCE = {"collocation": 1e-4, "multiple_shooting": None}
 
 
 @dataclass(frozen=True)
@@ -95,7 +100,10 @@ class SolverConfig:
     (0 for the solver's default, 0.1): small for a solve started at a point that is already
     nearly optimal. ``ordering``: MUMPS's fill-reducing ordering of IPOPT's linear systems
     (``planner.ocp.solve.ORDERINGS``); ``auto`` picks one by transcription (``AUTO_ORDERING``),
-    ``mumps`` leaves it to MUMPS."""
+    ``mumps`` leaves it to MUMPS. ``pivot_tolerance``: MUMPS's relative pivot tolerance, 0 to
+    pick it by transcription (``AUTO_PIVOT_TOLERANCE``); a larger one pivots more for
+    stability, so that the factorization reports the KKT matrix's inertia truly where small
+    pivots would mislead IPOPT into regularizing the Hessian in every iteration."""
 
     name: Literal["ipopt", "fatrop"] = "ipopt"
     tol: float = 1e-8
@@ -108,6 +116,7 @@ class SolverConfig:
     strict: bool = False
     mu_init: float = 0.0
     ordering: Literal["auto", "mumps", "amd", "qamd", "amf", "pord"] = "auto"
+    pivot_tolerance: float = 0.0
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -116,6 +125,8 @@ class SolverConfig:
         require(self.max_iter >= 1, f"{w}max_iter", f"need at least 1, got {self.max_iter}")
         require(self.time_limit > 0, f"{w}time_limit", f"must be positive, got {self.time_limit}")
         require(self.mu_init >= 0, f"{w}mu_init", f"must be non-negative, got {self.mu_init}")
+        require(0 <= self.pivot_tolerance < 1, f"{w}pivot_tolerance",
+                f"need 0 ≤ tolerance < 1, got {self.pivot_tolerance}")
         require(self.name == "ipopt" or self.hessian == "exact", f"{w}hessian",
                 "limited-memory is IPOPT's; FATROP uses the exact Hessian")
 
@@ -125,7 +136,9 @@ class SolverConfig:
                              max_iter=self.max_iter, time_limit=self.time_limit,
                              compiled=self.compiled, mu_strategy=self.mu_strategy,
                              hessian=self.hessian, mu_init=self.mu_init or None,
-                             ordering=ordering_for(tr, self.ordering))
+                             ordering=ordering_for(tr, self.ordering),
+                             pivot_tolerance=self.pivot_tolerance or AUTO_PIVOT_TOLERANCE[
+                                 "collocation" if tr.degree else "multiple_shooting"])
 
 
 def ordering_for(tr: Transcription, ordering: str = "auto") -> str:

@@ -93,6 +93,7 @@ class SolverOptions:
     mu_init: float | None = None  # IPOPT's first barrier parameter (its default 0.1 if None)
     hessian: str = "exact"  # or "limited-memory": IPOPT's quasi-Newton approximation
     ordering: str = "mumps"  # MUMPS's fill-reducing ordering (ORDERINGS); "mumps": its own pick
+    pivot_tolerance: float | None = None  # MUMPS's relative pivot tolerance (IPOPT's 1e-6 if None)
 
 
 @dataclass(frozen=True)
@@ -222,6 +223,8 @@ def _ipopt_options(options: SolverOptions, log_path: Path | None) -> dict:
         "ipopt.linear_solver": options.linear_solver,
         **({"ipopt.mumps_pivot_order": ORDERINGS[options.ordering]}
            if options.linear_solver == "mumps" else {}),
+        **({"ipopt.mumps_pivtol": options.pivot_tolerance}
+           if options.linear_solver == "mumps" and options.pivot_tolerance is not None else {}),
         "ipopt.mu_strategy": options.mu_strategy,
         **({"ipopt.mu_init": options.mu_init} if options.mu_init is not None else {}),
         **({"ipopt.hessian_approximation": "limited-memory"}

@@ -59,19 +59,25 @@ def test_fatrop_plans_the_swing_up_to_ipopts_optimum(tmp_path):
     assert costs["fatrop"] == pytest.approx(costs["ipopt"], rel=1e-6)
 
 
-@pytest.mark.parametrize(("sets", "order"), [
-    (["--set", "transcription.method=collocation"], 6),  # auto: quasi-dense AMD
-    ([], 7),  # auto for multiple shooting: MUMPS's own pick
-    (["--set", "transcription.method=collocation", "--set", "solver.ordering=mumps"], 7),
-    (["--set", "solver.ordering=amd"], 0),
+@pytest.mark.parametrize(("sets", "order", "pivtol"), [
+    (["--set", "transcription.method=collocation"], 6, "0.0001"),  # auto: quasi-dense AMD
+    ([], 7, None),  # auto for multiple shooting: MUMPS's own pick, IPOPT's pivot tolerance
+    (["--set", "transcription.method=collocation", "--set", "solver.ordering=mumps"], 7,
+     "0.0001"),
+    (["--set", "solver.ordering=amd", "--set", "solver.pivot_tolerance=0.01"], 0, "0.01"),
 ])
-def test_the_solver_log_names_the_ordering_mumps_factorized_with(tmp_path, sets, order):
+def test_the_solver_log_names_the_ordering_mumps_factorized_with(tmp_path, sets, order,
+                                                                pivtol):
     r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
                  "--run-id", "r", *FAST, "--set", "solver.max_iter=3", *sets)
     assert r.returncode == 5, r.stderr  # stopped at the iteration limit: only the log matters
     log = " ".join((tmp_path / "cart_pendulum" / "r" / "ipopt.log").read_text().split())
     assert "List of user-set options" in log
     assert f"mumps_pivot_order = {order} yes" in log  # the option, and that it was used
+    if pivtol is None:
+        assert "mumps_pivtol" not in log
+    else:
+        assert f"mumps_pivtol = {pivtol} yes" in log
 
 
 def test_warm_start_from_a_saved_plan(tmp_path):
@@ -131,6 +137,8 @@ def test_iteration_limit_exits_5(tmp_path):
      "solver.name"),
     (["plan", "compass_gait", "--task", "passive", "--set", "solver.ordering=metis"],
      "solver.ordering"),
+    (["plan", "compass_gait", "--task", "passive", "--set", "solver.pivot_tolerance=1"],
+     "solver.pivot_tolerance"),
 ])
 def test_bad_input_is_one_line_exit_2_and_writes_nothing(tmp_path, args, needle):
     r = twinplan(*args, "--out", str(tmp_path / "logs"), cwd=tmp_path)

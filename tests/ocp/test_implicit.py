@@ -49,7 +49,7 @@ def test_the_explicit_optimum_is_the_implicit_ones_and_its_accelerations_the_ode
     nv = phase.implicit.na
     implicit.nlp.set_guess("motion.ac", np.asarray(ode(Xc, np.repeat(U, 3, axis=1)))[-nv:])
     r2 = solve(implicit.nlp, config.solver.options_for(implicit))
-    assert r2.status.converged and r2.iterations <= 10
+    assert r2.status.converged and r2.iterations <= 15  # from the optimum: the barrier's descent
     assert r2.cost == pytest.approx(r.cost, rel=1e-6)
     Xc2, Ac2 = (implicit.nlp.value(f"motion.{k}", r2.x) for k in ("xc", "ac"))
     U2 = implicit.nlp.value("motion.u", r2.x)
@@ -121,3 +121,21 @@ def test_the_lifted_guess_satisfies_the_lifted_recursion(tmp_path):
                                lf.nw).map(Xc.shape[1])(Xc, Ac, Wc, np.repeat(U, 3, axis=1)))
     rows = r[:-phase.implicit.na]
     np.testing.assert_allclose(rows, 0.0, atol=1e-10)
+
+
+def test_the_8_link_chain_converges_with_collocations_pivot_tolerance(tmp_path):
+    """With MUMPS's pivot tolerance at IPOPT's default (1e-6) this solve regularizes the Hessian
+    in every iteration and is still short of the tolerance after 400; collocation's own (1e-4,
+    ``AUTO_PIVOT_TOLERANCE``) solves it."""
+    model, task = tmp_path / "chain8.xml", tmp_path / "task.toml"
+    model.write_text(chain_xml(8))
+    goal = ", ".join(f"j{i} = 0.125" for i in range(8))
+    task.write_text(f'[task]\ngoal = {{ {goal} }}\nhorizon = 1.5\n[transcription]\n'
+                    'intervals = 30\nmethod = "collocation"\nscheme = "radau"\n'
+                    'dynamics = "implicit"\n')
+    config = load_config(model, task, ["solver.max_iter=300"])
+    tr = transcribe(config, system_for(model).build(config))
+    options = config.solver.options_for(tr)
+    assert options.pivot_tolerance == 1e-4
+    r = solve(tr.nlp, options)
+    assert r.status.converged and r.iterations <= 250

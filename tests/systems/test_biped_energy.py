@@ -60,8 +60,7 @@ def test_the_ledger_counts_the_springs_dampers_and_rotors_of_any_trajectory():
 def test_the_ledger_closes_on_a_converged_rigid_walk():
     system = systems.get("biped")
     config = system.load_config("walk", ["model.actuation=rigid", "task.regularization=0",
-                                         "transcription.intervals=8",
-                                         "transcription.substeps=2"])
+                                         "transcription.intervals=8"])
     outcome = plan_task(system, config)
     assert outcome.result.status.converged
     books = outcome.plan.extra["energy_ledger"]

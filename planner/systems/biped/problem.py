@@ -101,17 +101,13 @@ class Task:
 class Config:
     model: ModelConfig = field(default_factory=ModelConfig)
     task: Task = field(default_factory=Task)
-    # each phase on ``intervals`` intervals of ``substeps`` RK4 steps (the double stance on
-    # half as many); four steps leave the series-elastic single stance past RK4's stability
-    # limit (tasks/walk.toml)
+    # each phase on ``intervals`` intervals of Radau IIA collocation (the double stance on
+    # half as many): L-stable, where RK4 needs twelve steps per interval for the
+    # series-elastic single stance (tasks/walk.toml)
     transcription: TranscriptionConfig = field(default_factory=lambda: TranscriptionConfig(
-        integrator="rk4", intervals=15, substeps=4))
+        method="collocation", scheme="radau", degree=3, intervals=15))
     solver: SolverConfig = field(default_factory=SolverConfig)
 
-    def check(self, where: str) -> None:
-        w = f"{where}." if where else ""
-        require(self.transcription.method == "multiple_shooting", f"{w}transcription.method",
-                "the biped's gaits are planned by multiple shooting")
 
 
 CONVENTION = ("the trunk's position (x from the half-cycle's start, z from its home height), "
