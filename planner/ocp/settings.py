@@ -22,9 +22,9 @@ CALLS_PAY = ("rk4", "baumgarte", "rkmk4", "rk4_projection")
 # own pick (the figures, and how to measure them: docs/planning.md)
 AUTO_ORDERING = {"collocation": "qamd", "multiple_shooting": "mumps"}
 # MUMPS's relative pivot tolerance by transcription (None: IPOPT's default, 1e-6). Collocation
-# takes 1e-4: with 1e-6 the KKT factorizations of the biped's Radau NLP and of an 8-link chain's
-# misreport their inertia, IPOPT regularizes the Hessian in every iteration and stalls
-# (docs/planning.md gives the measurements)
+# takes 1e-4: with 1e-6 the KKT factorizations of collocation NLPs can misreport their inertia,
+# so that IPOPT regularizes the Hessian in every iteration and stalls (docs/planning.md gives
+# the measurements)
 AUTO_PIVOT_TOLERANCE = {"collocation": 1e-4, "multiple_shooting": None}
 
 
