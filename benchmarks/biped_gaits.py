@@ -3,13 +3,17 @@ naive guess (the task's whole staged pipeline) and warm-started from the gait at
 away (the task's last stage alone, as ``twinplan study biped`` continues), interpreted and, with
 ``--compiled``, with the NLP's functions compiled (the build timed apart and cached; an NLP
 whose generated C is over ``planner.codegen``'s size limit is reported as not compiled, with
-its size). Prints JSON.
+its size). Each gait is solved under every MUMPS ordering of ``--orderings`` in the same run
+(the first is the one the planner picks for collocation, ``solver.ordering = auto``; the
+others are the ones it is judged against), with the cost each solve reached, so that a faster
+ordering that found another optimum is seen. Prints JSON.
 
 The anchor is a published figure, not a run here: TROPIC plans a warm-started periodic gait of
 the 7-DoF RABBIT in 1.5 s (IPOPT with MA57 on a desktop CPU; FROST 6.9 s), the figure the
 benchmark's ratio divides by.
 
-    python benchmarks/biped_gaits.py --compiled > benchmarks/results/biped_gaits.json
+    python benchmarks/biped_gaits.py --compiled [--orderings metis qamd] \
+        > benchmarks/results/biped_gaits.json
 """
 
 from __future__ import annotations
@@ -30,6 +34,7 @@ import casadi
 import mujoco
 
 from planner import systems
+from planner.ocp.solve import ORDERINGS
 from planner.planning import plan_task, segments_of
 from planner.sweep import solve_from
 
@@ -45,18 +50,20 @@ def _timed(solve):
     return outcome, time.perf_counter() - t0
 
 
-def gait(kind: str, actuation: str, speed: float, repeats: int, compiled: bool) -> dict:
+def gait(kind: str, actuation: str, speed: float, repeats: int, compiled: bool,
+         ordering: str) -> dict:
     system = systems.get("biped")
-    sets = [f"model.actuation={actuation}"]
+    sets = [f"model.actuation={actuation}", f"solver.ordering={ordering}"]
 
     def config(v, extra=()):
         return system.load_config(kind, [*sets, f"task.speed={v}", *extra])
 
     naive, naive_s = _timed(lambda: plan_task(system, config(speed + STEP)))
-    out = {"gait": kind, "actuation": actuation, "speed": speed,
+    out = {"gait": kind, "actuation": actuation, "speed": speed, "ordering": ordering,
            "transcription": naive.plan.transcription,
            "naive": {"speed": speed + STEP, "status": naive.result.status.value,
-                     "wall_s": naive_s, "last_stage_iterations": naive.result.iterations}}
+                     "wall_s": naive_s, "last_stage_iterations": naive.result.iterations,
+                     "cost": naive.result.cost}}
     if not naive.result.status.converged:
         return out
     start = segments_of(naive.plan)
@@ -77,6 +84,9 @@ def gait(kind: str, actuation: str, speed: float, repeats: int, compiled: bool) 
             "iterations": [r.iterations for r in results],
             "solve_s": [r.wall_s for r in results],
             "median_solve_s": float(np.median([r.wall_s for r in results])),
+            "median_iteration_ms": float(np.median([1e3 * r.wall_s / max(r.iterations, 1)
+                                                    for r in results])),
+            "cost": [r.cost for r in results],
             "eval_share": float(np.median([r.summary.get("eval_wall_s", np.nan) / r.wall_s
                                            for r in results])),
             "ratio_to_tropic": float(np.median([r.wall_s for r in results])) / TROPIC_WARM_S,
@@ -90,10 +100,14 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
     parser.add_argument("--compiled", action="store_true")
+    parser.add_argument("--orderings", nargs="+", default=["metis", "qamd"],
+                        choices=sorted(ORDERINGS))
     args = parser.parse_args()
-    rows = [gait(k, a, v, args.repeats, args.compiled) for k, a, v in GAITS]
+    rows = [gait(k, a, v, args.repeats, args.compiled, o)
+            for o in args.orderings for k, a, v in GAITS]
     print(json.dumps({
         "benchmark": "biped_gaits", "repeats": args.repeats, "step_m_s": STEP,
+        "orderings": args.orderings,
         "tropic_warm_s": TROPIC_WARM_S, "gaits": rows,
         "versions": {"casadi": casadi.__version__, "mujoco": mujoco.__version__,
                      "machine": f"{platform.machine()}, {os.cpu_count()} cores"},

@@ -82,9 +82,9 @@ def planning(d: dict) -> list[str]:
         "its own C file and compiled side by side on the cores, then linked into one library, "
         "cached by the hash of its C sources (`$TWINPLAN_CACHE`, default "
         "`~/.cache/twinplan`): a second process, and every task that differs only in bounds "
-        "and guess, reuses it. Collocation factorizes its KKT systems with MUMPS's "
-        "quasi-dense AMD ordering (`solver.ordering = auto`), multiple shooting with MUMPS's "
-        "own pick.")
+        "and guess, reuses it. In this run collocation factorized its KKT systems with "
+        "MUMPS's quasi-dense AMD ordering (`solver.ordering = auto` then; METIS's since, "
+        "[planning.md](planning.md)), multiple shooting with MUMPS's own pick.")
 
 
 def matrix(d: dict) -> list[str]:
@@ -124,11 +124,9 @@ RK4_PRESETS = ("multiple shooting, RK4: 12 steps per interval walking, 4 running
                "before collocation)")
 
 
-def gaits(d: dict, before: dict | None = None) -> list[str]:
-    """The biped's gaits: naive and warm-started solves, against TROPIC's published figure and
-    the RK4 presets' run (``before``: ``biped_gaits_rk4.json``, the same script earlier)."""
+def _gait_rows(gaits: list[dict]) -> list[tuple]:
     rows = []
-    for g in d["gaits"]:
+    for g in gaits:
         w, c = g.get("interpreted"), g.get("compiled")
         if c and "not_compiled" in c:
             c, skipped = None, "not compiled: " + c["not_compiled"].removeprefix(
@@ -143,25 +141,68 @@ def gaits(d: dict, before: dict | None = None) -> list[str]:
                      f"{_s(c['median_solve_s'])} (build {_s(c['first_solve_with_build_s'])})"
                      if c else skipped,
                      f"{(c or w)['ratio_to_tropic']:.2f}" if (c or w) else "–"))
+    return rows
+
+
+GAIT_HEADER = ("gait", "speed", "naive guess (last stage its, all stages)",
+               "warm-started, interpreted", "function evaluations",
+               "warm-started, compiled (first solve with the build)",
+               "warm ÷ TROPIC (compiled where run)")
+
+
+def _of_ordering(d: dict, ordering: str | None) -> list[dict]:
+    return [g for g in d["gaits"] if g.get("ordering") == ordering]
+
+
+def gaits(d: dict, before: dict | None = None) -> list[str]:
+    """The biped's gaits: naive and warm-started solves under the planner's ordering, against
+    TROPIC's published figure, the other orderings of the same run and the RK4 presets' run
+    (``before``: ``biped_gaits_rk4.json``, the same script earlier)."""
+    orderings = d.get("orderings") or [None]
+    first = {**d, "gaits": _of_ordering(d, orderings[0])}
     v = d["versions"]
     forms = sorted({g.get("transcription", RK4_PRESETS) for g in d["gaits"]})
+    under = (f", MUMPS's {orderings[0]} ordering (the planner's for collocation)"
+             if orderings[0] else "")
     out = _section(
         f"The biped's gaits (`python benchmarks/biped_gaits.py --compiled`; casadi "
         f"{v['casadi']}, {v['machine']}): from the naive guess, the task's whole staged "
         f"pipeline at the speed {d['step_m_s']} m/s above; warm-started from that gait, the "
-        f"last stage alone at the speed given, IPOPT with MUMPS, interpreted and compiled, "
-        f"median of {d['repeats']}; transcribed as {', '.join(forms)}. The anchor is a "
-        f"published figure, not a run here: TROPIC's {d['tropic_warm_s']} s per warm-started "
+        f"last stage alone at the speed given, IPOPT with MUMPS{under}, interpreted and "
+        f"compiled, median of {d['repeats']}; transcribed as {', '.join(forms)}. The anchor is "
+        f"a published figure, not a run here: TROPIC's {d['tropic_warm_s']} s per warm-started "
         "7-DoF RABBIT gait (IPOPT with MA57, a desktop CPU).",
-        ("gait", "speed", "naive guess (last stage its, all stages)",
-         "warm-started, interpreted", "function evaluations",
-         "warm-started, compiled (first solve with the build)",
-         "warm ÷ TROPIC (compiled where run)"), rows, _tropic_verdict(d))
+        GAIT_HEADER, _gait_rows(first["gaits"]), _tropic_verdict(first))
+    for other in orderings[1:]:
+        out += [f"The same run under MUMPS's {other} ordering:", "",
+                *_table(GAIT_HEADER, _gait_rows(_of_ordering(d, other))), "",
+                _ordering_verdict(d, orderings[0], other), ""]
     if before is not None:
         out += [f"The same script's earlier run, the gaits transcribed by {RK4_PRESETS}:", ""]
         out += gaits(before)[2:]
-        out += _speedups(d, before)
+        out += _speedups(first, before)
     return out
+
+
+def _ordering_verdict(d: dict, ours: str, other: str) -> str:
+    """Per gait, the warm-started compiled solve under ``other`` against ``ours``: time per
+    iteration, iterations, whole solve, and whether the two reached the same cost."""
+    theirs = {(g["gait"], g["actuation"]): g for g in _of_ordering(d, other)}
+    parts = []
+    for g in _of_ordering(d, ours):
+        o = theirs.get((g["gait"], g["actuation"]))
+        a, b = (g.get("compiled") or {}), ((o or {}).get("compiled") or {})
+        if "median_iteration_ms" not in a or "median_iteration_ms" not in b:
+            continue
+        same = abs(a["cost"][0] - b["cost"][0]) <= 1e-6 * max(1.0, abs(b["cost"][0]))
+        parts.append(f"{g['gait']}, {g['actuation']}: {b['median_iteration_ms']:.3g} against "
+                     f"{a['median_iteration_ms']:.3g} ms per iteration, {b['iterations'][0]} "
+                     f"against {a['iterations'][0]} iterations, "
+                     f"{b['median_solve_s'] / a['median_solve_s']:.2f}× the solve's time, "
+                     + ("the same cost" if same else
+                        f"cost {b['cost'][0]:.7g} against {a['cost'][0]:.7g}"))
+    return (f"{other} against {ours}, warm-started and compiled: " + "; ".join(parts) + "."
+            if parts else f"No gait converged compiled under both {ours} and {other}.")
 
 
 def _speedups(d: dict, before: dict) -> list[str]:

@@ -17,10 +17,12 @@ from planner.ocp.transcription import Mapping, Transcription, collocation, multi
 CALLS_PAY = ("rk4", "baumgarte", "rkmk4", "rk4_projection")
 
 # MUMPS's ordering where its own pick was measured slow: a collocation NLP's KKT systems
-# factorize faster per iteration with quasi-dense AMD; a multiple-shooting NLP's did not, and
-# there another ordering moved the iterates of solves that had converged, so it keeps MUMPS's
-# own pick (the figures, and how to measure them: docs/planning.md)
-AUTO_ORDERING = {"collocation": "qamd", "multiple_shooting": "mumps"}
+# factorize fastest per iteration with METIS's nested dissection (its intervals a chain of
+# blocks that nested dissection splits in the middle, level by level); a multiple-shooting NLP's
+# were no faster with another, and there another ordering moved the iterates of solves that
+# had converged, so it keeps MUMPS's own pick (the figures, and how to measure them:
+# docs/planning.md)
+AUTO_ORDERING = {"collocation": "metis", "multiple_shooting": "mumps"}
 # MUMPS's relative pivot tolerance by transcription (None: IPOPT's default, 1e-6). Collocation
 # takes 1e-4: with 1e-6 the KKT factorizations of collocation NLPs can misreport their inertia,
 # so that IPOPT regularizes the Hessian in every iteration and stalls (docs/planning.md gives
@@ -115,7 +117,7 @@ class SolverConfig:
     hessian: Literal["exact", "limited-memory"] = "exact"
     strict: bool = False
     mu_init: float = 0.0
-    ordering: Literal["auto", "mumps", "amd", "qamd", "amf", "pord"] = "auto"
+    ordering: Literal["auto", "mumps", "amd", "qamd", "amf", "pord", "metis"] = "auto"
     pivot_tolerance: float = 0.0
 
     def check(self, where: str) -> None:

@@ -207,8 +207,9 @@ def _stdout_to(path: Path | None):
 
 # MUMPS's fill-reducing orderings by name (its ICNTL(7), IPOPT's ``mumps_pivot_order``): its
 # own pick among them (IPOPT's default), approximate minimum degree, quasi-dense AMD (rows
-# with many entries ordered last), approximate minimum fill, PORD
-ORDERINGS = {"mumps": 7, "amd": 0, "qamd": 6, "amf": 2, "pord": 4}
+# with many entries ordered last), approximate minimum fill, PORD, METIS's nested dissection
+# (CasADi's IPOPT ships MUMPS built with METIS)
+ORDERINGS = {"mumps": 7, "amd": 0, "qamd": 6, "amf": 2, "pord": 4, "metis": 5}
 
 
 def _ipopt_options(options: SolverOptions, log_path: Path | None) -> dict:

@@ -60,7 +60,7 @@ def test_fatrop_plans_the_swing_up_to_ipopts_optimum(tmp_path):
 
 
 @pytest.mark.parametrize(("sets", "order", "pivtol"), [
-    (["--set", "transcription.method=collocation"], 6, "0.0001"),  # auto: quasi-dense AMD
+    (["--set", "transcription.method=collocation"], 5, "0.0001"),  # auto: METIS
     ([], 7, None),  # auto for multiple shooting: MUMPS's own pick, IPOPT's pivot tolerance
     (["--set", "transcription.method=collocation", "--set", "solver.ordering=mumps"], 7,
      "0.0001"),
@@ -135,7 +135,7 @@ def test_iteration_limit_exits_5(tmp_path):
       "solver.hessian=limited-memory"], "solver.hessian: limited-memory is IPOPT's"),
     (["plan", "compass_gait", "--task", "passive", "--set", "solver.name=snopt"],
      "solver.name"),
-    (["plan", "compass_gait", "--task", "passive", "--set", "solver.ordering=metis"],
+    (["plan", "compass_gait", "--task", "passive", "--set", "solver.ordering=scotch"],
      "solver.ordering"),
     (["plan", "compass_gait", "--task", "passive", "--set", "solver.pivot_tolerance=1"],
      "solver.pivot_tolerance"),
