@@ -646,14 +646,20 @@ def scaling(d: dict) -> list[str]:
 
 def _scaling_dates(d: dict) -> str:
     """Which forms were re-measured on their own (``scaling.py --update``), and when."""
-    dated = {}
+    dated, orders = {}, {}
     for r in d["runs"]:
+        f = (r["transcription"], r["algorithm"])
         if "measured" in r:
-            dated.setdefault((r["transcription"], r["algorithm"]), set()).add(r["measured"])
+            dated.setdefault(f, set()).add(r["measured"])
+        if "ordering" in r:
+            orders.setdefault(f, set()).add(r["ordering"])
+
+    def under(f):
+        return f" (MUMPS's {', '.join(sorted(orders[f]))} ordering)" if f in orders else ""
     if not dated or len(dated) == len(FORM_NAMES):
         return ""
     return (" Measured in separate runs on the same machine: " + "; ".join(
-        f"{FORM_NAMES[f]} on {', '.join(sorted(ds))}" for f, ds in dated.items())
+        f"{FORM_NAMES[f]} on {', '.join(sorted(ds))}{under(f)}" for f, ds in dated.items())
         + "; the other forms in one earlier run.")
 
 
@@ -690,11 +696,18 @@ def _per_n(rows: list[dict], at) -> str:
     ratios = {n: at("lifted", n)["cpu_per_iteration_s"] / at("rnea", n)["cpu_per_iteration_s"]
               for n in ns if at("rnea", n) is not None}
     slower = [n for n, x in ratios.items() if x > 1.1]
+    if slower and len(slower) == len(ratios):
+        verdict = ("`implicit` stays the default, faster at every n measured; `lifted` stays an "
+                   "option, its derivatives local to each link, for trees whose dense blocks "
+                   "would outgrow the memory.")
+    elif slower:
+        verdict = ("`implicit` stays the default, faster at the sizes people plan most "
+                   f"(n = {', '.join(map(str, slower))}), and `lifted` is offered for larger "
+                   "trees.")
+    else:
+        verdict = "lifted is at least as fast at every n measured."
     return (" Lifted over recursive, interpreted, per n: " + ", ".join(
-        f"{x:.2f}× at n = {n}" for n, x in ratios.items()) + "; "
-        + ("`implicit` stays the default, faster at the sizes people plan most "
-           f"(n = {', '.join(map(str, slower))}), and `lifted` is offered for larger trees."
-           if slower else "lifted is at least as fast at every n measured."))
+        f"{x:.2f}× at n = {n}" for n, x in ratios.items()) + "; " + verdict)
 
 
 def _scaling_verdict(d: dict) -> list[str]:

@@ -37,8 +37,8 @@ above 8 links.
                                  [--forms radau/lifted ...] [--update results/scaling.json]
 
 ``--forms`` measures only the forms named (transcription/algorithm); ``--update`` then writes
-the file given with those forms' runs replaced by the new ones and every other run kept, each
-run stamped with the date it was measured.
+the file given with those forms' runs at the chains measured (joint and n) replaced by the new
+ones and every other run kept, each run stamped with the date it was measured.
 """
 
 from __future__ import annotations
@@ -117,13 +117,15 @@ def measure(model: Path, task: str, spec: dict) -> dict:
     tr = transcribe(config, system_for(model).build(config))
     transcribe_s = time.perf_counter() - t0
     t0 = time.perf_counter()
-    r = solve(tr.nlp, config.solver.options_for(tr))
+    options = config.solver.options_for(tr)
+    r = solve(tr.nlp, options)
     total = time.perf_counter() - t0
     self_kb = resource.getrusage(resource.RUSAGE_SELF).ru_maxrss
     cc_kb = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss
     iters = max(r.iterations, 1)
     return {
         **spec, "status": r.status.value, "iterations": r.iterations, "cost": r.cost,
+        "ordering": options.ordering,
         "native": r.compiled or "interpreted",
         "wall_per_iteration_s": r.wall_s / iters, "cpu_per_iteration_s": r.cpu_s / iters,
         "eval_fraction": r.eval_wall_s / r.wall_s if r.wall_s else None,
@@ -225,10 +227,14 @@ def main() -> None:
             rows.append(json.loads(p.stdout.strip().splitlines()[-1]))
         rows[-1]["measured"] = time.strftime("%Y-%m-%d")
         print(f"scaling: {json.dumps(rows[-1])}", file=sys.stderr, flush=True)
+    links, max_ball = args.links, args.max_ball
     if args.update is not None and args.update.exists():
-        rows, left_out = merged(json.loads(args.update.read_text()), forms, rows, left_out)
+        before = json.loads(args.update.read_text())
+        rows, left_out = merged(before, forms, rows, left_out)
+        links = sorted({*before["links"], *links})
+        max_ball = max(before["max_ball"], max_ball)
     out = {"benchmark": "scaling", "horizon_s": HORIZON_S, "intervals": INTERVALS,
-           "links": args.links, "iterations": args.iterations, "max_ball": args.max_ball,
+           "links": links, "iterations": args.iterations, "max_ball": max_ball,
            "runs": rows, "left_out": left_out}
     out["exponents"] = exponents(rows)
     from planner.planning import versions
@@ -243,10 +249,13 @@ def main() -> None:
 
 
 def merged(old: dict, forms, rows: list[dict], left_out: list[dict]):
-    """The runs of ``old`` with those of ``forms`` replaced by ``rows`` (and the same for the
-    configurations left out)."""
+    """The runs of ``old`` with those of ``forms`` at the chains measured again (joint and n)
+    replaced by ``rows`` (and the same for the configurations left out)."""
+    again = {(r["joint"], r["n"]) for r in [*rows, *left_out]}
+
     def kept(r):
-        return (r["transcription"], r["algorithm"]) not in forms
+        return (r["transcription"], r["algorithm"]) not in forms or \
+            (r["joint"], r["n"]) not in again
     return ([r for r in old["runs"] if kept(r)] + rows,
             [r for r in old["left_out"] if kept(r)] + left_out)
 
