@@ -42,7 +42,10 @@ class TranscriptionConfig:
     (``Phase.implicit``: accelerations as variables, M(q) a + b(q, v) − τ = 0 at every
     collocation point), ``lifted`` the same with the recursion's link twists, accelerations
     and wrenches variables too (``Lifted``: derivatives local to each link), ``explicit`` its
-    ODE."""
+    ODE. ``path``: where collocation holds a phase's path constraints (contact forces in
+    their cones, clearances, power bounds): at the nodes only (``nodes``), or at the
+    collocation points inside each interval as well (``points``, the default), so that a
+    trajectory cannot dip through the floor or pull on it between nodes."""
 
     method: Literal["multiple_shooting", "collocation"] = "multiple_shooting"
     integrator: Literal["rk4", "baumgarte", "rkmk4", "rk4_projection",
@@ -56,6 +59,7 @@ class TranscriptionConfig:
     threads: int = 1
     step: Literal["auto", "inline", "calls"] = "auto"
     dynamics: Literal["explicit", "implicit", "lifted"] = "explicit"
+    path: Literal["nodes", "points"] = "points"
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -76,7 +80,8 @@ class TranscriptionConfig:
         if self.method == "collocation":
             return collocation(problem, self.degree, self.scheme, mapped,
                                implicit=self.dynamics != "explicit",
-                               lifted=self.dynamics == "lifted")
+                               lifted=self.dynamics == "lifted",
+                               path_inside=self.path == "points")
         calls = self.step == "calls" or (self.step == "auto" and compiled
                                           and self.integrator in CALLS_PAY)
         return multiple_shooting(problem, self.integrator, self.substeps, self.kappa, mapped,

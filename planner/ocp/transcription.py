@@ -7,7 +7,9 @@ its duration are variables; every interval has length T_p / N. Multiple shooting
 ``planner.integrators`` (which also integrates the running cost). Collocation: per interval a
 polynomial of degree d through x_k and d collocation states (Legendre or Radau points) meets the
 ODE at the collocation points (``<phase>.collocation[k]``) and joins x_{k+1}
-(``<phase>.continuity[k]``); the running cost uses the scheme's quadrature. Implicit
+(``<phase>.continuity[k]``); the running cost uses the scheme's quadrature, and the path
+constraints hold at the collocation points inside each interval as well as at its nodes
+(``<phase>.<name>.inside``). Implicit
 collocation takes a phase's dynamics in inverse-dynamics form instead: the accelerations at the
 collocation points are variables and M(q) a + b(q, v) − τ = 0 holds there
 (``<phase>.inverse_dynamics[k]``), so nothing is inverted. Gauss–Legendre
@@ -259,6 +261,31 @@ def _path(problem: Problem, nlp: NLP, p: Phase, X, V, mapped: Mapping) -> None:
             nlp.constrain(name, mapped(fn, N)(X[:, 1:], V), lb, ub)
 
 
+def _path_inside(problem: Problem, nlp: NLP, p: Phase, Xc, Vc, tau, mapped: Mapping) -> None:
+    """Each path constraint held at a node's start of an interval (``nodes`` "start" or
+    "both") again at the collocation points strictly inside the interval, under its inputs:
+    ``<phase>.<name>.inside``. A point that is a node (Radau's last, τ = 1, the next node
+    through continuity) is left out, where the constraint would repeat a node's. A constraint
+    held from the phase's second node on (``first_node`` 1: a foot just lifted) holds inside
+    the first interval too: the foot leaves the ground at the node and is above it after.
+    A constraint of the inputs alone (constant over the interval) is held once already."""
+    d, N = len(tau), p.intervals
+    inside = [j for j in range(d) if tau[j] < 1.0 - 1e-12]
+    for c in p.path:
+        if c.nodes == "end":  # an interval's end under its inputs: a step's gap, not a path
+            continue
+        if "x" not in c.fn.name_in() or not any(c.fn.which_depends("x", c.fn.name_out(), 1,
+                                                                    True)):
+            continue
+        cols = [k * d + j for k in range(max(c.first_node - 1, 0), N) for j in inside]
+        if not cols:
+            continue
+        fn = with_inputs(c.fn, p, problem, c.name)
+        lb, ub = np.asarray(c.lb)[:, None], np.asarray(c.ub)[:, None]
+        nlp.constrain(f"{p.name}.{c.name}.inside", mapped(fn, len(cols))(Xc[:, cols],
+                                                                          Vc[:, cols]), lb, ub)
+
+
 def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1,
                       kappa: float = 10.0, mapped: Mapping = Mapping(),
                       calls: bool = False, carried: bool = False) -> Transcription:
@@ -287,13 +314,14 @@ def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1
 
 def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
                 mapped: Mapping = Mapping(), implicit: bool = False,
-                lifted: bool = False) -> Transcription:
+                lifted: bool = False, path_inside: bool = True) -> Transcription:
     """Direct collocation of ``degree`` at Legendre or Radau points. With ``implicit`` the
     accelerations at the collocation points are variables (``<phase>.ac``), the states' rates
     there (kinematics(x), a), and each phase's inverse-dynamics residual vanishes at every
     collocation point (``<phase>.inverse_dynamics``; ``Phase.implicit``); with ``lifted`` too,
     in its lifted form, the recursion's link quantities variables as well (``<phase>.wc``;
-    ``Lifted``)."""
+    ``Lifted``). With ``path_inside`` the path constraints hold at the collocation points
+    inside each interval as well as at its nodes (``_path_inside``)."""
     if scheme not in ("legendre", "radau"):
         raise ValueError(f"unknown collocation scheme {scheme!r}")
     if implicit:
@@ -318,6 +346,8 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
         V = _inputs(U, Z, P, N)
         _path(problem, nlp, p, X, V, mapped)
         Vc = ca.repmat(V, d, 1).reshape((V.shape[0], N * d))  # v_k at each of its d points
+        if path_inside:
+            _path_inside(problem, nlp, p, Xc, Vc, np.asarray(tau), mapped)
         if implicit:
             na = p.implicit.na
             Ac = nlp.variable(f"{p.name}.ac", na, N * d, -np.inf, np.inf)
