@@ -6,7 +6,8 @@ whose generated C is over ``planner.codegen``'s size limit is reported as not co
 its size). Each gait is solved under every MUMPS ordering of ``--orderings`` in the same run
 (the first is the one the planner picks for collocation, ``solver.ordering = auto``; the
 others are the ones it is judged against), with the cost each solve reached, so that a faster
-ordering that found another optimum is seen. Prints JSON.
+ordering that found another optimum is seen, and what the warm-started plan's validity check
+(its fine re-integration, ``planner.ocp.validity``) found. Prints JSON.
 
 The anchor is a published figure, not a run here: TROPIC plans a warm-started periodic gait of
 the 7-DoF RABBIT in 1.5 s (IPOPT with MA57 on a desktop CPU; FROST 6.9 s), the figure the
@@ -61,6 +62,7 @@ def gait(kind: str, actuation: str, speed: float, repeats: int, compiled: bool,
     naive, naive_s = _timed(lambda: plan_task(system, config(speed + STEP)))
     out = {"gait": kind, "actuation": actuation, "speed": speed, "ordering": ordering,
            "transcription": naive.plan.transcription,
+           "path_constraints": config(speed).transcription.path,
            "naive": {"speed": speed + STEP, "status": naive.result.status.value,
                      "wall_s": naive_s, "last_stage_iterations": naive.result.iterations,
                      "cost": naive.result.cost}}
@@ -79,7 +81,11 @@ def gait(kind: str, actuation: str, speed: float, repeats: int, compiled: bool,
         runs = [_timed(lambda e=extra: solve_from(system, config(speed, e), start))
                 for _ in range(repeats)]
         results = [o.result for o, _ in runs]
+        valid = runs[-1][0].plan.extra.get("validity") or {}
         out[name] = {
+            # the last solve's plan on its fine re-integration (planner.ocp.validity)
+            "validity": {"passed": valid.get("passed"), "failed": valid.get("failed", []),
+                         "path": valid.get("path", {})},
             "status": [r.status.value for r in results],
             "iterations": [r.iterations for r in results],
             "solve_s": [r.wall_s for r in results],

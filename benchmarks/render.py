@@ -140,14 +140,25 @@ def _gait_rows(gaits: list[dict]) -> list[tuple]:
                      f"{w['eval_share']:.0%}" if w else "–",
                      f"{_s(c['median_solve_s'])} (build {_s(c['first_solve_with_build_s'])})"
                      if c else skipped,
-                     f"{(c or w)['ratio_to_tropic']:.2f}" if (c or w) else "–"))
+                     f"{(c or w)['ratio_to_tropic']:.2f}" if (c or w) else "–",
+                     _validity_cell((c or w or {}).get("validity"))))
     return rows
+
+
+def _validity_cell(v: dict | None) -> str:
+    """What the warm-started plan's fine re-integration found, in a table cell."""
+    if not v or v.get("passed") is None:
+        return "–"
+    if v["passed"]:
+        return "passes"
+    more = len(v["failed"]) - 1
+    return "fails: " + v["failed"][0] + (f" (and {more} more)" if more else "")
 
 
 GAIT_HEADER = ("gait", "speed", "naive guess (last stage its, all stages)",
                "warm-started, interpreted", "function evaluations",
                "warm-started, compiled (first solve with the build)",
-               "warm ÷ TROPIC (compiled where run)")
+               "warm ÷ TROPIC (compiled where run)", "warm-started plan, re-integrated")
 
 
 def _of_ordering(d: dict, ordering: str | None) -> list[dict]:
@@ -164,6 +175,13 @@ def gaits(d: dict, before: dict | None = None) -> list[str]:
     forms = sorted({g.get("transcription", RK4_PRESETS) for g in d["gaits"]})
     under = (f", MUMPS's {orderings[0]} ordering (the planner's for collocation)"
              if orderings[0] else "")
+    held = {g.get("path_constraints") for g in d["gaits"]} - {None}
+    forms_note = {"points": "; path constraints held at the collocation points inside each "
+                            "interval too", "nodes": "; path constraints held at the nodes only"}
+    under += "".join(forms_note[h] for h in sorted(held))
+    if not held and d.get("orderings"):  # a collocated run from before the setting
+        under += ("; path constraints held at the nodes only (the run predates "
+                  "`transcription.path = points`)")
     out = _section(
         f"The biped's gaits (`python benchmarks/biped_gaits.py --compiled`; casadi "
         f"{v['casadi']}, {v['machine']}): from the naive guess, the task's whole staged "
