@@ -179,6 +179,10 @@ def gaits(d: dict, before: dict | None = None) -> list[str]:
     forms_note = {"points": "; path constraints held at the collocation points inside each "
                             "interval too", "nodes": "; path constraints held at the nodes only"}
     under += "".join(forms_note[h] for h in sorted(held))
+    if "points" in held:
+        under += (" and at each phase's last node" if any(g.get("path_last_node") for g in
+                                                          d["gaits"])
+                  else " (not yet at each phase's last node: the run predates that)")
     if not held and d.get("orderings"):  # a collocated run from before the setting
         under += ("; path constraints held at the nodes only (the run predates "
                   "`transcription.path = points`)")
@@ -347,15 +351,20 @@ def solvers(d: dict) -> list[str]:
                      _s(a["median_solve_s"]), f"{b['status']}, {b['iterations']}",
                      _s(b["median_solve_s"]), f"{a['cost']:.8g} / {b['cost']:.8g}",
                      ("yes" if r["same_optimum"] else "no") if both else "– (not both solved)",
-                     f"{r['fatrop_over_ipopt']:.2f}" if both else "–"))
+                     f"{r['fatrop_over_ipopt']:.2f}" if both else "–",
+                     f"{r.get('repeats', d['repeats'])}, {r.get('measured', 'before')}"))
     verdict = ("FATROP wins on every preset it can take" if d["fatrop_wins_everywhere"] else
                "FATROP does not win across the presets, so IPOPT stays the default")
     intro = (f"IPOPT against FATROP on every task preset, each planned as `twinplan plan` "
-             f"plans it (`python benchmarks/solvers.py --repeats {d['repeats']}`; casadi "
-             f"{d['versions']['casadi']}, {d['versions']['machine']}; median solve):")
+             f"plans it, the whole pipeline from the preset's guess (`python "
+             f"benchmarks/solvers.py`; casadi {d['versions']['casadi']}, "
+             f"{d['versions']['machine']}; median solve of each preset's runs, a preset "
+             "measured again with `--presets … --update` dated; collocation's interval "
+             "variables are its stage's controls):")
     return _section(intro, ("preset", "stages", "IPOPT: status, iterations", "IPOPT solve",
                             "FATROP: status, iterations", "FATROP solve",
-                            "cost IPOPT / FATROP", "same optimum", "FATROP ÷ IPOPT"), rows,
+                            "cost IPOPT / FATROP", "same optimum", "FATROP ÷ IPOPT",
+                            "runs, measured"), rows,
                     "FATROP takes only stage-wise NLPs; these presets have none:",
                     "\n".join(refused), f"{verdict}.")
 

@@ -2,8 +2,9 @@
 Prints JSON.
 
 Per preset, its NLP as FATROP is given it (from the preset's own guess, multiple shooting in
-carried form) is first put in stage-wise order (``planner.ocp.stagewise``); where it has none —
-collocation, covariance constraints, a constraint at an interval's end — the reason is recorded
+carried form, collocation's interval variables its stage's controls) is first put in
+stage-wise order (``planner.ocp.stagewise``); where it has none — covariance constraints, a
+complementarity row across two nodes — the reason is recorded
 and nothing is solved (FATROP cannot take the problem, so there is no
 comparison to make). Otherwise the preset is planned ``--repeats`` times with each solver through
 the whole pipeline (``planning.plan_task``): iterations, median wall time, the share spent in
@@ -11,11 +12,17 @@ function evaluations, the cost, and whether FATROP reached IPOPT's optimum (rela
 at most ``SAME``).
 
     python benchmarks/solvers.py [--repeats 3] > benchmarks/results/solvers.json
+    python benchmarks/solvers.py --presets biped/walk biped/run --repeats 1 \
+        --update benchmarks/results/solvers.json
+
+``--presets`` plans only the presets named; ``--update`` then writes the file given with those
+presets' results replaced and every other kept, each stamped with the date it was measured.
 """
 
 from __future__ import annotations
 
 import argparse
+import datetime
 import json
 import os
 import platform
@@ -72,22 +79,34 @@ def _converged(r: dict) -> bool:
 def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     parser.add_argument("--repeats", type=int, default=3)
+    parser.add_argument("--presets", nargs="+", metavar="SYSTEM/TASK")
+    parser.add_argument("--update", type=Path, metavar="JSON")
     args = parser.parse_args()
     results = {}
+    today = datetime.date.today().isoformat()
     for name in sorted(systems.load_all()):
         system = systems.get(name)
         for task in system.tasks():
+            if args.presets and f"{name}/{task}" not in args.presets:
+                continue
             print(f"{name}/{task}", file=sys.stderr, flush=True)
-            results[f"{name}/{task}"] = preset(system, task, args.repeats)
+            results[f"{name}/{task}"] = {**preset(system, task, args.repeats),
+                                         "repeats": args.repeats, "measured": today}
+    if args.update is not None and args.update.is_file():
+        old = json.loads(args.update.read_text())["presets"]
+        results = {k: results.get(k, old.get(k)) for k in sorted({*old, *results})}
     compared = [r for r in results.values() if r["stagewise"]]
-    print(json.dumps({
+    text = json.dumps({
         "benchmark": "solvers", "repeats": args.repeats, "presets": results,
         "fatrop_wins_everywhere": bool(compared) and all(
             r["fatrop_over_ipopt"] < 1 and r["same_optimum"] for r in compared
             if _converged(r)),
         "versions": {"casadi": ca.__version__,
                      "machine": f"{platform.machine()}, {os.cpu_count()} cores"},
-    }, indent=2))
+    }, indent=2)
+    if args.update is not None:
+        args.update.write_text(text + "\n")
+    print(text)
 
 
 if __name__ == "__main__":

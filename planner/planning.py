@@ -154,9 +154,6 @@ def solve_transcription(tr, config, log_path: Path | None = None, progress: bool
     from planner.ocp import solve
     from planner.ocp.stagewise import NotStagewise
 
-    if config.solver.name == "fatrop" and tr.degree:
-        raise ConfigError("solver.name = fatrop needs a stage-wise NLP: collocation has states "
-                          "inside its intervals (transcription.method = multiple_shooting is)")
     try:
         return solve(tr.nlp, config.solver.options_for(tr), log_path=log_path, progress=progress)
     except NotStagewise as e:

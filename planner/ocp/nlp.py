@@ -44,9 +44,10 @@ class NLP:
     _g_rows: int = 0
     _x_rows: int = 0
     _x_blocks: dict[str, Block] = field(default_factory=dict)
-    # per variable block: the stage (node) of its first column, column k at that + k; blocks
-    # without one (a free duration, a covariance) belong to no stage
-    stages: dict[str, int] = field(default_factory=dict)
+    # per variable block: the stage (node) of its first column and its columns per stage,
+    # column k at stage + k // per; blocks without one (a free duration, a covariance) belong
+    # to no stage
+    stages: dict[str, tuple[int, int]] = field(default_factory=dict)
 
     def parameter(self, name: str, value) -> ca.MX:
         """An NLP parameter of ``value``'s size: fixed in a solve, changed without rebuilding
@@ -75,13 +76,13 @@ class NLP:
             np.zeros(0)
 
     def variable(self, name: str, rows: int, cols: int = 1, lb=-np.inf, ub=np.inf,
-                 guess=0.0, stage: int | None = None) -> ca.MX:
+                 guess=0.0, stage: int | None = None, per_stage: int = 1) -> ca.MX:
         """A ``rows × cols`` decision variable; bounds and guess broadcast to that shape.
-        ``stage``: the stage of its first column, column k at stage + k
-        (``planner.ocp.stagewise``)."""
+        ``stage``: the stage of its first column, column k at stage + k // ``per_stage``
+        (``planner.ocp.stagewise``; a collocation state's d columns share their interval's)."""
         v = ca.MX.sym(name, rows, cols)
         if stage is not None:
-            self.stages[name] = stage
+            self.stages[name] = (stage, per_stage)
         shape = (rows, cols)
         self.variables.append((name, v, _full(lb, shape), _full(ub, shape), _full(guess, shape)))
         self._x_blocks[name] = Block(name, self._x_rows, rows, cols)
@@ -150,6 +151,14 @@ class NLP:
                 return f"{block.name}[{col}] row {r}" if block.cols > 1 else \
                     f"{block.name} row {r}"
         raise IndexError(row)
+
+    def describe_variable(self, index: int) -> str:
+        """``name[col] row r`` for an entry of the stacked variables."""
+        for name, block in self._x_blocks.items():
+            if block.start <= index < block.start + block.size:
+                col, r = divmod(index - block.start, block.rows)
+                return f"{name}[{col}] row {r}" if block.cols > 1 else f"{name} row {r}"
+        raise IndexError(index)
 
     def violation(self, g: np.ndarray) -> tuple[float, str]:
         """The largest bound violation of constraint values ``g`` and the row it occurs in."""

@@ -74,14 +74,14 @@ class TranscriptionConfig:
     def apply(self, problem: Problem, compiled: bool = False,
               solver: str = "ipopt") -> Transcription:
         """The transcription; ``compiled`` when its NLP will run as native code (whose maps
-        run serially, so threads are not asked for); for FATROP (``solver``) a multiple-shooting
-        NLP in carried form, FATROP's stage-wise form."""
+        run serially, so threads are not asked for); for FATROP (``solver``) in carried form,
+        FATROP's stage-wise form."""
         mapped = Mapping(1 if compiled else self.threads)
         if self.method == "collocation":
             return collocation(problem, self.degree, self.scheme, mapped,
                                implicit=self.dynamics != "explicit",
                                lifted=self.dynamics == "lifted",
-                               path_inside=self.path == "points")
+                               path_inside=self.path == "points", carried=solver == "fatrop")
         calls = self.step == "calls" or (self.step == "auto" and compiled
                                           and self.integrator in CALLS_PAY)
         return multiple_shooting(problem, self.integrator, self.substeps, self.kappa, mapped,

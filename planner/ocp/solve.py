@@ -238,10 +238,11 @@ def _ipopt_options(options: SolverOptions, log_path: Path | None) -> dict:
     return opts
 
 
-def _fatrop_options(options: SolverOptions, equality: np.ndarray, log_path: Path | None) -> dict:
+def _fatrop_options(options: SolverOptions, order: stagewise.StageOrder, equality: np.ndarray,
+                    log_path: Path | None) -> dict:
     return {
         "expand": True,  # FATROP evaluates the stage functions faster expanded
-        "structure_detection": "auto",
+        **order.structure(),
         "equality": [bool(e) for e in equality],
         "fatrop.tol": options.tol,
         "fatrop.max_iter": options.max_iter,
@@ -273,7 +274,7 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
         x, g = w, g_w[order.g.tolist()] * ca.DM(order.sign)
         lbx, ubx, start = lbx[order.x], ubx[order.x], start[order.x]
         lbg, ubg = order.bounds(lbg, ubg)
-        opts = _fatrop_options(options, lbg == ubg, log_path)
+        opts = _fatrop_options(options, order, lbg == ubg, log_path)
         objective = f_w
     else:
         opts = _ipopt_options(options, log_path)

@@ -35,6 +35,15 @@ class StageOrder:
     g: np.ndarray
     sign: np.ndarray
     stages: int
+    nx: np.ndarray  # per stage: its states, its controls, its path rows
+    nu: np.ndarray
+    ng: np.ndarray
+
+    def structure(self) -> dict:
+        """FATROP's options for this structure, given rather than detected: a collocation
+        interval's equations would read as gaps to its detection."""
+        return {"structure_detection": "manual", "N": self.stages - 1,
+                "nx": self.nx.tolist(), "nu": self.nu.tolist(), "ng": self.ng.tolist()}
 
     def bounds(self, lbg: np.ndarray, ubg: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The NLP's constraint bounds in stage-wise order (a turned row's bounds swapped)."""
@@ -55,8 +64,8 @@ def _variable_stages(nlp: NLP) -> tuple[np.ndarray, np.ndarray]:
                 raise NotStagewise(f"variable {name!r} is no stage's state or control: "
                                    "the transcription assigns it to no stage")
             continue
-        stage[b.start:b.start + b.size] = np.repeat(nlp.stages[name] + np.arange(b.cols),
-                                                    b.rows)
+        first, per = nlp.stages[name]
+        stage[b.start:b.start + b.size] = np.repeat(first + np.arange(b.cols) // per, b.rows)
     return stage, block
 
 
@@ -64,7 +73,6 @@ def stage_order(nlp: NLP) -> StageOrder:
     """The stage-wise order of ``nlp``'s variables and constraints, or ``NotStagewise``."""
     stage, block = _variable_stages(nlp)
     n = stage.size
-    x_order = np.lexsort((np.arange(n), block, stage))
     jac = ca.Function("constraint_jacobian", [nlp.x, nlp.p], [ca.jacobian(nlp.g, nlp.x)])
     rows, cols = (np.asarray(a) for a in jac.sparsity_out(0).get_triplet())
     ng = nlp.g.shape[0]
@@ -77,16 +85,35 @@ def stage_order(nlp: NLP) -> StageOrder:
     lbg, ubg = nlp.lbg, nlp.ubg
     kind = np.ones(ng, int)  # 1 path, 0 gap: a stage's gap rows lead its rows
     sign = np.ones(ng)
+    later = np.full(ng, -1)  # a gap row's state of the next stage
     for r in np.flatnonzero(hi - lo > 1)[:1]:
         raise NotStagewise(f"constraint {nlp.describe_row(int(r))} couples stages {lo[r]} and "
                            f"{hi[r]}")
     J = ca.DM(jac(nlp.x0, nlp.p0))
     for r in np.flatnonzero(hi - lo == 1):
-        later = cols[(rows == r) & (stage[cols] == hi[r])]
-        if later.size != 1 or lbg[r] != ubg[r]:
+        next_ = cols[(rows == r) & (stage[cols] == hi[r])]
+        coefficient = float(J[int(r), int(next_[0])]) if next_.size == 1 else 0.0
+        if next_.size != 1 or lbg[r] != ubg[r] or abs(abs(coefficient) - 1.0) > 1e-12:
             raise NotStagewise(f"constraint {nlp.describe_row(int(r))} couples stages {lo[r]} "
                                f"and {hi[r]} but is not a gap x_(k+1) − F(x_k, u_k) = 0")
-        kind[r] = 0
-        sign[r] = 1.0 if float(J[int(r), int(later[0])]) > 0 else -1.0
-    g_order = np.lexsort((np.arange(ng), kind, lo))
-    return StageOrder(x_order, g_order, sign[g_order], int(stage.max()) + 1 if n else 0)
+        kind[r], sign[r], later[r] = 0, np.sign(coefficient), next_[0]
+    # a block is a state when a gap lands on it: its variables lead each stage, the controls
+    # (and algebraic and collocation variables) follow
+    state_blocks = np.unique(block[later[later >= 0]])
+    is_state = np.isin(block, state_blocks)
+    x_order = np.lexsort((np.arange(n), block, ~is_state, stage))
+    stages = int(stage.max()) + 1 if n else 0
+    position = np.empty(n, int)
+    position[x_order] = np.arange(n)
+    reached = np.zeros(n, int)
+    np.add.at(reached, later[later >= 0], 1)
+    for i in np.flatnonzero(is_state & (stage > 0) & (reached != 1))[:1]:
+        raise NotStagewise(f"state {nlp.describe_variable(int(i))} is reached by "
+                           f"{reached[i]} gap rows, not one")
+    # a stage's gap rows in the order of the next stage's states they land on
+    g_order = np.lexsort((np.where(later >= 0, position[np.maximum(later, 0)], 0),
+                          np.arange(ng) * kind, kind, lo))
+    per_stage = np.bincount(stage, minlength=stages)
+    nx = np.bincount(stage[is_state], minlength=stages)
+    ngs = np.bincount(lo[kind == 1], minlength=stages)
+    return StageOrder(x_order, g_order, sign[g_order], stages, nx, per_stage - nx, ngs)

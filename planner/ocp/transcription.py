@@ -195,10 +195,9 @@ def _variables(problem: Problem, nlp: NLP, collocated: int, carried: bool = Fals
                              p.duration)
         else:
             T = p.duration
-        # collocation states are left out of the stages: FATROP's structure detection reads
-        # the collocation equations inside an interval as gaps between stages (measured)
-        Xc = nlp.variable(f"{p.name}.xc", problem.nx, N * collocated, lb, ub) \
-            if collocated else None
+        # an interval's collocation states are its stage's controls (planner.ocp.stagewise)
+        Xc = nlp.variable(f"{p.name}.xc", problem.nx, N * collocated, lb, ub, stage=stage,
+                          per_stage=collocated) if collocated else None
         Z = ca.MX(0, N)
         if p.nz:
             bounds = [np.concatenate([np.broadcast_to(getattr(a, k), a.size) for a in
@@ -230,16 +229,18 @@ def _inputs(U, Z, P, N: int):
     return ca.vertcat(U, Z, ca.repmat(P, 1, N))
 
 
-def _ends(problem: Problem, nlp: NLP, phases: list, P, start=None) -> None:
-    """Guards (at the phase's last state, under its last interval's inputs), jumps between
-    phases, periodicity (onto the carried copy of the first state, when there is one)."""
+def _ends(problem: Problem, nlp: NLP, phases: list, P, start=None, ends=None) -> None:
+    """Guards (at the phase's last state, under its last interval's inputs; given ``ends``,
+    at that interval's own end state, as ``_path``), jumps between phases, periodicity (onto
+    the carried copy of the first state, when there is one)."""
     previous = None
     for p, X, U, Z, *_ in phases:
         if previous is not None:
             nlp.constrain(f"{previous[0]}.jump", previous[1] - X[:, 0])
         x_end = X[:, -1]
         if p.guard is not None:
-            nlp.constrain(f"{p.name}.guard", call(p.guard, x=x_end, u=U[:, -1], z=Z[:, -1],
+            at = x_end if ends is None else ends[p.name]
+            nlp.constrain(f"{p.name}.guard", call(p.guard, x=at, u=U[:, -1], z=Z[:, -1],
                                                   p=P))
         previous = (p.name, p.jump(x_end) if p.jump is not None else x_end)
     if problem.periodic:
@@ -248,7 +249,11 @@ def _ends(problem: Problem, nlp: NLP, phases: list, P, start=None) -> None:
         nlp.constrain("periodicity", previous[1][keep] - first)
 
 
-def _path(problem: Problem, nlp: NLP, p: Phase, X, V, mapped: Mapping) -> None:
+def _path(problem: Problem, nlp: NLP, p: Phase, X, V, mapped: Mapping, ends=None) -> None:
+    """Each path constraint at the nodes its ``nodes`` names. A constraint at an interval's
+    end takes the state there under that interval's inputs: the next node, or, given
+    ``ends``, the interval's own end state (its integrator's, its polynomial's), the same at a
+    solution and a row of that interval's stage alone (the carried form)."""
     N = p.intervals
     for c in p.path:
         fn = with_inputs(c.fn, p, problem, c.name)
@@ -258,17 +263,22 @@ def _path(problem: Problem, nlp: NLP, p: Phase, X, V, mapped: Mapping) -> None:
             nlp.constrain(f"{p.name}.{c.name}", mapped(fn, N - k)(X[:, k:N], V[:, k:]), lb, ub)
         if c.nodes in ("end", "both"):
             name = f"{p.name}.{c.name}" + ("_end" if c.nodes == "both" else "")
-            nlp.constrain(name, mapped(fn, N)(X[:, 1:], V), lb, ub)
+            nlp.constrain(name, mapped(fn, N)(X[:, 1:] if ends is None else ends, V), lb, ub)
 
 
-def _path_inside(problem: Problem, nlp: NLP, p: Phase, Xc, Vc, tau, mapped: Mapping) -> None:
+def _path_inside(problem: Problem, nlp: NLP, p: Phase, Xc, Vc, tau, mapped: Mapping,
+                 last) -> None:
     """Each path constraint held at a node's start of an interval (``nodes`` "start" or
     "both") again at the collocation points strictly inside the interval, under its inputs:
     ``<phase>.<name>.inside``. A point that is a node (Radau's last, τ = 1, the next node
     through continuity) is left out, where the constraint would repeat a node's. A constraint
     held from the phase's second node on (``first_node`` 1: a foot just lifted) holds inside
     the first interval too: the foot leaves the ground at the node and is above it after.
-    A constraint of the inputs alone (constant over the interval) is held once already."""
+    A constraint of the inputs alone (constant over the interval) is held once already.
+    A constraint held at the starts only is held at the phase's end too, its last interval's
+    end state ``last`` under that interval's inputs (``<phase>.<name>.last``): where a guard
+    ends the phase (a foot lifting off at zero normal force) the constraint (its friction
+    cone, so no tangential force either) holds as well."""
     d, N = len(tau), p.intervals
     inside = [j for j in range(d) if tau[j] < 1.0 - 1e-12]
     for c in p.path:
@@ -278,12 +288,13 @@ def _path_inside(problem: Problem, nlp: NLP, p: Phase, Xc, Vc, tau, mapped: Mapp
                                                                     True)):
             continue
         cols = [k * d + j for k in range(max(c.first_node - 1, 0), N) for j in inside]
-        if not cols:
-            continue
         fn = with_inputs(c.fn, p, problem, c.name)
         lb, ub = np.asarray(c.lb)[:, None], np.asarray(c.ub)[:, None]
-        nlp.constrain(f"{p.name}.{c.name}.inside", mapped(fn, len(cols))(Xc[:, cols],
-                                                                          Vc[:, cols]), lb, ub)
+        if cols:
+            nlp.constrain(f"{p.name}.{c.name}.inside",
+                          mapped(fn, len(cols))(Xc[:, cols], Vc[:, cols]), lb, ub)
+        if c.nodes == "start":
+            nlp.constrain(f"{p.name}.{c.name}.last", fn(last, Vc[:, -1]), lb, ub)
 
 
 def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1,
@@ -294,34 +305,37 @@ def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1
     in carried form with ``carried``."""
     nlp = NLP()
     phases, P, start = _variables(problem, nlp, 0, carried)
-    stage = 0
+    stage, ends = 0, {}
     for p, X, U, Z, T, _ in phases:
         N = p.intervals
         V = _inputs(U, Z, P, N)
-        _path(problem, nlp, p, X, V, mapped)
         step = integrator(method, with_inputs(p.ode, p, problem, "xdot"), problem.state_layout,
                           n_sub, kappa, with_inputs(p.running_cost, p, problem, "l"), calls)
         # carried: interval k's length from its own stage's copy of the duration
         h = T[:, stage:stage + N] / N if isinstance(T, ca.MX) and T.shape[1] > 1 else T / N
         stage += N + 1
         Xf, Q = mapped(step, N)(X[:, :N], V, h)
+        _path(problem, nlp, p, X, V, mapped, Xf if carried else None)
+        ends[p.name] = Xf[:, -1]
         nlp.constrain(f"{p.name}.dyn_gap", Xf - X[:, 1:])
         nlp.minimize(ca.sum2(Q))
-    _ends(problem, nlp, phases, P, start)
+    _ends(problem, nlp, phases, P, start, ends if carried else None)
     return Transcription(problem, f"multiple_shooting/{method}", nlp, integrator=method,
                          substeps=n_sub, calls=calls, carried=carried)
 
 
 def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
                 mapped: Mapping = Mapping(), implicit: bool = False,
-                lifted: bool = False, path_inside: bool = True) -> Transcription:
+                lifted: bool = False, path_inside: bool = True,
+                carried: bool = False) -> Transcription:
     """Direct collocation of ``degree`` at Legendre or Radau points. With ``implicit`` the
     accelerations at the collocation points are variables (``<phase>.ac``), the states' rates
     there (kinematics(x), a), and each phase's inverse-dynamics residual vanishes at every
     collocation point (``<phase>.inverse_dynamics``; ``Phase.implicit``); with ``lifted`` too,
     in its lifted form, the recursion's link quantities variables as well (``<phase>.wc``;
     ``Lifted``). With ``path_inside`` the path constraints hold at the collocation points
-    inside each interval as well as at its nodes (``_path_inside``)."""
+    inside each interval as well as at its nodes (``_path_inside``); in carried form with
+    ``carried`` (an interval's collocation variables its stage's controls)."""
     if scheme not in ("legendre", "radau"):
         raise ValueError(f"unknown collocation scheme {scheme!r}")
     if implicit:
@@ -337,24 +351,34 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
                               "implicit")
     nlp = NLP()
     d = degree
-    phases, P, _ = _variables(problem, nlp, d)
+    phases, P, start = _variables(problem, nlp, d, carried)
     tau = ca.collocation_points(d, scheme)
     C, D, B = (np.asarray(m) for m in ca.collocation_coeff(tau))
+    stage, ends = 0, {}
     for p, X, U, Z, T, Xc in phases:
         N = p.intervals
-        h = T / N
+        # carried: interval k's length from its own stage's copy of the duration
+        h = T[:, stage:stage + N] / N if isinstance(T, ca.MX) and T.shape[1] > 1 else \
+            ca.repmat(T / N, 1, N)
+        stage += N + 1
         V = _inputs(U, Z, P, N)
-        _path(problem, nlp, p, X, V, mapped)
+        Zs = [ca.horzcat(X[:, k], Xc[:, k * d:(k + 1) * d]) for k in range(N)]
+        finals = ca.horzcat(*[Zk @ D for Zk in Zs])  # each interval's polynomial at its end
+        _path(problem, nlp, p, X, V, mapped, finals if carried else None)
+        ends[p.name] = finals[:, -1]
         Vc = ca.repmat(V, d, 1).reshape((V.shape[0], N * d))  # v_k at each of its d points
         if path_inside:
-            _path_inside(problem, nlp, p, Xc, Vc, np.asarray(tau), mapped)
+            _path_inside(problem, nlp, p, Xc, Vc, np.asarray(tau), mapped, finals[:, -1])
         if implicit:
             na = p.implicit.na
-            Ac = nlp.variable(f"{p.name}.ac", na, N * d, -np.inf, np.inf)
+            first = nlp.stages[f"{p.name}.x"][0]
+            Ac = nlp.variable(f"{p.name}.ac", na, N * d, -np.inf, np.inf, stage=first,
+                              per_stage=d)
             F = ca.vertcat(mapped(p.implicit.kinematics, N * d)(Xc), Ac)
             if lifted:
                 lf = p.implicit.lifted
-                Wc = nlp.variable(f"{p.name}.wc", lf.nw, N * d, -np.inf, np.inf)
+                Wc = nlp.variable(f"{p.name}.wc", lf.nw, N * d, -np.inf, np.inf,
+                                  stage=first, per_stage=d)
                 residual = mapped(with_inputs(lf.residual, p, problem, "r", na, lf.nw),
                                   N * d)(Xc, Ac, Wc, Vc)
             else:
@@ -364,15 +388,12 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
         else:
             F = mapped(with_inputs(p.ode, p, problem, "xdot"), N * d)(Xc, Vc)
         L = mapped(with_inputs(p.running_cost, p, problem, "l"), N * d)(Xc, Vc)
-        defects, finals = [], []
-        for k in range(N):
-            Zk = ca.horzcat(X[:, k], Xc[:, k * d:(k + 1) * d])
-            defects.append(ca.vec(Zk @ C - h * F[:, k * d:(k + 1) * d]))
-            finals.append(Zk @ D)
+        defects = [ca.vec(Zk @ C - h[:, k] * F[:, k * d:(k + 1) * d]) for k, Zk in enumerate(Zs)]
         nlp.constrain(f"{p.name}.collocation", ca.horzcat(*defects))
-        nlp.constrain(f"{p.name}.continuity", ca.horzcat(*finals) - X[:, 1:])
-        nlp.minimize(h * (L @ ca.repmat(ca.DM(B), N, 1)))
-    _ends(problem, nlp, phases, P)
+        nlp.constrain(f"{p.name}.continuity", finals - X[:, 1:])
+        nlp.minimize(ca.sum2(h * (ca.DM(B).T @ ca.reshape(L, d, N))))
+    _ends(problem, nlp, phases, P, start, ends if carried else None)
     label = f"collocation/{scheme}{d}" + ("/lifted" if lifted else
                                           "/implicit" if implicit else "")
-    return Transcription(problem, label, nlp, d, scheme, implicit=implicit, lifted=lifted)
+    return Transcription(problem, label, nlp, d, scheme, implicit=implicit, lifted=lifted,
+                         carried=carried)

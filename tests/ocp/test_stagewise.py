@@ -93,10 +93,67 @@ def test_fatrop_plans_the_compass_gaits_limit_cycle_in_carried_form():
                                                          abs=1e-9)
 
 
-def test_collocation_states_are_refused():
-    tr = collocation(_double_integrator(N, T), 3)
-    with pytest.raises(NotStagewise, match=r"'move\.xc' is no stage's state or control"):
-        stage_order(tr.nlp)
+@pytest.mark.parametrize("scheme", ["radau", "legendre"])
+def test_fatrop_finds_ipopts_optimum_of_the_collocated_double_integrator(scheme):
+    """Collocation's states inside an interval are its stage's controls: FATROP, given that
+    structure, reaches IPOPT's optimum of the same NLP."""
+    tr = collocation(_double_integrator(N, T), 3, scheme)
+    order = stage_order(tr.nlp)
+    assert order.stages == N + 1
+    assert list(order.nx) == [2] * (N + 1)
+    assert list(order.nu) == [1 + 2 * 3] * N + [0]
+    ipopt = solve(tr.nlp, SolverOptions(tol=1e-10))
+    fatrop = solve(tr.nlp, SolverOptions(name="fatrop", tol=1e-10))
+    assert fatrop.status.value == "success"
+    assert fatrop.cost == pytest.approx(ipopt.cost, rel=1e-8)
+    np.testing.assert_allclose(fatrop.x, ipopt.x, atol=1e-6)
+
+
+def test_fatrop_plans_the_collocated_bouncing_ball_in_carried_form():
+    """A free flight time and periodicity through the bounce, collocated: in carried form the
+    NLP is stage-wise, and FATROP lands on IPOPT's flight (2 v0 / g, exact for Legendre)."""
+    plain, r_plain = _bouncing(collocation, degree=3)
+    carried, _ = _bouncing(collocation, degree=3, carried=True)
+    assert stage_order(carried.nlp).stages == 21
+    fatrop = solve(carried.nlp, SolverOptions(name="fatrop", tol=1e-10))
+    assert r_plain.status.value == fatrop.status.value == "success"
+    a, b = plain.unpack(r_plain.x)[0], carried.unpack(fatrop.x)[0]
+    assert b.duration == pytest.approx(a.duration, abs=1e-9)
+    np.testing.assert_allclose(b.states, a.states, atol=1e-8)
+
+
+@pytest.mark.parametrize("transcribe", [lambda p, **k: multiple_shooting(p, "rk4", 1, **k),
+                                        lambda p, **k: collocation(p, 3, "radau", **k)],
+                         ids=["shooting", "radau"])
+def test_a_constraint_at_an_intervals_end_is_stagewise_in_carried_form(transcribe):
+    """A speed limit held at each interval's end under its push (``nodes = "end"``) joins two
+    nodes in the plain NLP; in carried form it takes the interval's own end state, a row of
+    one stage, and FATROP reaches IPOPT's optimum with the limit active."""
+    from planner.ocp.problem import Constraint
+
+    base = _double_integrator(N, T)
+    (move,) = base.phases
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u", 1)
+    # the speed an instant after the interval, under its push
+    limit = Constraint("speed", ca.Function("v", [x, u], [x[1] + 0.05 * u[0]], ["x", "u"],
+                                            ["v"]), np.full(1, -0.6), np.full(1, 0.6),
+                       nodes="end")
+    phase = Phase("move", move.ode, N, T, move.running_cost, move.u_lb, move.u_ub,
+                  path=(limit,))
+    problem = Problem("di", base.state_names, base.control_names, (phase,), base.x_lb,
+                      base.x_ub, initial=base.initial, final=base.final,
+                      parameters=base.parameters)
+    with pytest.raises(NotStagewise, match=r"move\.speed\[0\] row 0 couples stages 0 and 1"):
+        stage_order(transcribe(problem).nlp)
+    carried = transcribe(problem, carried=True)
+    ipopt = solve(transcribe(problem).nlp, SolverOptions(tol=1e-10))
+    fatrop = solve(carried.nlp, SolverOptions(name="fatrop", tol=1e-10))
+    assert fatrop.status.value == ipopt.status.value == "success"
+    assert fatrop.cost == pytest.approx(ipopt.cost, rel=1e-7)
+    assert ipopt.cost > LEAST_EFFORT * 1.05  # the limit shapes the optimum
+    seg = carried.unpack(fatrop.x)[0]
+    after = seg.states[1:, 1] + 0.05 * seg.controls[:, 0]
+    assert after.max() == pytest.approx(0.6, abs=1e-6)
 
 
 def test_periodicity_outside_the_carried_form_is_refused_naming_its_row():

@@ -91,7 +91,7 @@ class Task:
                 f"expected 'cot' or 'effort', got {self.objective!r}")
         require(self.regularization >= 0, f"{w}regularization", "must be non-negative")
         lo, hi = self.phase_time_bounds
-        require(0 < lo < hi, f"{w}phase_time_bounds", f"need 0 < min < max, got {[lo, hi]}")
+        require(0 <= lo < hi, f"{w}phase_time_bounds", f"need 0 ≤ min < max, got {[lo, hi]}")
         require(0 < self.guess_step_length < 1, f"{w}guess_step_length",
                 "need 0 < length < 1 m")
         require(lo < self.guess_step_time, f"{w}guess_step_time", "below phase_time_bounds")
