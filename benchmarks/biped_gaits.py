@@ -63,7 +63,6 @@ def gait(kind: str, actuation: str, speed: float, repeats: int, compiled: bool,
     out = {"gait": kind, "actuation": actuation, "speed": speed, "ordering": ordering,
            "transcription": naive.plan.transcription,
            "path_constraints": config(speed).transcription.path,
-           "path_last_node": True,  # "points" holds them at each phase's last node too
            "naive": {"speed": speed + STEP, "status": naive.result.status.value,
                      "wall_s": naive_s, "last_stage_iterations": naive.result.iterations,
                      "cost": naive.result.cost}}

@@ -179,10 +179,6 @@ def gaits(d: dict, before: dict | None = None) -> list[str]:
     forms_note = {"points": "; path constraints held at the collocation points inside each "
                             "interval too", "nodes": "; path constraints held at the nodes only"}
     under += "".join(forms_note[h] for h in sorted(held))
-    if "points" in held:
-        under += (" and at each phase's last node" if any(g.get("path_last_node") for g in
-                                                          d["gaits"])
-                  else " (not yet at each phase's last node: the run predates that)")
     if not held and d.get("orderings"):  # a collocated run from before the setting
         under += ("; path constraints held at the nodes only (the run predates "
                   "`transcription.path = points`)")

@@ -32,6 +32,8 @@ LEDGER_FIELDS = ("cot_positive_work", "cot_electrical", "distance", "period", "p
                  "damping_losses", "impact_losses", "contact_work", "discretisation",
                  "residual")
 FAILURES_TO_STOP = 2
+# chosen: a phase shorter than this is an instant (two of the twin's 0.5 ms steps)
+INSTANT = 1e-3  # s
 
 
 @dataclass(frozen=True)
@@ -57,6 +59,7 @@ class Sweep:
     curves: tuple[Curve, ...]
     unit: str = ""
     settings: tuple[str, ...] = ()  # overrides of every solve (time limits)
+    legs: int = 0  # a legged gait's legs: each row then reads its contact timing
 
 
 def order(values, start: float) -> tuple[int, list[int], list[int]]:
@@ -65,7 +68,8 @@ def order(values, start: float) -> tuple[int, list[int], list[int]]:
     return i0, list(range(i0 + 1, len(values))), list(range(i0 - 1, -1, -1))
 
 
-def _row(curve: Curve, value: float, outcome, started: str, wall: float) -> dict:
+def _row(curve: Curve, value: float, outcome, started: str, wall: float,
+         sweep_legs: int = 0) -> dict:
     r = outcome.result
     row = {"curve": curve.name, "value": value, "status": r.status.value,
            "converged": bool(r.status.converged), "started_from": started,
@@ -79,7 +83,29 @@ def _row(curve: Curve, value: float, outcome, started: str, wall: float) -> dict
                                 if books.get("positive_work") else None)
     row["spectral_radius"] = (extra.get("periodic") or {}).get("spectral_radius")
     row["validity"] = _validity(extra.get("validity"))
+    if sweep_legs:
+        row.update(contact_timing(outcome.plan, sweep_legs))
     return row
+
+
+def contact_timing(plan, legs: int) -> dict:
+    """How a gait uses its feet, read from its plan's phases (their durations and active
+    contacts), whatever preset started it: the time with two or more contacts (double
+    support) and with none (flight), the duty factor (the mean fraction of the cycle each of
+    the ``legs`` is on the ground: Σ T_p |contacts_p| / (legs T), for a half-cycle whose legs
+    swap by symmetry as for a whole one), and the gait that makes: a walk (double support, no
+    flight), a run (flight, no double support), an instant transfer (neither: one foot leaves
+    as the other lands) or both (a phase of each)."""
+    t = np.asarray(plan.t, dtype=float)
+    durations = [(float(t[p.stop] - t[p.start]), len(p.contacts)) for p in plan.phases]
+    total = sum(d for d, _ in durations)
+    double = sum(d for d, n in durations if n >= 2)
+    flight = sum(d for d, n in durations if n == 0)
+    gait = {(True, False): "walk", (False, True): "run", (False, False): "instant transfer",
+            (True, True): "walk and run"}[(double > INSTANT, flight > INSTANT)]
+    return {"double_support_s": double, "flight_s": flight,
+            "duty_factor": sum(d * n for d, n in durations) / (legs * total) if total else None,
+            "gait_measured": gait}
 
 
 def _validity(v: dict | None) -> dict | None:
@@ -90,9 +116,10 @@ def _validity(v: dict | None) -> dict | None:
             "impulse": v["impulse"], "worst_between_nodes": v["path"]}
 
 
-def recheck(doc: dict, plans: Path) -> dict:
+def recheck(doc: dict, plans: Path, legs: int = 0) -> dict:
     """A study's ``doc`` (its ``study.json``) with every converged point's validity checked
-    again from its plan in ``plans`` (``plan_name``), as the study run would have."""
+    again from its plan in ``plans`` (``plan_name``), as the study run would have, and with
+    ``legs`` its contact timing read again."""
     from planner import systems
     from planner.ocp import validity
     from planner.ocp.plan import Plan
@@ -110,6 +137,8 @@ def recheck(doc: dict, plans: Path) -> dict:
             p = np.concatenate([np.atleast_1d(q.value) for q in problem.parameters]) \
                 if problem.parameters else np.zeros(0)
             row["validity"] = _validity(validity.check(problem, segments_of(plan), p))
+            if legs:
+                row.update(contact_timing(plan, legs))
         points.append(row)
     return {**doc, "points": points}
 
@@ -147,7 +176,7 @@ def run_curve(args: tuple) -> list[dict]:
         for started, solve in tries:
             t0 = time.perf_counter()
             outcome = solve()
-            row = _row(curve, v, outcome, started, time.perf_counter() - t0)
+            row = _row(curve, v, outcome, started, time.perf_counter() - t0, sweep.legs)
             print(f"  {curve.name} {sweep.key}={v} from the {started} guess: {row['status']}, "
                   f"{row['iterations']} iterations, {row['wall_s']:.0f} s", file=sys.stderr,
                   flush=True)

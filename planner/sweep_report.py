@@ -58,6 +58,7 @@ def table(rows: list[dict], key: str, unit: str) -> str:
     head = (f"| curve | {key} [{unit}] | status | from | CoT (positive work) | CoT (electrical) "
             "| step [m] | half-cycle [s] | peak power [W] | spring share | spectral radius | "
             "discretisation / work | ledger residual / work | IPOPT its | solve [s] | "
+            "double support [s] | flight [s] | duty factor | gait (measured) | "
             "validity: what failed |")
     lines = [head, "|" + "---|" * (head.count("|") - 1)]
     for r in rows:
@@ -65,7 +66,7 @@ def table(rows: list[dict], key: str, unit: str) -> str:
             lines.append(f"| {r['curve']} | {r['value']:.2f} | {r['status']} | "
                          f"{r.get('started_from', '–')} |" + " – |" * 9 +
                          f" {_fmt(r.get('iterations'), 'd')} | {_fmt(r.get('wall_s'), '.0f')} "
-                         "| – |")
+                         "|" + " – |" * 5)
             continue
         lines.append(
             f"| {r['curve']} | {r['value']:.2f} | {r['status']}{mark(r)} | "
@@ -75,6 +76,8 @@ def table(rows: list[dict], key: str, unit: str) -> str:
             f"{r['spring_share']:.2f} | {_fmt(r['spectral_radius'], '.3g')} | "
             f"{r['discretisation'] / r['positive_work']:+.3f} | "
             f"{_fmt(r['residual_relative'], '.1e')} | {r['iterations']} | {r['wall_s']:.0f} | "
+            f"{_fmt(r.get('double_support_s'), '.3f')} | {_fmt(r.get('flight_s'), '.3f')} | "
+            f"{_fmt(r.get('duty_factor'), '.3f')} | {r.get('gait_measured') or '–'} | "
             f"{flaws(r)} |")
     return "\n".join(lines) + "\n"
 

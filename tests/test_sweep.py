@@ -5,7 +5,9 @@ plan saved, the second point continued from the first."""
 import json
 import subprocess
 import sys
+from types import SimpleNamespace
 
+import numpy as np
 import pytest
 
 from planner.ocp.plan import Plan
@@ -81,3 +83,35 @@ def test_a_small_sweep_closes_every_ledger_and_continues(tmp_path):
         assert p["validity"]["failed"] == plan.extra["validity"]["failed"]  # checked as planned
     assert (run / "study.png").read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
     assert "| walk/rigid | 0.60 | success" in (run / "study.md").read_text()
+
+
+def _plan_of(phases):
+    """A plan's phases and times only: (duration, contacts) per phase."""
+    from planner.ocp.plan import Phase
+
+    t, out, k = [0.0], [], 0
+    for duration, contacts in phases:
+        t += list(t[-1] + duration * np.linspace(0, 1, 4)[1:])
+        out.append(Phase(f"p{len(out)}", k, k + 3, contacts))
+        k += 3
+    return SimpleNamespace(t=t, phases=tuple(out))
+
+
+@pytest.mark.parametrize(("phases", "gait", "duty"), [
+    # double stance then single: each foot down 2·0.1 + 0.3 of the 2·0.4 s stride
+    (((0.1, ("foot_a", "foot_b")), (0.3, ("foot_a",))), "walk", 0.5 / 0.8),
+    (((0.3, ("foot_a",)), (0.1, ())), "run", 0.3 / 0.8),
+    # a walk's double stance or a run's flight shrunk to nothing: one foot leaves as the
+    # other lands, each down half the stride
+    (((0.0, ("foot_a", "foot_b")), (0.4, ("foot_a",))), "instant transfer", 0.5),
+    (((0.4, ("foot_a",)), (0.0, ())), "instant transfer", 0.5),
+])
+def test_the_gait_is_read_from_its_phases_not_from_its_preset(phases, gait, duty):
+    from planner.sweep import contact_timing
+
+    timing = contact_timing(_plan_of(phases), legs=2)
+    assert timing["gait_measured"] == gait
+    assert timing["duty_factor"] == pytest.approx(duty, rel=1e-12)
+    assert timing["double_support_s"] == pytest.approx(
+        sum(d for d, c in phases if len(c) >= 2), abs=1e-15)
+    assert timing["flight_s"] == pytest.approx(sum(d for d, c in phases if not c), abs=1e-15)

@@ -403,7 +403,7 @@ def _recheck_study(system, args: argparse.Namespace) -> int:
     sweep = replace(system.sweep, values=tuple(doc["values"]),
                     curves=tuple(known[c] for c in doc["curves"]))
     run = RunDir(args.out, system.name, args.run_id)
-    return _write_sweep(run, recheck(doc, plans), sweep, args)
+    return _write_sweep(run, recheck(doc, plans, sweep.legs), sweep, args)
 
 
 class _Parser(argparse.ArgumentParser):

@@ -120,6 +120,9 @@ class Phase:
     guard: ca.Function | None = None
     jump: ca.Function | None = None  # x⁻ -> x⁺ at the phase's end (identity if None)
     path: tuple[Constraint, ...] = ()
+    # held at the phase's end as the guard is (a foot lifting off: its tangential force
+    # vanishes with its normal one, the guard)
+    end: tuple[Constraint, ...] = ()
     algebraic: tuple[Algebraic, ...] = ()
     contacts: tuple[str, ...] = ()
     # named inputs from x, u, z, p -> (tangential, normal) force on each of ``contacts`` in

@@ -230,18 +230,21 @@ def _inputs(U, Z, P, N: int):
 
 
 def _ends(problem: Problem, nlp: NLP, phases: list, P, start=None, ends=None) -> None:
-    """Guards (at the phase's last state, under its last interval's inputs; given ``ends``,
-    at that interval's own end state, as ``_path``), jumps between phases, periodicity (onto
-    the carried copy of the first state, when there is one)."""
+    """Guards and end constraints (at the phase's last state, under its last interval's
+    inputs; given ``ends``, at that interval's own end state, as ``_path``), jumps between
+    phases, periodicity (onto the carried copy of the first state, when there is one)."""
     previous = None
     for p, X, U, Z, *_ in phases:
         if previous is not None:
             nlp.constrain(f"{previous[0]}.jump", previous[1] - X[:, 0])
         x_end = X[:, -1]
+        at = x_end if ends is None else ends[p.name]
         if p.guard is not None:
-            at = x_end if ends is None else ends[p.name]
             nlp.constrain(f"{p.name}.guard", call(p.guard, x=at, u=U[:, -1], z=Z[:, -1],
                                                   p=P))
+        for c in p.end:
+            nlp.constrain(f"{p.name}.{c.name}", call(c.fn, x=at, u=U[:, -1], z=Z[:, -1], p=P),
+                          c.lb, c.ub)
         previous = (p.name, p.jump(x_end) if p.jump is not None else x_end)
     if problem.periodic:
         keep = _kept(problem)
@@ -266,19 +269,14 @@ def _path(problem: Problem, nlp: NLP, p: Phase, X, V, mapped: Mapping, ends=None
             nlp.constrain(name, mapped(fn, N)(X[:, 1:] if ends is None else ends, V), lb, ub)
 
 
-def _path_inside(problem: Problem, nlp: NLP, p: Phase, Xc, Vc, tau, mapped: Mapping,
-                 last) -> None:
+def _path_inside(problem: Problem, nlp: NLP, p: Phase, Xc, Vc, tau, mapped: Mapping) -> None:
     """Each path constraint held at a node's start of an interval (``nodes`` "start" or
     "both") again at the collocation points strictly inside the interval, under its inputs:
     ``<phase>.<name>.inside``. A point that is a node (Radau's last, τ = 1, the next node
     through continuity) is left out, where the constraint would repeat a node's. A constraint
     held from the phase's second node on (``first_node`` 1: a foot just lifted) holds inside
     the first interval too: the foot leaves the ground at the node and is above it after.
-    A constraint of the inputs alone (constant over the interval) is held once already.
-    A constraint held at the starts only is held at the phase's end too, its last interval's
-    end state ``last`` under that interval's inputs (``<phase>.<name>.last``): where a guard
-    ends the phase (a foot lifting off at zero normal force) the constraint (its friction
-    cone, so no tangential force either) holds as well."""
+    A constraint of the inputs alone (constant over the interval) is held once already."""
     d, N = len(tau), p.intervals
     inside = [j for j in range(d) if tau[j] < 1.0 - 1e-12]
     for c in p.path:
@@ -293,8 +291,6 @@ def _path_inside(problem: Problem, nlp: NLP, p: Phase, Xc, Vc, tau, mapped: Mapp
         if cols:
             nlp.constrain(f"{p.name}.{c.name}.inside",
                           mapped(fn, len(cols))(Xc[:, cols], Vc[:, cols]), lb, ub)
-        if c.nodes == "start":
-            nlp.constrain(f"{p.name}.{c.name}.last", fn(last, Vc[:, -1]), lb, ub)
 
 
 def multiple_shooting(problem: Problem, method: Method = "rkmk4", n_sub: int = 1,
@@ -368,7 +364,7 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
         ends[p.name] = finals[:, -1]
         Vc = ca.repmat(V, d, 1).reshape((V.shape[0], N * d))  # v_k at each of its d points
         if path_inside:
-            _path_inside(problem, nlp, p, Xc, Vc, np.asarray(tau), mapped, finals[:, -1])
+            _path_inside(problem, nlp, p, Xc, Vc, np.asarray(tau), mapped)
         if implicit:
             na = p.implicit.na
             first = nlp.stages[f"{p.name}.x"][0]

@@ -59,26 +59,3 @@ def test_the_transcription_setting_reaches_the_collocation():
     off = TranscriptionConfig(method="collocation", scheme="radau", path="nodes").apply(problem)
     assert rows(on) == 6 and rows(off) == 0
 
-
-@pytest.mark.parametrize("scheme", ["radau", "legendre"])
-def test_a_phase_holds_its_path_constraints_at_its_last_node_too(scheme):
-    """A phase's end is where a guard fires (a foot lifting off at zero normal force): its
-    path constraints (the friction cone there) must hold at that state too. The point mass
-    asked to end as low as it can ends on the floor, not through it."""
-    x, u, T = ca.SX.sym("x", 2), ca.SX.sym("u", 1), ca.SX.sym("T")
-    ode = ca.Function("ode", [x, u], [ca.vertcat(x[1], u[0])], ["x", "u"], ["xdot"])
-    effort = ca.Function("l", [x, u], [1e-3 * u[0] ** 2], ["x", "u"], ["l"])
-    floor = Constraint("clearance", ca.Function("h", [x], [x[0]], ["x"], ["h"]),
-                       np.zeros(1), np.full(1, np.inf))
-    start = Constraint("start", ca.Function("s", [x, T], [x - ca.DM([Y0, 0.0])], ["x", "T"],
-                                            ["c"]), np.zeros(2), np.zeros(2))
-    fall = Phase("fall", ode, 4, 1.0, effort, np.full(1, -20.0), np.full(1, 20.0),
-                 path=(floor,))
-    problem = Problem("fall", ("y", "v"), ("a",), (fall,), np.full(2, -5.0), np.full(2, 5.0),
-                      initial=(start,), terminal_cost=ca.Function("low", [x, T], [x[0]],
-                                                                  ["x", "T"], ["c"]))
-    tr = collocation(problem, 3, scheme, path_inside=True)
-    r = solve(tr.nlp, SolverOptions(tol=1e-10))
-    assert r.status.value == "success"
-    assert tr.unpack(r.x)[0].states[-1, 0] == pytest.approx(0.0, abs=1e-7)
-    assert any("clearance.last" in tr.nlp.describe_row(i) for i in range(tr.nlp.g.shape[0]))

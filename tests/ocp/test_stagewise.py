@@ -180,3 +180,30 @@ def test_a_fatrop_solve_stopped_by_its_iteration_limit_is_reported_as_such():
     tr = multiple_shooting(_double_integrator(N, T), "rk4", 2)
     r = solve(tr.nlp, SolverOptions(name="fatrop", max_iter=2))
     assert r.status.value == "iteration_limit" and r.status.exit_code() == 5
+
+
+@pytest.mark.parametrize("transcribe", [lambda p, **k: multiple_shooting(p, "rk4", 1, **k),
+                                        lambda p, **k: collocation(p, 3, "radau", **k)],
+                         ids=["shooting", "radau"])
+def test_a_phases_end_constraint_holds_where_its_guard_would(transcribe):
+    """The double integrator's goal held as the phase's end constraint (``Phase.end``) rather
+    than the problem's final one: the same optimum, by IPOPT on the plain NLP and by FATROP
+    on the carried one."""
+    from planner.ocp.problem import Constraint
+
+    base = _double_integrator(N, T)
+    (move,) = base.phases
+    x, u = ca.SX.sym("x", 2), ca.SX.sym("u", 1)
+    at_rest = Constraint("at_rest", ca.Function("r", [x, u], [x - ca.DM([1.0, 0.0])],
+                                                ["x", "u"], ["r"]), np.zeros(2), np.zeros(2))
+    phase = Phase("move", move.ode, N, T, move.running_cost, move.u_lb, move.u_ub,
+                  end=(at_rest,))
+    problem = Problem("di", base.state_names, base.control_names, (phase,), base.x_lb,
+                      base.x_ub, initial=base.initial, parameters=base.parameters)
+    reference = solve(transcribe(base).nlp, SolverOptions(tol=1e-10))
+    ipopt = solve(transcribe(problem).nlp, SolverOptions(tol=1e-10))
+    fatrop = solve(transcribe(problem, carried=True).nlp, SolverOptions(name="fatrop",
+                                                                        tol=1e-10))
+    assert reference.status.value == ipopt.status.value == fatrop.status.value == "success"
+    assert ipopt.cost == pytest.approx(reference.cost, rel=1e-8)
+    assert fatrop.cost == pytest.approx(reference.cost, rel=1e-7)

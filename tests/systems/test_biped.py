@@ -2,6 +2,8 @@
 robot by MjSpec edit) against MuJoCo's dynamics, the rolling stance held, touchdowns that stop
 the landing foot and leave the rotors alone, the legs relabelled."""
 
+from dataclasses import replace
+
 import casadi as ca
 import mujoco
 import numpy as np
@@ -115,3 +117,19 @@ def test_a_failed_first_stage_gives_a_plan_of_its_own_model(tmp_path):
     assert plan.extra["failed_stage"] == "rigid_effort"
     assert plan.config["model"]["actuation"] == "rigid"
     check_plan_fits(plan, system, config_of_plan(plan, system, "plan"), "plan")
+
+
+def test_a_gaits_phases_may_shrink_to_nothing_and_its_effort_starts_do_not():
+    """The gait's own problem lets a double stance or a flight vanish (a bound there would
+    shape the optimum); the effort problems that start it keep every phase 20 ms long."""
+    from planner.systems.biped.problem import EFFORT_PHASE_MIN, Config, build_problem, stages
+
+    for kind in ("walk", "run"):
+        config = Config()
+        config = replace(config, task=replace(config.task, kind=kind,
+                                              phase_time_bounds=(0.0, 1.0)))
+        *starts, last = stages(config)
+        assert last.config.task.phase_time_bounds[0] == 0.0
+        assert all(s.config.task.phase_time_bounds[0] == EFFORT_PHASE_MIN for s in starts)
+        problem = build_problem(last.config).problem
+        assert all(p.duration_bounds[0] == 0.0 for p in problem.phases)

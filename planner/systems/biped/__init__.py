@@ -15,7 +15,7 @@ SWEEP = Sweep("task.speed", tuple(round(0.2 * i, 1) for i in range(1, 13)), (
     Curve("run", "sea", "run", (), 1.0),
     Curve("walk", "rigid", "walk", ("model.actuation=rigid",), 0.5),
     Curve("run", "rigid", "run", ("model.actuation=rigid",), 1.0),
-), unit="m/s", settings=("solver.time_limit=600",))
+), unit="m/s", settings=("solver.time_limit=600",), legs=2)
 
 SYSTEM = register(System(
     name=NAME, summary="RAMone's planar biped, series-elastic or rigid, walking and running "

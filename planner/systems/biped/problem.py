@@ -67,8 +67,9 @@ class ModelConfig:
 @dataclass(frozen=True)
 class Task:
     """A periodic gait (``walk`` or ``run``) at mean ``speed`` (m/s) minimising ``cost``; each
-    phase's duration lies in ``phase_time_bounds`` (s). The guess: a step of
-    ``guess_step_length`` (m) in ``guess_step_time`` (s)."""
+    phase's duration lies in ``phase_time_bounds`` (s; its minimum may be 0: the study reads
+    the gait an optimum is from its phases' durations, not from the preset that started it).
+    The guess: a step of ``guess_step_length`` (m) in ``guess_step_time`` (s)."""
 
     kind: Literal["walk", "run"] = "walk"
     speed: float = 0.5
@@ -76,6 +77,10 @@ class Task:
     objective: Literal["cot", "effort"] = "cot"
     regularization: float = 0.0
     double_stance: bool = True
+    # chosen: 20 ms keeps a phase's intervals meaningful; from a minimum of 0 the series-
+    # elastic walk's last stage crept for thousands of iterations (its double stance's
+    # controls losing their effect as it shrinks). A minimum of 0 may be set: a gait whose
+    # phase sits on 20 ms is reported by the validity check, not published
     phase_time_bounds: tuple[float, float] = (0.02, 1.0)
     guess_step_length: float = 0.3
     guess_step_time: float = 0.5
@@ -199,13 +204,13 @@ def build_problem(config: Config) -> Build:
     N = ts.intervals
     bounds = tuple(task.phase_time_bounds)
 
-    def phase(name, stance, swinging, intervals, guard, jump, lifted=(), held=None):
+    def phase(name, stance, swinging, intervals, guard, jump, lifted=(), held=None, end=()):
         impact = None if held is None else Impact(
             model.touchdown_impulse(b, held), tuple(f"foot_{leg}" for leg in (*held, b)),
             model.friction)
         return Phase(name, model.dynamics(stance, slack.size), intervals,
                      task.guess_step_time * intervals / N, running, -u_max, u_max,
-                     duration_bounds=bounds, guard=guard, jump=jump,
+                     duration_bounds=bounds, guard=guard, jump=jump, end=end,
                      path=(power_bound, *_phase_constraints(model, stance, swinging, lifted)),
                      algebraic=(slack,), contacts=tuple(f"foot_{leg}" for leg in stance),
                      contact_force=model.contact_forces(stance) if stance else None,
@@ -219,8 +224,17 @@ def build_problem(config: Config) -> Build:
         return ca.Function("lift_off", [x, u], [model.contact_forces(stance)(x, u)[i]],
                            ["x", "u"], ["g"])
 
+    def no_friction(stance, leg):  # and its tangential force with it: its cone is a point
+        i = 2 * stance.index(leg)
+        return (Constraint("lift_off_tangential", ca.Function(
+            "t", [x, u], [model.contact_forces(stance)(x, u)[i]], ["x", "u"], ["t"]),
+            np.zeros(1), np.zeros(1)),)
+
     a, b = LEGS
     if task.kind == "walk" and task.double_stance:
+        # the trailing foot's tangential force is not held to vanish with its normal one at
+        # its lift-off: so held, the series-elastic walk's last stage crept for over 1290
+        # iterations (`twinplan plan biped --task walk`); the validity check reports it
         phases = (phase("double", (a, b), (), max(N // 2, 2), lift_off((a, b), b), None),
                   phase("single", (a,), (b,), N, height_b,
                         model.touchdown(b, (a,), swap=True), lifted=(b,), held=(a,)))
@@ -228,7 +242,8 @@ def build_problem(config: Config) -> Build:
         phases = (phase("single", (a,), (b,), N, height_b, model.touchdown(b, (), swap=True),
                         lifted=(b,), held=()),)
     else:
-        phases = (phase("stance", (a,), (b,), N, lift_off((a,), a), None),
+        phases = (phase("stance", (a,), (b,), N, lift_off((a,), a), None,
+                        end=no_friction((a,), a)),
                   phase("flight", (), (a, b), N, height_b, model.touchdown(b, (), swap=True),
                         lifted=(a,), held=()))
     names = list(model.state_names)
@@ -389,13 +404,23 @@ def variant(config: Config, **task) -> Config:
     return replace(config, task=replace(config.task, **task))
 
 
+# chosen: the effort problems that start a gait hold every phase to at least 20 ms; from a
+# minimum of 0 the series-elastic walk's pipeline ended at a cost of transport of 1130 (a
+# 0.91 s single stance) and the run's diverged (`twinplan plan biped --task walk`, `run`)
+EFFORT_PHASE_MIN = 0.02  # s
+
+
 def stages(config: Config):
     """A gait minimising its cost of transport is planned from the smooth effort problem's
-    gait (the same constraints), node for node; a series-elastic one's effort problem from
-    the rigid robot's effort gait (``from_rigid``)."""
+    gait (the same constraints, its phases at least ``EFFORT_PHASE_MIN`` long), node for
+    node; a series-elastic one's effort problem from the rigid robot's effort gait
+    (``from_rigid``). The gait's own problem then lets a phase shrink to its task's
+    minimum."""
     from planner.stages import Stage
 
-    effort = variant(config, objective="effort")
+    lo, hi = config.task.phase_time_bounds
+    effort = variant(config, objective="effort",
+                     phase_time_bounds=(max(lo, EFFORT_PHASE_MIN), hi))
     if config.model.actuation == "sea":
         rigid = replace(effort, model=ModelConfig("rigid"))
         first = (Stage("rigid_effort", rigid),
