@@ -387,7 +387,10 @@ def collocation(problem: Problem, degree: int = 3, scheme: Scheme = "legendre",
         defects = [ca.vec(Zk @ C - h[:, k] * F[:, k * d:(k + 1) * d]) for k, Zk in enumerate(Zs)]
         nlp.constrain(f"{p.name}.collocation", ca.horzcat(*defects))
         nlp.constrain(f"{p.name}.continuity", finals - X[:, 1:])
-        nlp.minimize(ca.sum2(h * (ca.DM(B).T @ ca.reshape(L, d, N))))
+        if carried:  # each interval's quadrature times its own copy of the duration
+            nlp.minimize(ca.sum2(h * (ca.DM(B).T @ ca.reshape(L, d, N))))
+        else:  # one sum, as before the carried form: IPOPT's path is sensitive to its order
+            nlp.minimize(h[:, 0] * (L @ ca.repmat(ca.DM(B), N, 1)))
     _ends(problem, nlp, phases, P, start, ends if carried else None)
     label = f"collocation/{scheme}{d}" + ("/lifted" if lifted else
                                           "/implicit" if implicit else "")
