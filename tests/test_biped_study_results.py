@@ -75,7 +75,7 @@ def test_the_published_validity_is_what_the_recheck_of_the_stored_plans_finds(tm
 
     r = subprocess.run([sys.executable, "-m", "validate.cli", "study", "biped", "--recheck",
                         str(ROOT / "docs" / "study_biped.json"), "--out", str(tmp_path),
-                        "--run-id", "again"], capture_output=True, text=True, timeout=600)
+                        "--run-id", "again"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     again = json.loads((tmp_path / "biped" / "again" / "study.json").read_text())
     assert [p.get("validity") for p in again["points"]] == \
@@ -89,7 +89,7 @@ def test_recheck_refuses_what_is_not_a_sweep_study_in_one_line(tmp_path):
 
     def run(*args):
         return subprocess.run([sys.executable, "-m", "validate.cli", "study", *args, "--out",
-                               str(tmp_path)], capture_output=True, text=True, timeout=600)
+                               str(tmp_path)], capture_output=True, text=True)
 
     for args in (("cart_pendulum", "--recheck", str(ROOT / "docs" / "study_biped.json")),
                  ("biped", "--recheck", str(tmp_path / "missing.json")),

@@ -39,7 +39,7 @@ def test_a_users_blas_threads_are_left_as_set():
             "from tests.test_pool import _blas_threads_after_an_ipopt_solve as f; "
             "print(solve_all(f, [0, 1], jobs=1))")
     done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True,
-                          cwd=Path(__file__).resolve().parents[1], timeout=600,
+                          cwd=Path(__file__).resolve().parents[1],
                           env={**os.environ, "OPENBLAS_NUM_THREADS": "1"})
     assert done.returncode == 0, done.stderr
     assert done.stdout.split("\n")[-2] == "[1, 1]"

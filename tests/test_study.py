@@ -20,7 +20,7 @@ def test_seeds_are_reproducible_and_distinct():
 def test_study_of_one_task(tmp_path):
     r = subprocess.run([sys.executable, "-m", "validate.cli", "study", "cart_pendulum",
                         "--tasks", "1", "--seed", "5", "--jobs", "2", "--out", str(tmp_path),
-                        "--run-id", "s", *SMALL], capture_output=True, text=True, timeout=900)
+                        "--run-id", "s", *SMALL], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     run = tmp_path / "cart_pendulum" / "s"
     doc = json.loads((run / "study.json").read_text())
@@ -52,7 +52,7 @@ def test_the_hopper_study_compares_its_strategies_on_a_random_task(tmp_path):
     sets = ["--set", "transcription.intervals=60", "--set", "task.horizon_range=[1.0, 1.2]"]
     r = subprocess.run([sys.executable, "-m", "validate.cli", "study", "hopper", "--tasks", "1",
                         "--seed", "2", "--jobs", "2", "--out", str(tmp_path), "--run-id", "h",
-                        *sets], capture_output=True, text=True, timeout=900)
+                        *sets], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     doc = json.loads((tmp_path / "hopper" / "h" / "study.json").read_text())
     assert [t["column"] for t in doc["table"]] == ["single", "homotopy", "two_stage"]

@@ -67,7 +67,7 @@ def test_a_small_sweep_closes_every_ledger_and_continues(tmp_path):
     r = subprocess.run([sys.executable, "-m", "validate.cli", "study", "biped", "--grid",
                         "0.5,0.6", "--curve", "walk/rigid", "--jobs", "1", "--out",
                         str(tmp_path), "--run-id", "s", *COARSE],
-                       capture_output=True, text=True, timeout=900)
+                       capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     run = tmp_path / "biped" / "s"
     doc = json.loads((run / "study.json").read_text())

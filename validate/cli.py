@@ -11,6 +11,7 @@ from pathlib import Path
 
 from planner import __version__, interrupt, systems
 from planner.errors import ConfigError, Interrupted, TwinplanError
+from validate import progress
 from validate.progress import ProgressLine
 
 log = logging.getLogger(__name__)
@@ -229,7 +230,13 @@ def cmd_screenshot(args: argparse.Namespace) -> int:
     run = Path(args.run)
     rrd = run / "view.rrd" if run.is_dir() else run
     out = Path(args.out) if args.out else rrd.with_name("view.png")
-    r = screenshot.take(rrd, out, args.chromium, args.timeout)
+    line = ProgressLine("screenshot", progress.wanted())
+    stages = ("serving", "loading", "drawn", "captured")
+    notes = {"serving": "starting the viewer", "loading": "waiting for the view to draw",
+             "drawn": "capturing", "captured": "written"}
+    r = screenshot.take(rrd, out, args.chromium, args.timeout, args.capture_timeout,
+                        stage=lambda name: line(stages.index(name) + 1, len(stages),
+                                                notes[name]))
     print(f"{r['file']}: the viewer drew {rrd} in {r['seconds']:g} s (pixels {r['pixels']})")
     if r["panics"]:
         print(f"error: {rrd}: the viewer panicked: {r['panics'][0]}", file=sys.stderr)
@@ -294,7 +301,7 @@ def cmd_study(args: argparse.Namespace) -> int:
     run = RunDir(args.out, system.name, args.run_id)
     result = study.run_study(system.name, args.tasks, args.seed, args.jobs or os.cpu_count(),
                              task=system.study_task, extra=tuple(args.set),
-                             progress=ProgressLine("solves", sys.stderr.isatty()))
+                             progress=ProgressLine("solves", progress.wanted()))
     run.write_text("study.json", study.to_json(result, args.tasks, args.seed))
     md = study.markdown(result.table, args.tasks, args.seed, system.name, system.study_task)
     run.write_text("study.md", md)
@@ -339,7 +346,7 @@ def _sweep_study(system, args: argparse.Namespace) -> int:
     run = RunDir(args.out, system.name, args.run_id)
     t0 = time.perf_counter()
     points = run_sweep(system.name, sweep, args.jobs or os.cpu_count(), tuple(args.set),
-                       progress=ProgressLine("curves", sys.stderr.isatty()), out_dir=run.path)
+                       progress=ProgressLine("curves", progress.wanted()), out_dir=run.path)
     wall = time.perf_counter() - t0
     rows = [row for row, _ in points]
     for row, plan in points:
@@ -414,6 +421,8 @@ class _Parser(argparse.ArgumentParser):
 
 
 def build_parser() -> argparse.ArgumentParser:
+    from validate.screenshot import CAPTURE_S, LOAD_BASE_S, LOAD_PER_MB_S
+
     parser = _Parser(prog="twinplan", description=__doc__)
     parser.add_argument("--version", action="version", version=_versions())
     parser.add_argument("--debug", action="store_true", help="show tracebacks")
@@ -531,8 +540,12 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("run", metavar="RUN_OR_RRD")
     p.add_argument("--out", help="the PNG (default: view.png beside the recording)")
     p.add_argument("--chromium", help="the browser (default: chromium on the PATH)")
-    p.add_argument("--timeout", type=float, default=120.0,
-                   help="seconds to wait for the viewer to draw (default 120)")
+    p.add_argument("--timeout", type=float, default=None,
+                   help="seconds to wait for the viewer to draw the recording (default: "
+                   f"{LOAD_BASE_S:g} s plus {LOAD_PER_MB_S:g} s per MB of view.rrd)")
+    p.add_argument("--capture-timeout", type=float, default=CAPTURE_S,
+                   help=f"seconds for the screenshot once the view is drawn (default "
+                   f"{CAPTURE_S:g})")
     p.set_defaults(func=cmd_screenshot)
 
     p = sub.add_parser("inspect", help="summarise an MCAP file")

@@ -10,7 +10,6 @@ from __future__ import annotations
 
 import logging
 import shutil
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -19,6 +18,7 @@ from planner.errors import ConfigError
 from planner.ocp import Status
 from planner.ocp.plan import Plan
 from planner.planning import Outcome, plan_task
+from validate.progress import wanted as progress_wanted
 from validate.rundir import RunDir
 
 log = logging.getLogger(__name__)
@@ -39,7 +39,7 @@ def run_plan(system, config, out_root: str | Path, run_id: str | None = None,
     created = run is None
     run = run or RunDir(out_root, system.name, run_id)
     run.write_text("config.toml", to_toml(config))
-    progress = sys.stderr.isatty() if progress is None else progress
+    progress = progress_wanted() if progress is None else progress
     try:
         outcome = plan_task(system, config, log_path=run.file("ipopt.log"),
                             warm_start=warm_start, progress=progress)

@@ -1,5 +1,7 @@
-"""One progress line on a terminal for long jobs (a campaign's draws, a study's solves): a bar,
-the count, the time spent and an estimate of the time left.
+"""One progress line on a terminal for long jobs (a campaign's draws, a study's solves, one
+draw's replay and recording, a screenshot): a bar, the count, the time spent and an estimate
+of the time left. Only on a terminal and not under ``CI=true`` (``wanted``): a log or a CI
+runner's console gets no carriage returns.
 
 The estimate is the mean time per finished item times the items left, divided among nothing:
 the items of a pool finish at the pool's pace, so its mean already counts the workers. It is
@@ -9,10 +11,34 @@ slow ones (or the fast), it is an estimate (``about``), not a promise.
 
 from __future__ import annotations
 
+import os
 import sys
 import time
 from collections.abc import Callable
 from typing import TextIO
+
+
+def wanted(stream: TextIO | None = None) -> bool:
+    """Whether a progress line belongs on ``stream`` (stderr by default): a terminal, and not a
+    CI runner (``CI`` set to true, as GitHub Actions, GitLab and most runners set it)."""
+    stream = stream if stream is not None else sys.stderr
+    ci = os.environ.get("CI", "").strip().lower() in ("1", "true", "yes")
+    return bool(getattr(stream, "isatty", lambda: False)()) and not ci
+
+
+_STEPS = {"on": False}
+
+
+def show_steps(on: bool) -> None:
+    """Whether this process shows the lines of ``steps`` (a command running one draw in its
+    own process turns them on; a pool's workers never do)."""
+    _STEPS["on"] = bool(on)
+
+
+def steps(label: str) -> ProgressLine:
+    """A progress line for one stage of a long job in this process (the replay's steps, the
+    recording's): quiet unless ``show_steps`` turned the lines on."""
+    return ProgressLine(label, _STEPS["on"])
 
 
 def duration(seconds: float) -> str:

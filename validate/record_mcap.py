@@ -32,6 +32,7 @@ from mcap.writer import CompressionType, Writer
 from mcap_protobuf.schema import build_file_descriptor_set
 
 from planner.errors import ConfigError, OutputError
+from validate import progress
 from validate.conventions import xyzw
 
 LIBRARY = "twinplan"  # fixed, so files are reproducible
@@ -228,6 +229,7 @@ def _write_all(rec: Recorder, plan, pv: dict, trace, X_sim, body_names, metrics)
     offsets = np.concatenate([[0], np.cumsum(trace.contact_counts)])
     bodies = list(trace.xfrc)
     next_flush = 1.0
+    line = progress.steps("recording")
     for k in range(len(trace.t)):
         t = float(trace.t[k])
         while j < len(plan_items) and plan_items[j][0] <= t + 1e-12:
@@ -252,6 +254,8 @@ def _write_all(rec: Recorder, plan, pv: dict, trace, X_sim, body_names, metrics)
         if t >= next_flush:
             rec.flush()
             next_flush += 1.0
+            line(k, len(trace.t), "steps")
+    line(len(trace.t), len(trace.t), "steps")
     for item in plan_items[j:]:
         rec.add(item[2], item[0], item[3])
     if metrics:

@@ -43,7 +43,7 @@ import numpy as np
 from mujoco import rollout
 
 from planner.errors import ModelError
-from validate import terrain
+from validate import progress, terrain
 from validate.conventions import TwinMap, contact_force_world
 from validate.disturbances import Disturbances
 
@@ -302,7 +302,9 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
     status, divergence = "completed", None
     cycle, k_start, k = 0, 0, 0
     tail = max(int(CHUNK_FRACTION * cycle_steps), 1)
+    line = progress.steps("replay")
     while k < K:
+        line(k, K, "steps")
         driven = restarts and cycle < cycles  # this chunk's controls follow the heel strikes
         if driven:
             left = cycle_steps - (k - k_start)
@@ -344,6 +346,7 @@ def replay(system, plan, disturbances: Disturbances, run_on: float = 0.0,
             k += used
             break
         k += used
+    line(k, k, "steps" if status == "completed" else "steps, then diverged")
     if not restarts and cycles > 1:  # the plan's clock: the state ending a cycle belongs to it
         ks = np.arange(K + 1)
         cycle_of = np.minimum(np.maximum(ks - 1, 0), max(plan_steps - 1, 0)) // cycle_steps

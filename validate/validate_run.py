@@ -12,7 +12,6 @@ from __future__ import annotations
 import json
 import os
 import shutil
-import sys
 import tomllib
 from pathlib import Path
 
@@ -24,6 +23,8 @@ from planner.errors import ConfigError, OutputError
 from planner.ocp.plan import Plan
 from planner.planning import check_plan_fits, config_of_plan, problem_of, versions
 from validate import report as report_mod
+from validate.progress import show_steps
+from validate.progress import wanted as progress_wanted
 from validate.record_mcap import publish_file
 from validate.rundir import RunDir
 from validate.tally import Done, Tally
@@ -234,7 +235,8 @@ def _campaign_into(run: RunDir, system, plan_path: Path, plan, scenario, seed: i
                     "scenario": scenario.name, "root_seed": seed, "draws": draws,
                     "versions": versions(plan.versions.get("ipopt", "")),
                     "config": plan.config, "scenario_config": scenario.to_dict()}}
-    progress = sys.stderr.isatty() if progress is None else progress
+    progress = progress_wanted() if progress is None else progress
+    show_steps(progress and draws <= 1)  # one draw runs here: its replay and recording shown
     try:
         campaign(system, plan_path, scenario, seed, draws, run.path, meta,
                  jobs or os.cpu_count() or 1, progress and draws > 1, record, scheduler, stream,
@@ -369,7 +371,7 @@ def recovery_into(run: RunDir, system, plan_path: Path, scenario, impulses: list
     scenarios = recovery.swept(scenario, impulses)
     plan_path = _adopt(run, plan_path, scenario)
     seeds = draw_seeds(seed, draws)
-    progress = sys.stderr.isatty() if progress is None else progress
+    progress = progress_wanted() if progress is None else progress
     results = sweep(system, plan_path, scenarios, seeds, jobs or os.cpu_count() or 1, progress)
     push = scenarios[0].disturbances[[k for k, _ in scenario.disturbances].index("push")][1]
     data = {"schema": report_mod.SCHEMA, "system": system.name, "task": plan.task,

@@ -9,6 +9,7 @@ process pool; draw i has its own seed (``draw_seeds``) and replays alone with ``
 from __future__ import annotations
 
 import concurrent.futures as cf
+import multiprocessing
 import os
 from dataclasses import dataclass
 from pathlib import Path
@@ -247,8 +248,22 @@ def _run(work, total: int, jobs: int, progress: bool, scheduler: str | None = No
                 for f in cf.as_completed(list(pending)):
                     take(pending.pop(f), f.result())
             except BaseException:
-                pool.shutdown(wait=False, cancel_futures=True)  # a stop: no new draws
+                # a stop: no new draws, and the draws in flight end now, their workers killed
+                # (a CI runner or an orchestrator kills a few seconds after its SIGTERM); what
+                # they were writing stays under its .partial name, for resume to redo
+                pool.shutdown(wait=False, cancel_futures=True)
+                _kill_workers()
                 raise
+
+
+def _kill_workers() -> None:
+    """SIGKILL this process's worker processes still running (the pool's: the executor's own
+    shutdown would wait for the draws in flight to finish)."""
+    children = multiprocessing.active_children()
+    for proc in children:
+        proc.kill()
+    for proc in children:
+        proc.join()
 
 
 def _die_with_parent(parent: int) -> None:

@@ -11,7 +11,7 @@ from planner import __version__
 
 def run(*args):
     return subprocess.run([sys.executable, "-m", "validate.cli", *args], capture_output=True,
-                          text=True, timeout=600)
+                          text=True)
 
 
 def test_version_names_the_engines():

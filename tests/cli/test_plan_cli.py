@@ -7,13 +7,14 @@ import sys
 import pytest
 
 from planner.ocp.plan import Plan
+from tests.waiting import wait_for
 
 FAST = ["--set", "transcription.intervals=20", "--set", "transcription.substeps=1"]
 
 
-def twinplan(*args, cwd=None, timeout: float = 600):
+def twinplan(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "validate.cli", *args], capture_output=True,
-                          text=True, timeout=timeout, cwd=cwd)
+                          text=True, cwd=cwd)
 
 
 def final_files(root):
@@ -163,12 +164,10 @@ def test_sigterm_exits_143_and_leaves_no_final_plan(tmp_path):
                           "swing_up", "--out", str(tmp_path), "--run-id", "term"],
                          stdout=subprocess.PIPE, stderr=subprocess.PIPE)
     run = tmp_path / "cart_pendulum" / "term"
-    deadline = time.monotonic() + 60
-    while not (run / "config.toml").exists() and time.monotonic() < deadline:
-        time.sleep(0.05)
+    wait_for((run / "config.toml").exists, p)
     time.sleep(0.5)  # inside the solve
     p.send_signal(signal.SIGTERM)
-    assert p.wait(timeout=600) == 143
+    assert p.wait() == 143
     assert not (run / "plan.json").exists() and not (run / "manifest.json").exists()
 
 

@@ -150,7 +150,7 @@ def _noise_campaign(run, plan_name: str, draws: int, run_id: str, code: int = 0)
 
     r = twinplan("validate", str(run / plan_name), "--scenario", "noise", "--draws", str(draws),
                  "--record", "none", "--jobs", "2", "--out", str(run.parent.parent),
-                 "--run-id", run_id, timeout=3600)  # a hang guard only
+                 "--run-id", run_id)
     assert r.returncode == code, r.stderr
     out = run.parent / run_id
     import tomllib
@@ -218,7 +218,6 @@ def test_the_nominal_gait_violates_the_clearance_the_robust_one_is_designed_for(
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(5400)
 def test_noise_campaigns_of_a_thousand_draws(robust_run):
     """K = 1000 each (measured: 15 and 14 min on 2 cores, the analytic model's Monte Carlo
     included): the same comparisons with tighter intervals; the robust gait keeps its design
@@ -254,7 +253,7 @@ def test_the_analytic_models_own_monte_carlo_spreads_as_predicted(robust_run):
 def steep_run(tmp_path_factory):
     root = tmp_path_factory.mktemp("steep")
     r = twinplan("plan", "compass_gait", "--task", "robust_steep", "--out", str(root),
-                 "--run-id", "s", timeout=600)
+                 "--run-id", "s")
     assert r.returncode == 0, r.stderr
     return root / "compass_gait" / "s"
 
@@ -296,7 +295,6 @@ def test_under_noise_the_unstable_nominal_gait_falls_and_the_robust_one_walks(st
 
 
 @pytest.mark.slow
-@pytest.mark.timeout(3600)
 def test_steep_noise_campaigns_of_a_thousand_draws(steep_run):
     """K = 1000 each on 3° at 0.8 m/s (measured: the unstable nominal gait fell in 595, the
     analytic model's walker in 509, the robust one in none; 13 min each on 2 cores). The

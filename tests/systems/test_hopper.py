@@ -97,7 +97,7 @@ def test_twinplan_run_hopper_hops_through_contacts_it_found_and_replays_them(tmp
     import sys
 
     r = subprocess.run([sys.executable, "-m", "validate.cli", "run", "hopper", "--task", "hop",
-                        "--out", str(tmp_path)], capture_output=True, text=True, timeout=600)
+                        "--out", str(tmp_path)], capture_output=True, text=True)
     assert r.returncode in (0, 8), r.stderr
     run_dir = next((tmp_path / "hopper").iterdir())
     for name in ("plan.json", "report.json", "report.md", "replay.mcap", "view.rrd",

@@ -1,6 +1,5 @@
 import subprocess
 import sys
-import time
 
 import pytest
 
@@ -30,10 +29,3 @@ def start_campaign(plan, out, run_id: str, *args: str, **popen) -> subprocess.Po
     """``twinplan validate PLAN ARGS --out OUT --run-id RUN_ID`` started in the background."""
     return subprocess.Popen([sys.executable, "-m", "validate.cli", "validate", str(plan), *args,
                              "--out", str(out), "--run-id", run_id], **popen)
-
-
-def wait_until(condition, timeout: float, poll: float = 0.05) -> None:
-    """Poll ``condition()`` until it holds or ``timeout`` seconds have passed."""
-    deadline = time.time() + timeout
-    while not condition() and time.time() < deadline:
-        time.sleep(poll)

@@ -3,6 +3,7 @@
 import json
 
 from tests.validate.test_validate_cli import twinplan
+from tests.waiting import wait_for
 from validate.metrics import wilson
 from validate.validation import draw_seeds
 
@@ -66,7 +67,6 @@ def test_sigterm_during_a_campaign_exits_143_and_leaves_no_torn_file(swing_up_pl
     import signal
     import subprocess
     import sys
-    import time
 
     from mcap.reader import make_reader
 
@@ -74,11 +74,9 @@ def test_sigterm_during_a_campaign_exits_143_and_leaves_no_torn_file(swing_up_pl
                           "--draws", "8", "--jobs", "1", "--out", str(tmp_path), "--run-id",
                           "t"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     run = tmp_path / "cart_pendulum" / "t"
-    deadline = time.time() + 120
-    while not (run / "draw-0.mcap").exists() and time.time() < deadline:
-        time.sleep(0.05)
+    wait_for((run / "draw-0.mcap").exists, p)
     p.send_signal(signal.SIGTERM)
-    _, err = p.communicate(timeout=600)
+    _, err = p.communicate()
     assert p.returncode == 143, err
     assert len(err.strip().splitlines()) == 1 and "interrupted" in err
     assert not (run / "report.json").exists() and not (run / "manifest.json").exists()

@@ -6,8 +6,9 @@ import subprocess
 
 import pytest
 
-from tests.validate.conftest import start_campaign, wait_until
+from tests.validate.conftest import start_campaign
 from tests.validate.test_validate_cli import twinplan
+from tests.waiting import wait_for
 
 
 def _draws(run) -> list[dict]:
@@ -47,9 +48,9 @@ def test_a_killed_campaign_resumes_without_redoing_finished_draws(swing_up_plan,
     p = start_campaign(swing_up_plan, tmp_path, "k", "--scenario", "pushes", "--draws", "6",
                        "--jobs", "1", stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
     run = tmp_path / "cart_pendulum" / "k"
-    wait_until(lambda: (run / "draw-2.mcap").exists(), 120)
+    wait_for((run / "draw-2.mcap").exists, p)
     p.send_signal(signal.SIGTERM)
-    p.communicate(timeout=600)
+    p.communicate()
     assert p.returncode == 143
     finished = {f.name: f.stat().st_mtime_ns for f in run.glob("draw-*.mcap")}
     assert 2 <= len(finished) < 6 and not (run / "report.json").exists()
@@ -89,3 +90,50 @@ def test_a_campaign_draws_mcap_gets_its_final_name_only_once_the_draw_is_logged(
     campaign(system, swing_up_plan, scenario.load(system, None), 1, 2, tmp_path, {}, 1,
              False, "all", None, on_result)
     assert seen == [[(False, True)], [(False, True)]]
+
+
+LONG_DRAWS = """[scenario]
+description = "the pushes, each draw replayed on for 15 s: draws long enough to stop mid-way"
+seed = 1
+run_on = 15.0
+
+[[disturbance]]
+kind = "push"
+body = "pendulum"
+start = [0.5, 1.5]
+duration = 0.1
+magnitude = 1.0
+direction = "horizontal"
+"""
+
+
+def test_sigterm_stops_a_campaigns_workers_at_once_and_resume_finishes_it(swing_up_plan,
+                                                                         tmp_path):
+    """SIGTERM to a campaign on a pool of 2 took about 230 s to exit 143, the workers computing
+    their draws to the end; a CI runner kills a few seconds after its SIGTERM."""
+    import time
+
+    scenario = tmp_path / "long.toml"
+    scenario.write_text(LONG_DRAWS)
+    p = start_campaign(swing_up_plan, tmp_path, "t", "--scenario", str(scenario), "--draws",
+                       "2", "--jobs", "2", stdout=subprocess.PIPE, stderr=subprocess.PIPE,
+                       text=True)
+    run = tmp_path / "cart_pendulum" / "t"
+    wait_for((run / "campaign.json").exists, p)
+    time.sleep(3.0)  # both workers inside their draws (each about 14 s)
+    sent = time.monotonic()
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate()
+    took = time.monotonic() - sent
+    assert p.returncode == 143, err
+    assert took < 5.0, f"exited {took:.1f} s after SIGTERM"
+    assert len(err.strip().splitlines()) == 1 and "interrupted" in err
+    assert not list(run.glob("draw-*.mcap")) and not (run / "report.json").exists()
+    r = twinplan("resume", str(run))
+    assert r.returncode in (0, 8), r.stderr
+    whole = twinplan("validate", str(swing_up_plan), "--scenario", str(scenario), "--draws",
+                     "2", "--jobs", "2", "--out", str(tmp_path), "--run-id", "w")
+    assert whole.returncode == r.returncode
+    assert _criteria(run) == _criteria(tmp_path / "cart_pendulum" / "w")
+    assert [d["sim_state_sha256"] for d in _draws(run)] == [
+        d["sim_state_sha256"] for d in _draws(tmp_path / "cart_pendulum" / "w")]

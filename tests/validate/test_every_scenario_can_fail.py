@@ -59,7 +59,7 @@ def plans(tmp_path_factory):
     def plan(args: tuple, name: str) -> Path:
         if args not in made:
             out = root / f"p{len(made)}"
-            r = twinplan("plan", *args, "--out", str(out), "--run-id", "r", timeout=900)
+            r = twinplan("plan", *args, "--out", str(out), "--run-id", "r")
             assert r.returncode in (0, 5), r.stderr
             made[args] = next(out.rglob(name))
         return made[args]
@@ -73,6 +73,6 @@ def test_the_shipped_scenario_fails_a_plan_it_should(system, scenario, plans, tm
     plan = plans(args, name)
     r = twinplan("validate", str(plan), "--scenario", scenario, "--disturbance", push,
                  "--draws", str(draws), "--record", "none", "--out", str(tmp_path),
-                 "--run-id", "v", timeout=900)
+                 "--run-id", "v")
     assert r.returncode == 8, (r.returncode, r.stderr)
     assert "criteria not met" in r.stderr or "claim not met" in r.stderr

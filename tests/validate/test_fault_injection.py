@@ -16,8 +16,9 @@ from pathlib import Path
 
 import pytest
 
-from tests.validate.conftest import start_campaign, wait_until
+from tests.validate.conftest import start_campaign
 from tests.validate.test_validate_cli import twinplan
+from tests.waiting import wait_for, within
 
 DRAWS = "5"
 ARGS = ("--scenario", "pushes", "--draws", DRAWS, "--jobs", "2")
@@ -71,7 +72,7 @@ def _campaign(plan, out, run_id, point=None) -> subprocess.CompletedProcess:
     cmd = [sys.executable, "-m", "validate.cli"] if point is None else \
         [sys.executable, "-c", KILL_AT, point]
     return subprocess.run([*cmd, "validate", str(plan), *ARGS, "--out", str(out), "--run-id",
-                           run_id], capture_output=True, text=True, timeout=600,
+                           run_id], capture_output=True, text=True,
                           start_new_session=True)
 
 
@@ -145,13 +146,14 @@ def test_workers_of_a_killed_campaign_stop_with_it(swing_up_plan, tmp_path):
                        "--jobs", "2", stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
                        start_new_session=True)
     run = tmp_path / "cart_pendulum" / "o"
-    wait_until(lambda: list(run.glob("draw-*.mcap")), 120)
+    wait_for(lambda: list(run.glob("draw-*.mcap")), p)
     workers = [pid for pid in _session(p.pid) if pid != p.pid]
     assert len(workers) >= 2, "the pool's workers were not found"
     p.send_signal(signal.SIGKILL)  # the campaign's process only, not its workers
-    p.wait(timeout=600)
-    wait_until(lambda: not _alive(workers), 10)
-    assert not _alive(workers)
+    p.wait()
+    # the behaviour under test: the workers stop with it (the kernel kills them as their
+    # parent dies), given a margin a busy machine keeps
+    assert within(60, lambda: not _alive(workers)), "the workers outlived the campaign"
     before = {f.name: f.stat().st_mtime_ns for f in run.iterdir()}
     time.sleep(1.5)
     assert {f.name: f.stat().st_mtime_ns for f in run.iterdir()} == before  # nothing more
@@ -176,14 +178,14 @@ def test_a_billion_draws_campaign_does_not_grow_in_memory(swing_up_plan, tmp_pat
         return log.exists() and log.stat().st_size > 0
 
     try:
-        wait_until(drawing, 120, poll=0.1)
+        wait_for(drawing, poll=0.1)
         first, lines0 = _rss_kb(p.pid), len(log.read_text().splitlines())
         time.sleep(20)
         assert p.poll() is None, p.stderr.read().decode()
         grown, lines1 = _rss_kb(p.pid) - first, len(log.read_text().splitlines())
     finally:
         os.killpg(p.pid, signal.SIGKILL)
-        p.wait(timeout=600)
+        p.wait()
     assert lines1 > lines0 + 4  # draws went on
     assert grown < 20_000, f"grew {grown} kB over {lines1 - lines0} draws"
 
@@ -191,7 +193,7 @@ def test_a_billion_draws_campaign_does_not_grow_in_memory(swing_up_plan, tmp_pat
 def test_a_killed_recorder_loses_at_most_one_simulated_second(swing_up_plan, tmp_path):
     r = subprocess.run([sys.executable, "-c", KILL_AT, "at-2.5s", "validate", str(swing_up_plan),
                         "--out", str(tmp_path), "--run-id", "k"], capture_output=True,
-                       text=True, timeout=600, start_new_session=True)
+                       text=True, start_new_session=True)
     assert r.returncode == -signal.SIGKILL, r.stderr
     run = tmp_path / "cart_pendulum" / "k"
     assert not (run / "replay.mcap").exists()

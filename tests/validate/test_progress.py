@@ -51,3 +51,45 @@ def test_a_quiet_line_writes_nothing():
     out = io.StringIO()
     ProgressLine("solves", on=False, stream=out)(1, 2)
     assert out.getvalue() == ""
+
+
+class Terminal(io.StringIO):
+    def isatty(self):
+        return True
+
+
+def test_progress_shows_on_a_terminal_and_not_under_ci_nor_into_a_file(monkeypatch):
+    """``twinplan run`` printed nothing for the ~100 s of its replay; the line it shows now
+    belongs on a terminal only: a CI runner's console (``CI=true``) and a log get none."""
+    from validate.progress import wanted
+
+    monkeypatch.delenv("CI", raising=False)
+    assert wanted(Terminal()) and not wanted(io.StringIO())
+    for value in ("true", "1", "yes", "TRUE"):
+        monkeypatch.setenv("CI", value)
+        assert not wanted(Terminal()), value
+    monkeypatch.setenv("CI", "false")
+    assert wanted(Terminal())
+
+
+def test_a_replay_in_its_own_process_shows_its_steps_and_a_pools_workers_stay_quiet(
+        swing_up_plan, capsys):
+    from planner.ocp.plan import Plan
+    from tests.validate.conftest import SYSTEM
+    from validate import progress
+    from validate.disturbances import Disturbances
+    from validate.replay import replay
+
+    plan = Plan.load(swing_up_plan)
+    try:
+        progress.show_steps(True)
+        trace, _ = replay(SYSTEM, plan, Disturbances([], 0))
+        shown = capsys.readouterr().err
+        progress.show_steps(False)
+        replay(SYSTEM, plan, Disturbances([], 0))
+        quiet = capsys.readouterr().err
+    finally:
+        progress.show_steps(False)
+    steps = len(trace.t) - 1
+    assert "\r  replay [" in shown and f"{steps}/{steps}  steps" in shown, shown[-200:]
+    assert shown.endswith("\n") and quiet == ""

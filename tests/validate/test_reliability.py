@@ -256,8 +256,7 @@ def test_a_full_disk_is_exit_7_in_one_line(swing_up_plan, tmp_path, target):
 
     out = tmp_path / "out"
     r = subprocess.run([sys.executable, "-c", FULL_DISK, target, "validate", str(swing_up_plan),
-                        "--out", str(out), "--run-id", "f"], capture_output=True, text=True,
-                       timeout=600)
+                        "--out", str(out), "--run-id", "f"], capture_output=True, text=True)
     assert r.returncode == 7, r.stderr
     assert len(r.stderr.strip().splitlines()) == 1, r.stderr
     assert "No space left on device" in r.stderr or "no space left" in r.stderr, r.stderr

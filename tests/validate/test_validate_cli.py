@@ -14,7 +14,7 @@ from planner.ocp.plan import Plan
 
 def twinplan(*args, cwd=None):
     return subprocess.run([sys.executable, "-m", "validate.cli", *args], capture_output=True,
-                          text=True, timeout=600, cwd=cwd)
+                          text=True, cwd=cwd)
 
 
 NOISY = """
@@ -114,8 +114,7 @@ def test_rrd_verifies_and_holds_the_plan_beside_the_simulation(noisy_run):
     root, _, _ = noisy_run
     path = root / "cart_pendulum" / "a" / "view.rrd"
     rerun = next(p for p in (sys.executable.rsplit("/", 1)[0] + "/rerun", "rerun"))
-    v = subprocess.run([rerun, "rrd", "verify", str(path)], capture_output=True, text=True,
-                       timeout=600)
+    v = subprocess.run([rerun, "rrd", "verify", str(path)], capture_output=True, text=True)
     assert v.returncode == 0, v.stderr
     reader = RrdReader(str(path))
     assert len(reader.blueprints()) == 1

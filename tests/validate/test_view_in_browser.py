@@ -60,32 +60,29 @@ def _descendants(pid: int) -> list[int]:
     return out
 
 
-def _stall_gpu_process(pid_file, seconds: float) -> None:
-    """Stop the browser's GPU process (which composites every frame) for ``seconds``: the
-    frame a screenshot waits for arrives that late, as on a starved machine."""
+def _stall_gpu_process(pid: int, seconds: float) -> None:
+    """Stop the browser's GPU process (which composites every frame) for ``seconds``: the frame
+    a screenshot waits for arrives that late, as on a starved machine."""
     import signal
     import time
 
-    end = time.monotonic() + 30
-    while time.monotonic() < end:
-        if pid_file.exists() and pid_file.read_text().strip():
-            for q in _descendants(int(pid_file.read_text())):
-                try:
-                    if b"--type=gpu-process" in Path(f"/proc/{q}/cmdline").read_bytes():
-                        os.kill(q, signal.SIGSTOP)
-                        time.sleep(seconds)
-                        os.kill(q, signal.SIGCONT)
-                        return
-                except OSError:
-                    pass
-        time.sleep(0.05)
+    gpu = [q for q in _descendants(pid)
+           if b"--type=gpu-process" in Path(f"/proc/{q}/cmdline").read_bytes()]
+    assert gpu, "no GPU process under the browser"
+    os.kill(gpu[0], signal.SIGSTOP)
+    try:
+        time.sleep(seconds)
+    finally:
+        os.kill(gpu[0], signal.SIGCONT)
 
 
 @needs_browser
-def test_a_frame_slower_than_playwrights_30_s_default_waits_for_the_callers_deadline(tmp_path):
-    """On a loaded CI machine one screenshot of the viewer took longer than 30 s and failed
-    with Playwright's default timeout ("Page.screenshot: Timeout 30000ms exceeded") although
-    the caller allowed 240 s."""
+def test_a_view_drawn_late_in_its_load_budget_still_gets_its_own_capture_budget(tmp_path):
+    """The main job's view took ~112 s of the 120 s budget to draw on a busy machine, which
+    left 8 s for the capture ("Page.screenshot: Timeout 7950 ms exceeded"). The capture's
+    budget counts from the draw. Here the load's budget is spent the moment the view is drawn
+    (the clock given to the capture jumps past its end), and the frame is held back for 5 s:
+    the screenshot still comes, within the capture's own budget."""
     import threading
     import time
 
@@ -94,23 +91,45 @@ def test_a_frame_slower_than_playwrights_30_s_default_waits_for_the_callers_dead
     browser.write_text(f"#!/bin/sh\necho $$ > {pid_file}\nexec {shutil.which('chromium')} "
                        '"$@"\n')
     browser.chmod(0o755)
-    stall = threading.Thread(target=_stall_gpu_process, args=(pid_file, 34.0))
-    start = time.monotonic()
-    stall.start()
+    jump, stalls = [0.0], []
+
+    def clock():
+        return time.monotonic() + jump[0]
+
+    def stage(name):
+        if name == "drawn":
+            jump[0] = 7200.0  # the load's hour is over
+            stalls.append(threading.Thread(target=_stall_gpu_process,
+                                           args=(int(pid_file.read_text()), 5.0)))
+            stalls[0].start()
+
     try:
         counts, _ = screenshot.capture(page.as_uri(), tmp_path / "drawn.png.partial",
-                                             str(browser), start + 150, label="drawn")
+                                       str(browser), clock() + 3600.0, label="drawn",
+                                       capture_s=600.0, stage=stage, budget=3600.0,
+                                       clock=clock)
     finally:
-        stall.join()
+        for t in stalls:
+            t.join()
+    assert stalls, "the view was never drawn"
     assert screenshot.drawn(counts), counts
-    assert time.monotonic() - start > 34  # the stalled frame was waited for
     assert (tmp_path / "drawn.png.partial").stat().st_size > 0
+
+
+def test_the_screenshots_default_load_budget_grows_with_the_recording(tmp_path):
+    small, large = tmp_path / "small.rrd", tmp_path / "large.rrd"
+    small.write_bytes(b"x" * 100_000)
+    large.write_bytes(b"x" * 12_000_000)
+    assert screenshot.load_budget(small) == pytest.approx(62.0)
+    assert screenshot.load_budget(large) == pytest.approx(300.0)
 
 
 @needs_browser
 def test_the_viewer_draws_the_passive_gaits_view_and_stops_its_processes(tmp_path):
     """Six steps of the passive gait: the 3-D pane shows the twin, the plot pane the plan and
     the twin over the replay; afterwards the viewer's ports are closed."""
+    import math
+
     from PIL import Image
 
     scenario = tmp_path / "short.toml"
@@ -119,7 +138,8 @@ def test_the_viewer_draws_the_passive_gaits_view_and_stops_its_processes(tmp_pat
                  "--out", str(tmp_path), "--run-id", "b")
     assert r.returncode == 0, r.stderr
     run = tmp_path / "compass_gait" / "b"
-    result = screenshot.take(run / "view.rrd", tmp_path / "view.png", timeout_s=240)
+    result = screenshot.take(run / "view.rrd", tmp_path / "view.png", load_s=math.inf,
+                             capture_s=math.inf)
     assert result["drawn"] and not result["panics"], result
     image = np.asarray(Image.open(tmp_path / "view.png").convert("RGB"))
     assert image.shape == (screenshot.SIZE[1], screenshot.SIZE[0], 3)
