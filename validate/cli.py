@@ -75,14 +75,25 @@ def cmd_plan(args: argparse.Namespace) -> int:
     print(f"{pr.run.path}: {r.status.value} ({r.return_status}) after {r.iterations} iterations, "
           f"cost {r.cost:.6g}, {r.wall_s:.1f} s")
     if pr.exit_code:
-        print(f"error: {pr.plan_path}: plan failed: {r.solver.upper()} {r.return_status} "
-              f"(worst constraint {r.worst_constraint or '-'}, violation "
-              f"{r.constraint_violation:.2e})", file=sys.stderr)
+        _plan_failed(pr, config)
     elif r.status.value == "acceptable":
         print(f"warning: {pr.plan_path}: solved only to the acceptable tolerances",
               file=sys.stderr)
     _warn_integrator(pr)
     return pr.exit_code
+
+
+def _plan_failed(pr, config, tail: str = "") -> None:
+    """The one line of a failed plan, the same for ``plan`` and ``run``: the solver's status,
+    the worst-violated constraint, what the status shows and what to try."""
+    from planner.ocp.failure import explain
+
+    r = pr.outcome.result
+    print(f"error: {pr.plan_path}: plan failed: {r.solver.upper()} {r.return_status} "
+          f"(worst constraint {r.worst_constraint or '-'}, violation "
+          f"{r.constraint_violation:.2e}): "
+          f"{explain(r, config.solver.max_iter, config.solver.time_limit)}{tail}",
+          file=sys.stderr)
 
 
 def _warn_integrator(pr) -> None:
@@ -174,13 +185,16 @@ def cmd_run(args: argparse.Namespace) -> int:
     scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)
     check_campaign(system, scenario, args.seed, args.draws, config)
     run = RunDir(args.out, system.name, args.run_id)
-    pr = run_plan(system, config, args.out, run=run)
+    try:
+        pr = run_plan(system, config, args.out, run=run)
+    except ConfigError:  # found once the problem was built: the run leaves nothing behind
+        run.discard()
+        raise
     r = pr.outcome.result
     print(f"{run.path}: plan {r.status.value} after {r.iterations} iterations, cost "
           f"{r.cost:.6g}, {r.wall_s:.1f} s")
     if pr.exit_code:
-        print(f"error: {pr.plan_path}: plan failed: {r.solver.upper()} {r.return_status}; "
-              "not validated", file=sys.stderr)
+        _plan_failed(pr, config, "; not validated")
         _junit(args, run)
         return pr.exit_code
     _warn_integrator(pr)

@@ -9,7 +9,6 @@ The run directory receives ``config.toml`` (resolved), ``ipopt.log``, the plan a
 from __future__ import annotations
 
 import logging
-import shutil
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -45,7 +44,7 @@ def run_plan(system, config, out_root: str | Path, run_id: str | None = None,
                             warm_start=warm_start, progress=progress)
     except ConfigError:  # found only once the problem was built: no run directory is left
         if created:
-            shutil.rmtree(run.path, ignore_errors=True)
+            run.discard()
         raise
     run.record("ipopt.log")
     result = outcome.result

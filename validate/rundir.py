@@ -13,6 +13,7 @@ import json
 import os
 import re
 import secrets
+import shutil
 import time
 from pathlib import Path
 
@@ -51,6 +52,8 @@ class RunDir:
         if root.is_symlink():
             raise ConfigError(f"{root}: the output root must not be a symbolic link")
         self.path = root / system / self.run_id
+        # the directories this run makes, outermost first: what discard() may take away again
+        self._made = [d for d in (*reversed(self.path.parents), self.path) if not d.exists()]
         try:
             self.path.parent.mkdir(parents=True, exist_ok=True)
             self.path.mkdir()
@@ -60,6 +63,16 @@ class RunDir:
         except OSError as e:
             raise OutputError(f"{self.path}: cannot create the run directory ({e})") from None
         self.manifest: dict = {"run_id": self.run_id, "system": system, "files": {}}
+
+    def discard(self) -> None:
+        """Remove this run directory and the directories made for it (the system's folder, the
+        output root) that are left empty: a refused run leaves nothing behind."""
+        shutil.rmtree(self.path, ignore_errors=True)
+        for d in reversed(getattr(self, "_made", [])[:-1]):
+            try:
+                d.rmdir()  # only if empty: another run may have written there meanwhile
+            except OSError:
+                break
 
     @classmethod
     def reopen(cls, path: str | Path) -> RunDir:

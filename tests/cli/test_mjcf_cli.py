@@ -6,7 +6,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.cli.test_plan_cli import final_files, twinplan
+from tests.cli.test_plan_cli import twinplan
 
 EXAMPLES = Path(__file__).parents[2] / "docs" / "examples"
 ACROBOT = str(EXAMPLES / "acrobot.xml")
@@ -100,7 +100,8 @@ BAD = {
 
 @pytest.mark.parametrize("case", list(BAD))
 @pytest.mark.parametrize("command", ["plan", "run"])
-def test_bad_input_is_one_line_with_its_exit_code_and_writes_nothing(tmp_path, case, command):
+def test_bad_input_is_one_line_with_its_exit_code_and_leaves_no_file_nor_empty_run_folder(
+        tmp_path, case, command):
     model, task, code, message = BAD[case]
     out = tmp_path / "logs"
     r = twinplan(command, "--mjcf", model(tmp_path), "--task", task(tmp_path),
@@ -108,7 +109,7 @@ def test_bad_input_is_one_line_with_its_exit_code_and_writes_nothing(tmp_path, c
     assert r.returncode == code, r.stderr
     assert message in r.stderr and len(r.stderr.strip().splitlines()) == 1
     assert "Traceback" not in r.stderr
-    assert not out.exists() or final_files(out) == []
+    assert not out.exists(), sorted(out.rglob("*"))  # plan left an empty mjcf.<model>/ here
 
 
 def test_a_system_and_a_model_together_are_a_usage_error(tmp_path):

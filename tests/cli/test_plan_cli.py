@@ -103,6 +103,7 @@ def test_infeasible_task_exits_4_with_the_status(tmp_path):
                  "--set", "transcription.substeps=1")
     assert r.returncode == 4
     assert r.stderr.count("\n") == 1 and "Infeasible_Problem_Detected" in r.stderr
+    assert "local infeasibility" in r.stderr and "no proof the task is impossible" in r.stderr
     assert "Traceback" not in r.stderr
     run = tmp_path / "cart_pendulum" / "inf"
     assert not (run / "plan.json").exists() and (run / "plan.failed.json").exists()
@@ -113,6 +114,45 @@ def test_iteration_limit_exits_5(tmp_path):
     r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
                  "--set", "solver.max_iter=3", *FAST)
     assert r.returncode == 5 and "Maximum_Iterations_Exceeded" in r.stderr
+    assert "stopped at the iteration limit (solver.max_iter = 3)" in r.stderr
+
+
+def test_run_leaves_out_the_worst_violated_constraint_when_planning_fails(tmp_path):
+    """``plan`` named the worst-violated constraint of a failed solve, ``run`` did not: both
+    print the same line now (``run``'s ending "; not validated")."""
+    lines = {}
+    for command in ("plan", "run"):
+        r = twinplan(command, "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                     "--run-id", command, "--set", "solver.max_iter=3", *FAST)
+        assert r.returncode == 5, r.stderr
+        [line] = r.stderr.strip().splitlines()
+        lines[command] = line.replace(f"/{command}/", "/RUN/")
+    assert "(worst constraint " in lines["plan"] and ", violation " in lines["plan"]
+    assert lines["run"] == lines["plan"] + "; not validated"
+
+
+def test_a_stuck_solve_is_not_reported_as_a_proof_of_infeasibility():
+    """IPOPT's local-infeasibility certificate, a stalled restoration and the limits each read
+    for what they show, with what a user can try."""
+    import numpy as np
+
+    from planner.ocp import SolveResult, Status
+    from planner.ocp.failure import explain
+
+    def result(status):
+        return SolveResult(status, "x", 10, 1.0, 0.3, "motion.dyn_gap[3] row 0", 1.0, 1.0,
+                           0.5, None, np.zeros(1), np.zeros(1))
+
+    said = {s: explain(result(s), 100, 60.0) for s in Status if not s.converged}
+    assert len(set(said.values())) == len(said)  # each status its own words
+    assert "local infeasibility" in said[Status.INFEASIBLE]
+    assert "no proof the task is impossible" in said[Status.INFEASIBLE]
+    assert "stalled" in said[Status.RESTORATION_FAILED]
+    assert "solver.max_iter = 100" in said[Status.ITERATION_LIMIT]
+    assert "solver.time_limit = 60 s" in said[Status.TIME_LIMIT]
+    for status in (Status.INFEASIBLE, Status.RESTORATION_FAILED):
+        for remedy in ("longer horizon", "--warm-start", "transcription.intervals"):
+            assert remedy in said[status], (status, remedy)
 
 
 @pytest.mark.parametrize(("args", "needle"), [
