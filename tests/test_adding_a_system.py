@@ -143,3 +143,40 @@ def test_the_example_system_is_validated_in_its_twin(ball, tmp_path):
     # within its criterion
     assert r.criteria["max_height_error"]["passed"], r.criteria
     assert (tmp_path / "replay.mcap").stat().st_size > 0
+
+
+@dataclass(frozen=True)
+class KindlessTask:
+    apex: float = 0.5
+
+
+@dataclass(frozen=True)
+class KindlessConfig:
+    task: KindlessTask = field(default_factory=KindlessTask)
+    transcription: TranscriptionConfig = field(default_factory=TranscriptionConfig)
+    solver: SolverConfig = field(default_factory=SolverConfig)
+
+
+def test_a_task_without_its_kind_is_refused_naming_the_key_before_the_solve(ball, tmp_path,
+                                                                          capsys):
+    """A new system whose task class had no ``kind``: the solve finished, then an
+    AttributeError exited 1 (internal error). Now the configuration is refused, exit 2."""
+    import signal
+
+    from validate.cli import main
+
+    handlers = {sig: signal.getsignal(sig) for sig in (signal.SIGTERM, signal.SIGINT)}
+    home = ball.home
+    systems.register(System(name="kindless", summary="a ball without a task kind",
+                            config_class=KindlessConfig, build=build, mjcf=ball.mjcf,
+                            twin=twin, home=home))
+    try:
+        code = main(["plan", "kindless", "--task", "bounce", "--out", str(tmp_path / "logs")])
+    finally:
+        systems.unregister("kindless")
+        for sig, handler in handlers.items():  # main() installs its own
+            signal.signal(sig, handler)
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.strip().splitlines() == [err.strip()] and "task.kind:" in err
+    assert "KindlessTask" in err and not (tmp_path / "logs").exists()

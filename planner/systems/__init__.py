@@ -143,10 +143,25 @@ class System:
                               f"(known: {', '.join(self.tasks()) or 'none'})")
         data = apply_overrides(load_toml(path), list(overrides))
         source = str(path) + (" with --set " + " ".join(overrides) if overrides else "")
-        return build(self.config_class, data, source)
+        return _complete(build(self.config_class, data, source), source)
 
     def config_from_dict(self, data: dict, source: str):
-        return build(self.config_class, data, source)
+        return _complete(build(self.config_class, data, source), source)
+
+
+def _complete(config, source: str):
+    """``config`` if it has what planning and the run's records read (its ``task`` with a
+    ``kind``, its ``transcription`` and ``solver``), else a refusal naming the missing key:
+    found before a solve, not after it."""
+    kind = type(config).__name__
+    for key in ("task", "transcription", "solver"):
+        if not hasattr(config, key):
+            raise ConfigError(f"{source}: {key}: the system's configuration ({kind}) has no "
+                              f"{key} field")
+    if not isinstance(getattr(config.task, "kind", None), str):
+        raise ConfigError(f"{source}: task.kind: the system's task ({type(config.task).__name__})"
+                          " has no kind, the string that plans and runs record as their task")
+    return config
 
 
 REGISTRY: dict[str, System] = {}
