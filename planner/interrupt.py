@@ -14,12 +14,26 @@ import signal
 import threading
 
 STOP = threading.Event()
+POLLED = threading.Event()  # set while code that polls STOP runs (a solve)
 _CODE = [130]
 
 
 def request_stop(exit_code: int) -> None:
     _CODE[0] = exit_code
     STOP.set()
+
+
+@contextlib.contextmanager
+def polled():
+    """Inside the block a signal only sets ``STOP`` and the block's code polls it (a solve:
+    its iteration callback stops the solver at the next iteration). An exception raised in a
+    handler there would land inside the callback, where CasADi prints its traceback and every
+    input of the callback before the solver gives up."""
+    POLLED.set()
+    try:
+        yield
+    finally:
+        POLLED.clear()
 
 
 def exit_code() -> int:

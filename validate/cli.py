@@ -574,11 +574,14 @@ def build_parser() -> argparse.ArgumentParser:
 
 
 def _interrupted(signum, frame):
-    """SIGINT → 130, SIGTERM → 143. A running solve is asked to stop (CasADi would swallow an
-    exception raised inside IPOPT's callbacks); elsewhere the exception unwinds at once, and open
-    outputs stay under their .partial names."""
+    """SIGINT → 130, SIGTERM → 143. A running solve is only asked to stop (an exception raised
+    inside IPOPT's callbacks would be printed by CasADi with all their inputs, then swallowed);
+    elsewhere the exception unwinds at once, and open outputs stay under their .partial
+    names."""
     code = 143 if signum == signal.SIGTERM else 130
     interrupt.request_stop(code)
+    if interrupt.POLLED.is_set():  # a solve: it stops at its next iteration and says so
+        return
     raise Interrupted(f"interrupted by signal {signum}", code)
 
 

@@ -300,7 +300,7 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
     wall0, cpu0 = time.perf_counter(), time.process_time()
     watchdog.start = wall0
     args = {"p": nlp.p0} if nlp.parameters else {}
-    with _stdout_to(log_path if order is not None else None):
+    with _stdout_to(log_path if order is not None else None), interrupt.polled():
         sol = solver(x0=start, lbx=lbx, ubx=ubx, lbg=lbg, ubg=ubg, **args)
     wall, cpu = time.perf_counter() - wall0, time.process_time() - cpu0
     if progress:

@@ -211,6 +211,28 @@ def test_sigterm_exits_143_and_leaves_no_final_plan(tmp_path):
     assert not (run / "plan.json").exists() and not (run / "manifest.json").exists()
 
 
+def test_sigterm_during_a_plan_prints_one_line_not_a_traceback_nor_the_solvers_state(tmp_path):
+    """SIGTERM three iterations into IPOPT printed a Python traceback and CasADi's dump of the
+    iteration callback's inputs (every primal and dual value) before the one line."""
+    import re
+    import signal
+
+    p = subprocess.Popen([sys.executable, "-m", "validate.cli", "plan", "cart_pendulum", "--task",
+                          "swing_up", "--out", str(tmp_path), "--run-id", "term"],
+                         stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    log = tmp_path / "cart_pendulum" / "term" / "ipopt.log"
+
+    def third_iteration():
+        return log.exists() and re.search(r"^ +3 ", log.read_text(), re.M) is not None
+
+    wait_for(third_iteration, p)
+    p.send_signal(signal.SIGTERM)
+    _, err = p.communicate()
+    assert p.returncode == 143, err
+    assert re.fullmatch(r"error: interrupted during the solve \(IPOPT stopped after \d+ "
+                        r"iterations\)\n", err), err[:2000]
+
+
 def test_time_limit_exits_5_within_the_limit(tmp_path):
     import time
 
