@@ -11,7 +11,7 @@ from pathlib import Path
 
 from planner import __version__, interrupt, systems
 from planner.errors import ConfigError, Interrupted, TwinplanError
-from validate import progress
+from validate import messages, progress, rundir
 from validate.progress import ProgressLine
 
 log = logging.getLogger(__name__)
@@ -594,6 +594,17 @@ def main(argv: list[str] | None = None) -> int:
         os.environ.setdefault("RUST_LOG", "off")
     logging.basicConfig(level=logging.DEBUG if args.debug else logging.WARNING,
                         format="%(levelname)s %(name)s: %(message)s")
+    if not args.debug:  # with --debug the libraries speak on stderr as they do
+        messages.install()
+    try:
+        return _run_command(args)
+    finally:
+        line = messages.report(next((p for p in reversed(rundir.MADE) if p.is_dir()), None))
+        if line:
+            print(line, file=sys.stderr)
+
+
+def _run_command(args) -> int:
     try:
         return args.func(args)
     except TwinplanError as e:

@@ -42,6 +42,9 @@ def sha256(path: Path) -> str:
     return h.hexdigest()
 
 
+MADE: list[Path] = []  # the run directories this process made, in order
+
+
 class RunDir:
     """A fresh run directory under ``root``."""
 
@@ -63,6 +66,7 @@ class RunDir:
         except OSError as e:
             raise OutputError(f"{self.path}: cannot create the run directory ({e})") from None
         self.manifest: dict = {"run_id": self.run_id, "system": system, "files": {}}
+        MADE.append(self.path)
 
     def discard(self) -> None:
         """Remove this run directory and the directories made for it (the system's folder, the
