@@ -27,9 +27,22 @@ class Verdict:
 
 
 def on_plan_grid(trace, n_nodes: int) -> np.ndarray:
-    """The replay's state indices at the plan nodes it reached."""
+    """The replay's state indices at the plan nodes it reached, each in the node's own phase:
+    where the twin's strike ending the step comes before a node (a few steps early, say), the
+    node is compared with the twin's state at its strike, just before the impact, as the plan's
+    last node is its pre-impact state, never with the state after the impact."""
     idx = trace.node_steps[:n_nodes]
-    return idx[idx < len(trace.t)]
+    idx = idx[idx < len(trace.t)]
+    if trace.touchdowns:
+        idx = np.minimum(idx, trace.touchdowns[0][0])
+    return idx
+
+
+def after_twin_strike(trace, n_nodes: int) -> int:
+    """How many of the plan's nodes came after the twin's strike (``on_plan_grid``)."""
+    idx = trace.node_steps[:n_nodes]
+    idx = idx[idx < len(trace.t)]
+    return int(np.sum(idx > trace.touchdowns[0][0])) if trace.touchdowns else 0
 
 
 def compute(plan, trace, X_nodes: np.ndarray, twin, m: mujoco.MjModel,
@@ -42,6 +55,7 @@ def compute(plan, trace, X_nodes: np.ndarray, twin, m: mujoco.MjModel,
     out: dict = {
         "status": trace.status, "steps": int(trace.steps), "timestep_s": trace.timestep,
         "nodes_reached": len(idx), "nodes_planned": len(plan.t),
+        "nodes_after_twin_strike": after_twin_strike(trace, len(plan.t)),
         "per_state": {name: {"rms": float(np.sqrt(np.mean(dev[:, i] ** 2))),
                              "max": float(np.max(np.abs(dev[:, i]))),
                              "final": float(dev[-1, i])}

@@ -192,8 +192,12 @@ def report_md(report: dict, first, summary: dict, figure: str | None) -> str:
         for name, c in r.criteria.items():
             lines.append(f"| {name} | {_fmt(c['value'])} {c['unit']} | {_fmt(c['limit'])} | "
                          f"{'yes' if c['passed'] else 'NO'} |")
+        early = r.metrics.get("nodes_after_twin_strike", 0)
+        phase = (f"; each node against the twin's state in the node's phase: the twin struck "
+                 f"before the plan's last {early} node(s), compared with its state at its "
+                 f"strike, just before the impact" if early else "")
         lines += ["", "Error signals on the plan grid (time to divergence: first node where the "
-                  "error exceeds its tolerance):", "",
+                  f"error exceeds its tolerance{phase}):", "",
                   "| signal | max | RMS | final | tolerance | divergence at |",
                   "|---|---|---|---|---|---|"]
         for name, e in r.metrics["errors"].items():

@@ -52,3 +52,28 @@ def test_a_walker_that_stands_keeps_every_strike():
     out = gait.metrics(_plan(), _trace(np.full(101, 0.95), [(20, 1), (45, 0), (80, 1)]), m,
                        SYSTEM.twin("quat"))
     assert out["fell_at_s"] is None and out["steps_walked"] == 3
+
+
+def test_a_twin_striking_before_the_plans_last_node_is_no_divergence_on_the_plan_grid(tmp_path):
+    """The actuated gait's twin strikes 0.1 ms before the plan's last node; the report's error
+    signals compared that node across the impact and showed a divergence of 0.43 rad though
+    every criterion passed. Each node is compared in its own phase now, and the report says so."""
+    import json
+
+    from tests.cli.test_plan_cli import twinplan
+
+    scenario = tmp_path / "three.toml"
+    scenario.write_text("[scenario]\ncycles = 3\n")
+    r = twinplan("run", "compass_gait", "--task", "actuated", "--scenario", str(scenario),
+                 "--out", str(tmp_path), "--run-id", "a")
+    assert r.returncode == 0, r.stderr
+    run = tmp_path / "compass_gait" / "a"
+    rep = json.loads((run / "report.json").read_text())
+    plan = json.loads((run / "plan.json").read_text())
+    m = rep["validation"]["metrics"]
+    assert m["heel_strike_times_s"][0] < plan["t"][-1]  # the case: the twin's strike came first
+    assert m["nodes_after_twin_strike"] >= 1
+    leg = m["errors"]["leg_angles"]
+    assert leg["divergence_time_s"] is None and leg["final"] < 0.01, leg
+    md = (run / "report.md").read_text()
+    assert "compared with its state at its strike, just before the impact" in md
