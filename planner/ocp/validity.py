@@ -99,11 +99,14 @@ def check(problem: Problem, segments, p, substeps: int = SUBSTEPS) -> dict:
         for k in range(n):
             X = np.asarray(fine(seg.states[k], seg.controls[k], Z[k], p, h))
             for c, mapped in path:
-                if k < c.first_node:
+                if k < c.first_node - 1:
                     continue
                 g = _along(mapped, X, seg.controls[k], Z[k], p)
                 lb, ub = np.asarray(c.lb, float)[:, None], np.asarray(c.ub, float)[:, None]
-                v = float(np.max(np.maximum(np.maximum(lb - g, g - ub), 0.0)))
+                over = np.maximum(np.maximum(lb - g, g - ub), 0.0)
+                if k < c.first_node:  # held from the next node on: inside this interval too
+                    over = over[:, 1:]
+                v = float(np.max(over))
                 key = f"{phase.name}.{c.name}"
                 worst[key] = max(worst.get(key, 0.0), v)
             if cone is not None:

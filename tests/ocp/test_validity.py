@@ -14,13 +14,13 @@ from planner.ocp.validity import check, checked
 ROOT = Path(__file__).resolve().parents[2]
 
 
-def _mass(impact=None, friction=None, bounds=None):
+def _mass(impact=None, friction=None, bounds=None, first_node=0):
     """A unit point mass on a line above a floor at 0: x = (height, rate), u the force; the
     floor's force on it is (t, n) = (u, 9.81 + u) (a made-up contact for the cone test)."""
     x, u = ca.SX.sym("x", 2), ca.SX.sym("u", 1)
     ode = ca.Function("ode", [x, u], [ca.vertcat(x[1], u)], ["x", "u"], ["xdot"])
     height = Constraint("clearance", ca.Function("h", [x], [x[0]], ["x"], ["h"]), np.zeros(1),
-                        np.full(1, np.inf))
+                        np.full(1, np.inf), first_node=first_node)
     force = ca.Function("f", [x, u], [ca.vertcat(u, 9.81 + u)], ["x", "u"], ["lambda"])
     phase = Phase("fly", ode, 1, 1.0, ca.Function("l", [x], [0], ["x"], ["l"]), np.full(1, -10),
                   np.full(1, 10), duration_bounds=bounds, path=(height,),
@@ -49,6 +49,20 @@ def test_a_motion_above_the_floor_between_nodes_passes():
     r = check(_mass(), [_flight(1.0)], [])
     assert r["passed"], r["failed"]
     assert r["path"]["fly.clearance"] == 0.0
+
+
+def test_a_foot_just_lifted_that_dips_inside_its_first_interval_fails():
+    """A clearance held from the phase's second node on (a foot lifting off at the first) was
+    not checked in the first interval at all: a foot leaving with a downward rate went through
+    the floor there unreported. Its first node is left out, the points after it are not."""
+    r = check(_mass(first_node=1), [_flight(-1.0)], [])
+    assert not r["passed"]
+    assert r["path"]["fly.clearance"] == pytest.approx(0.25, rel=1e-3)
+    below = _flight(1.0)  # its first node 1 mm under the floor, the integrator's error there
+    below.states[0, 0] = -1e-3
+    below.controls[0, 0] = -1.9  # and above it at the end: x(1) = 0.049
+    assert check(_mass(first_node=1), [below], [])["passed"]
+    assert not check(_mass(first_node=0), [below], [])["passed"]
 
 
 def test_a_force_outside_its_friction_cone_fails_and_one_inside_passes():
