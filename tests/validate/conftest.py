@@ -29,3 +29,16 @@ def start_campaign(plan, out, run_id: str, *args: str, **popen) -> subprocess.Po
     """``twinplan validate PLAN ARGS --out OUT --run-id RUN_ID`` started in the background."""
     return subprocess.Popen([sys.executable, "-m", "validate.cli", "validate", str(plan), *args,
                              "--out", str(out), "--run-id", run_id], **popen)
+
+
+def run_compass_gait(tmp_path, task: str, cycles: int, run_id: str):
+    """``twinplan run compass_gait --task TASK`` for ``cycles`` steps into ``tmp_path``: its run
+    directory (the run asserted to exit 0)."""
+    from tests.cli.test_plan_cli import twinplan
+
+    scenario = tmp_path / f"{cycles}_steps.toml"
+    scenario.write_text(f"[scenario]\ncycles = {cycles}\n")
+    r = twinplan("run", "compass_gait", "--task", task, "--scenario", str(scenario),
+                 "--out", str(tmp_path), "--run-id", run_id)
+    assert r.returncode == 0, r.stderr
+    return tmp_path / "compass_gait" / run_id

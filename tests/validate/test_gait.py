@@ -60,14 +60,9 @@ def test_a_twin_striking_before_the_plans_last_node_is_no_divergence_on_the_plan
     every criterion passed. Each node is compared in its own phase now, and the report says so."""
     import json
 
-    from tests.cli.test_plan_cli import twinplan
+    from tests.validate.conftest import run_compass_gait
 
-    scenario = tmp_path / "three.toml"
-    scenario.write_text("[scenario]\ncycles = 3\n")
-    r = twinplan("run", "compass_gait", "--task", "actuated", "--scenario", str(scenario),
-                 "--out", str(tmp_path), "--run-id", "a")
-    assert r.returncode == 0, r.stderr
-    run = tmp_path / "compass_gait" / "a"
+    run = run_compass_gait(tmp_path, "actuated", 3, "a")
     rep = json.loads((run / "report.json").read_text())
     plan = json.loads((run / "plan.json").read_text())
     m = rep["validation"]["metrics"]

@@ -11,6 +11,7 @@ import numpy as np
 import pytest
 
 from tests.cli.test_plan_cli import twinplan
+from tests.validate.conftest import run_compass_gait
 from validate import screenshot
 
 HAVE_BROWSER = shutil.which("chromium") is not None
@@ -132,12 +133,7 @@ def test_the_viewer_draws_the_passive_gaits_view_and_stops_its_processes(tmp_pat
 
     from PIL import Image
 
-    scenario = tmp_path / "short.toml"
-    scenario.write_text("[scenario]\ncycles = 6\n")
-    r = twinplan("run", "compass_gait", "--task", "passive", "--scenario", str(scenario),
-                 "--out", str(tmp_path), "--run-id", "b")
-    assert r.returncode == 0, r.stderr
-    run = tmp_path / "compass_gait" / "b"
+    run = run_compass_gait(tmp_path, "passive", 6, "b")
     result = screenshot.take(run / "view.rrd", tmp_path / "view.png", load_s=math.inf,
                              capture_s=math.inf)
     assert result["drawn"] and not result["panics"], result
