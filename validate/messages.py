@@ -74,8 +74,8 @@ def install() -> None:
         sys.stderr = _Filter(sys.stderr)
     mujoco.set_mju_user_warning(lambda msg: note("MuJoCo", msg))
     warnings.showwarning = (lambda message, category, filename, lineno, file=None, line=None:
-                            note("Python", f"{category.__name__}: {message} "
-                                           f"({Path(filename).name}:{lineno})"))
+                            note("warnings", f"{category.__name__}: {message} "
+                                             f"({Path(filename).name}:{lineno})"))
 
 
 def report(run: Path | None) -> str | None:

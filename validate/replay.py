@@ -43,6 +43,7 @@ import numpy as np
 from mujoco import rollout
 
 from planner.errors import ModelError
+from planner.multibody.mjcf import named
 from validate import progress, terrain
 from validate.conventions import TwinMap, contact_force_world
 from validate.disturbances import Disturbances
@@ -191,7 +192,7 @@ def build_twin(system, plan, disturbances: Disturbances, cycles: int = 1) -> Com
 def _compile(system, plan, disturbances: Disturbances, cycles: int) -> CompiledTwin:
     twin = system.twin(plan.rotation)
     try:
-        spec = mujoco.MjSpec.from_file(str(system.mjcf))
+        spec = named(mujoco.MjSpec.from_file(str(system.mjcf)))  # as the planner names them
     except (ValueError, mujoco.FatalError) as e:
         raise ModelError(f"{system.mjcf}: {' '.join(str(e).split())}") from None
     changes = twin.edit(spec, plan) if twin.edit is not None else []

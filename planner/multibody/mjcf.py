@@ -115,15 +115,42 @@ def _name(m: mujoco.MjModel, obj: mujoco.mjtObj, i: int, fallback: str) -> str:
     return mujoco.mj_id2name(m, obj, i) or f"{fallback}{i}"
 
 
+element_name = _name  # an element's name (``named`` gave every element of a kind one)
+
+# the elements a plan, its twin and its messages name, by the kind's word in generated names
+NAMED = {"bodies": "body", "joints": "joint", "actuators": "actuator", "sites": "site",
+         "geoms": "geom", "tendons": "tendon", "keys": "key", "equalities": "equality"}
+
+
+def named(spec: mujoco.MjSpec) -> mujoco.MjSpec:
+    """``spec`` with a name for every element of the kinds in ``NAMED`` that has none: the
+    kind and its index among that kind (``actuator0``, ``body4``), an underscore added while a
+    named element holds it. The planner and the twin both name a file's elements so, before
+    any edit, so that a plan's names are found in its twin (Gymnasium's models leave most
+    actuators and many bodies unnamed)."""
+    for kinds, word in NAMED.items():
+        elements = list(getattr(spec, kinds))
+        taken = {e.name for e in elements if e.name}
+        for i, e in enumerate(elements):
+            if not e.name:
+                name = f"{word}{i}"
+                while name in taken:
+                    name += "_"
+                e.name = name
+                taken.add(name)
+    return spec
+
+
 def compile_mjcf(path: str | Path) -> mujoco.MjModel:
-    """Compile an MJCF file; a missing or malformed file is a one-line ``ModelError``."""
+    """Compile an MJCF file, its unnamed elements ``named``; a missing or malformed file is a
+    one-line ``ModelError``."""
     path = Path(path)
     if not path.is_file():
         raise ModelError(f"{path}: no such MJCF file")
     try:
-        return mujoco.MjModel.from_xml_path(str(path))
-    except ValueError as e:
-        raise ModelError(f"{path}: {e}") from None
+        return named(mujoco.MjSpec.from_file(str(path))).compile()
+    except (ValueError, mujoco.FatalError) as e:
+        raise ModelError(f"{path}: {' '.join(str(e).split())}") from None
 
 
 def _listed(names: list[str], shown: int = 5) -> str:

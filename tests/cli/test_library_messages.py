@@ -64,6 +64,7 @@ def test_a_mujoco_deprecation_is_one_line_and_no_mujoco_log_file(tmp_path):
     run = tmp_path / "mjcf.acrobot" / "r"
     lines = [line for line in r.stderr.splitlines() if line.strip()]
     assert len(lines) == 1 and lines[0].startswith(
-        f"warning: {run / 'messages.log'}: 1 message(s) from the libraries (MuJoCo 1)"), lines
+        f"warning: {run / 'messages.log'}: 1 message(s) from the libraries ("), lines
+    assert "settotalmass" in lines[0]
     assert "settotalmass" in (run / "messages.log").read_text()
     assert not list(tmp_path.rglob("MUJOCO_LOG.TXT"))

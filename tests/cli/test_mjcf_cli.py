@@ -201,3 +201,34 @@ def test_a_joint_too_stiff_for_the_steps_is_one_warning_line(tmp_path):
     warnings = [line for line in r.stderr.splitlines() if line.startswith("warning:")]
     assert len(warnings) == 1 and "joint 'tail' is damped" in warnings[0]
     assert warnings[0].endswith("transcription.substeps = 4 or more")
+
+
+def test_unnamed_elements_break_validation_after_a_successful_plan(tmp_path):
+    """Gymnasium's reacher leaves its actuators unnamed: the plan called them ``actuator0``, the
+    twin could not find that name, and a successful plan ended in exit 3 with no report. The
+    planner and the twin name a file's unnamed elements the same way now."""
+    text = (Path(ACROBOT).read_text()
+            .replace('<motor name="elbow" joint="elbow"', '<motor joint="elbow"')
+            .replace('<body name="lower_arm" pos="0 0 1">', '<body pos="0 0 1">')
+            .replace('<geom name="lower_arm" ', '<geom '))
+    assert 'name="elbow" joint' not in text and 'name="lower_arm"' not in text
+    # a named element holding an unnamed one's generated name: the generated one gives way
+    text = text.replace('<site name="tip" pos="0 0 1"/>', '<site name="tip" pos="0 0 1"/>'
+                        '<body name="body2" pos="0 0 1"><geom size="0.01" type="sphere" '
+                        'mass="0.001"/></body>')
+    model = tmp_path / "unnamed.xml"
+    model.write_text(text)
+    task = _task(tmp_path, "[task]\nstart_keyframe = \"hanging\"\ngoal = { elbow = 0.2 }\n"
+                           "goal_at_rest = false\nhorizon = 0.5\n[transcription]\nintervals = 10\n")
+    r = twinplan("run", "--mjcf", str(model), "--task", task, "--out", str(tmp_path),
+                 "--run-id", "r")
+    assert r.returncode in (0, 8), r.stderr
+    run = tmp_path / "mjcf.unnamed" / "r"
+    plan = json.loads((run / "plan.json").read_text())
+    assert plan["control_names"] == ["actuator0"]
+    assert (run / "report.json").exists() and (run / "replay.mcap").exists()
+    from planner.multibody.mjcf import compile_mjcf
+
+    m = compile_mjcf(model)
+    assert [m.body(i).name for i in range(m.nbody)] == ["world", "upper_arm", "body2_",
+                                                        "body2"]

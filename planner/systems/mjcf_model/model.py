@@ -38,6 +38,7 @@ from planner.errors import ModelError
 from planner.integrators import RotationBlock, StateLayout
 from planner.multibody.facade import Tree
 from planner.multibody.mjcf import compile_mjcf, tree_from_model
+from planner.multibody.mjcf import element_name as _name
 from planner.ocp.problem import ImplicitDynamics, Lifted
 
 GAIN_FIXED = int(mujoco.mjtGain.mjGAIN_FIXED)
@@ -66,8 +67,6 @@ class Actuator:
     forcerange: tuple[float, float] | None
 
 
-def _name(m, obj, i: int, fallback: str) -> str:
-    return mujoco.mj_id2name(m, obj, i) or f"{fallback}{i}"
 
 
 def _actuator(m: mujoco.MjModel, i: int, source: str) -> Actuator:
