@@ -89,6 +89,17 @@ BAD = {
                          2, "no keyframe 'x'"),
     "unknown key": (lambda t: ACROBOT, lambda t: _task(t, "[task]\nhorizn = 1.0"), 2,
                     "task.horizn: unknown key"),
+    # the joint's range (degrees in the file, radians compiled), not an infeasible solve
+    "goal outside a joint's range": (
+        lambda t: _model(t, Path(ACROBOT).read_text().replace(
+            '<joint name="elbow"/>', '<joint name="elbow" range="-60 60"/>')),
+        lambda t: _task(t, "[task]\ngoal = { elbow = 1.5 }"), 2,
+        "task.goal: joint 'elbow' at 1.5 rad is outside its range [-1.0472, 1.0472]"),
+    "start outside a joint's range": (
+        lambda t: _model(t, Path(ACROBOT).read_text().replace(
+            '<joint name="elbow"/>', '<joint name="elbow" range="-60 60"/>')),
+        lambda t: _task(t, "[task]\nstart = { elbow = -2 }"), 2,
+        "task.start: joint 'elbow' at -2 rad is outside its range [-1.0472, 1.0472]"),
     "MuJoCo rejects it": (lambda t: _model(t, "<mujoco><worldbody><body>"), lambda t: SWING_UP,
                           3, "model.xml"),
     "a refused element": (lambda t: _model(t, Path(ACROBOT).read_text().replace(

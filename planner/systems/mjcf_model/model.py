@@ -317,6 +317,31 @@ class Model:
     def state(self, qpos, qvel) -> np.ndarray:
         return np.concatenate([np.asarray(qpos, dtype=float), np.asarray(qvel, dtype=float)])
 
+    def check_ranges(self, qpos: np.ndarray, where: str, joints=None) -> None:
+        """Refuse (``ConfigError``, the joint named) a configuration that puts one of
+        ``joints`` (default: all) outside its range: hinges and slides by value, a ball by its
+        rotation's angle. The planner bounds the joints by their ranges, so such a start or
+        goal would only come back as an infeasible solve naming a constraint row."""
+        from planner.errors import ConfigError
+
+        for j in self.joints:
+            if (joints is not None and j.name not in joints) or j.name not in self._ranges:
+                continue
+            sq, _ = self.slices[j.name]
+            lo, hi = self._ranges[j.name]
+            if j.kind in ("hinge", "slide"):
+                v = float(qpos[sq][0])
+                if not lo - 1e-9 <= v <= hi + 1e-9:
+                    unit = "rad" if j.kind == "hinge" else "m"
+                    raise ConfigError(f"{where}: joint {j.name!r} at {v:g} {unit} is outside "
+                                      f"its range [{lo:g}, {hi:g}] in {self.source}")
+            elif j.kind == "ball":
+                w = min(abs(float(qpos[sq][0])), 1.0)
+                angle = 2 * np.arccos(w)
+                if angle > hi + 1e-9:
+                    raise ConfigError(f"{where}: ball joint {j.name!r} turned {angle:g} rad, "
+                                      f"beyond its range {hi:g} rad in {self.source}")
+
     def joint_values(self, values: dict, qpos: np.ndarray, where: str) -> np.ndarray:
         """``qpos`` with the joints named in ``values`` set (a number for a hinge or slide, a
         quaternion wxyz for a ball, position and quaternion for a free joint); quaternions are
