@@ -43,16 +43,19 @@ def _system_and_config(args: argparse.Namespace):
         from planner.systems import mjcf_model
 
         system = mjcf_model.system_for(args.mjcf)
-        config = mjcf_model.load_config(args.mjcf, args.task, args.set, args.contacts)
+        config = mjcf_model.load_config(args.mjcf, args.task, args.set, args.contacts,
+                                        args.frictionloss)
         for warning in (mjcf_model.contact_warning(config),
+                        mjcf_model.frictionloss_warning(config),
                         mjcf_model.stiffness_warning(config)):
             if warning:
                 print(f"warning: {warning}", file=sys.stderr)
         return system, config
     if not args.system:
         raise ConfigError("give a system (twinplan list) or --mjcf FILE")
-    if args.contacts:
-        raise ConfigError("--contacts: applies to a model given with --mjcf")
+    for flag in ("contacts", "frictionloss"):
+        if getattr(args, flag):
+            raise ConfigError(f"--{flag}: applies to a model given with --mjcf")
     system = systems.get(args.system)
     return system, system.load_config(args.task, args.set)
 
@@ -453,6 +456,9 @@ def build_parser() -> argparse.ArgumentParser:
         p.add_argument("--contacts", choices=("warn", "refuse"),
                        help="with --mjcf: a twin that can make contacts is planned "
                             "contact-free with a warning (default), or refused")
+        p.add_argument("--frictionloss", choices=("refuse", "ignore"),
+                       help="with --mjcf: a model with dry friction (frictionloss) is refused "
+                            "(default), or planned without it with a warning")
 
     p = sub.add_parser("plan", help="solve a task into a run directory")
     model_arguments(p)

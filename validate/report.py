@@ -30,6 +30,8 @@ def _head(system: str, plan, exit_code: int) -> dict:
         head["energy_ledger"] = plan.extra["energy_ledger"]
     if "contact_free" in plan.extra:  # an MJCF model planned without the contacts it can make
         head["contact_free"] = plan.extra["contact_free"]
+    if "frictionloss_ignored" in plan.extra:  # and without its dry friction
+        head["frictionloss_ignored"] = plan.extra["frictionloss_ignored"]
     for key in ("stages", "derived_from"):
         if key in plan.extra:
             head[key] = plan.extra[key]
@@ -144,6 +146,11 @@ def report_md(report: dict, first, summary: dict, figure: str | None) -> str:
         a, b = c["example"]
         lines += [f"**Planned contact-free**: the twin can make contacts the plan does not know "
                   f"about ({c['pairs']} geom pair(s), e.g. `{a}` and `{b}`).", ""]
+    if "frictionloss_ignored" in report:
+        f = report["frictionloss_ignored"]
+        lines += [f"**Planned without dry friction**: the twin applies the frictionloss of "
+                  f"{len(f)} element(s) the plan left out (e.g. {f[0]['element']}, "
+                  f"{f[0]['frictionloss']:g}).", ""]
     if "periodic" in report:
         o = report["periodic"]
         mults = ", ".join(f"{complex(*f['value']):.4g}" + (" (trivial)" if f["trivial"] else "")

@@ -106,6 +106,10 @@ BAD = {
         "<actuator>", '<equality><joint joint1="shoulder" joint2="elbow"/></equality>'
         "<actuator>")), lambda t: SWING_UP, 3, "equality"),
     "no such model": (lambda t: str(t / "none.xml"), lambda t: SWING_UP, 3, "no such MJCF"),
+    # dry friction, which the planner's dynamics leave out: refused unless asked to ignore it
+    "frictionloss": (lambda t: _model(t, Path(ACROBOT).read_text().replace(
+        '<joint name="elbow"/>', '<joint name="elbow" frictionloss="0.2"/>')),
+        lambda t: SWING_UP, 3, "joint 'elbow' has frictionloss 0.2"),
 }
 
 
@@ -243,3 +247,27 @@ def test_unnamed_elements_break_validation_after_a_successful_plan(tmp_path):
     m = compile_mjcf(model)
     assert [m.body(i).name for i in range(m.nbody)] == ["world", "upper_arm", "body2_",
                                                         "body2"]
+
+
+def test_frictionloss_is_never_silently_dropped_from_a_plan(tmp_path):
+    """A model's frictionloss was loaded and left out of the plan without a word (dm_control's
+    finger); refused by default now, and planned without it only when asked, said in one line,
+    in the plan and in the report."""
+    model = _model(tmp_path, Path(ACROBOT).read_text().replace(
+        '<joint name="elbow"/>', '<joint name="elbow" frictionloss="0.2"/>'))
+    task = _task(tmp_path, "[task]\nstart_keyframe = \"hanging\"\ngoal = { elbow = 0.2 }\n"
+                           "horizon = 0.5\n[transcription]\nintervals = 10\n")
+    r = twinplan("run", "--mjcf", model, "--task", task, "--out", str(tmp_path),
+                 "--run-id", "r", "--frictionloss", "ignore")
+    assert r.returncode in (0, 8), r.stderr
+    assert [line for line in r.stderr.splitlines() if "frictionloss" in line] == [
+        f"warning: {model}: joint 'elbow': frictionloss 0.2 left out of the plan "
+        "(--frictionloss ignore); the twin applies it"]
+    run = tmp_path / "mjcf.model" / "r"
+    plan = json.loads((run / "plan.json").read_text())
+    assert plan["extra"]["frictionloss_ignored"] == [{"element": "joint 'elbow'",
+                                                       "frictionloss": 0.2}]
+    assert "**Planned without dry friction**" in (run / "report.md").read_text()
+    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--frictionloss", "ignore",
+                 "--out", str(tmp_path))
+    assert r.returncode == 2 and "applies to a model given with --mjcf" in r.stderr

@@ -44,7 +44,7 @@ def system_for(path: str | Path) -> System:
 
 
 def load_config(mjcf: str | Path, task: str | Path, overrides: list[str] = (),
-                contacts: str | None = None) -> Config:
+                contacts: str | None = None, frictionloss: str | None = None) -> Config:
     """The resolved configuration of a task file for an MJCF model, with ``key=value``
     overrides; a model whose twin can make contacts is refused (exit 3) with ``contacts =
     refuse`` (``contact_warning``)."""
@@ -54,11 +54,13 @@ def load_config(mjcf: str | Path, task: str | Path, overrides: list[str] = (),
         raise ConfigError(f"{task}: [model]: set by the command line (--mjcf, --contacts), "
                           "not by the task file")
     data["model"] = {"mjcf": recorded_path(model.path),
-                     **({"contacts": contacts} if contacts else {})}
+                     **({"contacts": contacts} if contacts else {}),
+                     **({"frictionloss": frictionloss} if frictionloss else {})}
     data = apply_overrides(data, list(overrides))
     source = str(task) + (" with --set " + " ".join(overrides) if overrides else "")
     config = build(Config, data, source)
     contact_warning(config)
+    frictionloss_warning(config)
     return config
 
 
@@ -113,6 +115,23 @@ def contact_warning(config: Config) -> str | None:
     return text
 
 
+def frictionloss_warning(config: Config) -> str | None:
+    """What to tell a user whose model has dry friction (``frictionloss``), which the planner's
+    dynamics leave out and the twin applies: by default a ``ModelError`` naming the element
+    (``model.frictionloss = refuse``); with ``ignore`` the line that says it was left out."""
+    model = model_of(config.model.mjcf)
+    if not model.frictionloss:
+        return None
+    (element, value), rest = model.frictionloss[0], len(model.frictionloss) - 1
+    more = f" and {rest} more" if rest else ""
+    if config.model.frictionloss == "refuse":
+        raise ModelError(f"{model.source}: {element} has frictionloss {value:g}{more}: dry "
+                         "friction, which the planner does not model and the twin applies "
+                         "(--frictionloss ignore plans without it)")
+    return (f"{model.source}: {element}{more}: frictionloss {value:g} left out of the plan "
+            "(--frictionloss ignore); the twin applies it")
+
+
 def system_of_plan(plan) -> System:
     """The system a saved plan of an MJCF model was made with, from its recorded file."""
     path = (plan.config.get("model") or {}).get("mjcf")
@@ -130,5 +149,5 @@ def system_of_plan(plan) -> System:
     return system
 
 
-__all__ = ["PREFIX", "Config", "contact_warning", "load_config", "stiffness_warning",
-           "system_for", "system_of_plan"]
+__all__ = ["PREFIX", "Config", "contact_warning", "frictionloss_warning", "load_config",
+           "stiffness_warning", "system_for", "system_of_plan"]

@@ -156,6 +156,15 @@ class Model:
         self.bodies = tuple(_name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body")
                             for b in range(1, m.nbody))
         self.contacts = _may_touch(m)
+        # dry friction, applied by the twin's constraint solver, not in the planner's dynamics
+        joint, tendon = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_TENDON
+        dry = {}
+        for v in np.flatnonzero(m.dof_frictionloss > 0):
+            j = int(m.dof_jntid[v])
+            dry.setdefault(f"joint {_name(m, joint, j, 'joint')!r}", float(m.dof_frictionloss[v]))
+        for t in np.flatnonzero(m.tendon_frictionloss > 0):
+            dry[f"tendon {_name(m, tendon, int(t), 'tendon')!r}"] = float(m.tendon_frictionloss[t])
+        self.frictionloss = list(dry.items())
         self._ranges = {_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint"):
                         tuple(float(r) for r in m.jnt_range[j])
                         for j in range(m.njnt) if m.jnt_limited[j]}

@@ -42,11 +42,14 @@ JointValues = dict[str, float | tuple[float, ...]]
 
 @dataclass(frozen=True)
 class ModelTable:
-    """The MJCF file (an absolute path, set from ``--mjcf``) and what to do when its twin can
-    make contacts: plan contact-free and say so (``warn``), or stop (``refuse``)."""
+    """The MJCF file (an absolute path, set from ``--mjcf``), what to do when its twin can
+    make contacts: plan contact-free and say so (``warn``), or stop (``refuse``), and when it
+    has dry friction (``frictionloss``), which the planner does not model: stop (``refuse``),
+    or plan without it and say so (``ignore``)."""
 
     mjcf: str = ""
     contacts: Literal["warn", "refuse"] = "warn"
+    frictionloss: Literal["refuse", "ignore"] = "refuse"
 
     def check(self, where: str) -> None:
         require(bool(self.mjcf), f"{where}.mjcf", "no MJCF file given (--mjcf FILE)")
@@ -260,5 +263,8 @@ def build(config: Config) -> Build:
     if model.contacts:  # the twin can touch where the plan does not
         extra["contact_free"] = {"pairs": len(model.contacts),
                                  "example": list(model.contacts[0])}
+    if model.frictionloss:  # planned without it (model.frictionloss = ignore)
+        extra["frictionloss_ignored"] = [{"element": e, "frictionloss": f}
+                                         for e, f in model.frictionloss]
     return Build(problem, {PHASE: Guess(X, U, config.task.horizon)}, extra)
 
