@@ -61,14 +61,10 @@ def _system_and_config(args: argparse.Namespace):
 
 
 def cmd_plan(args: argparse.Namespace) -> int:
-    from planner.ocp.plan import Plan
-    from planner.planning import check_plan_fits
     from validate.plan_run import run_plan
 
     system, config = _system_and_config(args)
-    warm = Plan.load(args.warm_start) if args.warm_start else None
-    if warm is not None:
-        check_plan_fits(warm, system, config, f"--warm-start {args.warm_start}")
+    warm = _warm_start(args, system, config)
     if args.strict:
         from dataclasses import replace
 
@@ -84,6 +80,18 @@ def cmd_plan(args: argparse.Namespace) -> int:
               file=sys.stderr)
     _warn_integrator(pr)
     return pr.exit_code
+
+
+def _warm_start(args: argparse.Namespace, system, config):
+    """The plan of ``--warm-start PLAN``, checked to fit the task's states and controls."""
+    from planner.ocp.plan import Plan
+    from planner.planning import check_plan_fits
+
+    if not args.warm_start:
+        return None
+    warm = Plan.load(args.warm_start)
+    check_plan_fits(warm, system, config, f"--warm-start {args.warm_start}")
+    return warm
 
 
 def _plan_failed(pr, config, tail: str = "") -> None:
@@ -185,11 +193,12 @@ def cmd_run(args: argparse.Namespace) -> int:
 
     system, config = _system_and_config(args)
     # checked before a long solve, and before the run directory exists
+    warm = _warm_start(args, system, config)
     scenario = scenario_mod.load(system, args.scenario, args.disturbance, args.criterion)
     check_campaign(system, scenario, args.seed, args.draws, config)
     run = RunDir(args.out, system.name, args.run_id)
     try:
-        pr = run_plan(system, config, args.out, run=run)
+        pr = run_plan(system, config, args.out, warm_start=warm, run=run)
     except ConfigError:  # found once the problem was built: the run leaves nothing behind
         run.discard()
         raise
@@ -543,6 +552,7 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("run", help="plan a task, then validate the plan in the twin")
     model_arguments(p)
     p.add_argument("--set", action="append", default=[], metavar="KEY=VALUE")
+    p.add_argument("--warm-start", metavar="PLAN", help="start from a saved plan.json")
     validation_options(p)
     p.set_defaults(func=cmd_run)
 

@@ -81,15 +81,17 @@ def test_the_solver_log_names_the_ordering_mumps_factorized_with(tmp_path, sets,
         assert f"mumps_pivtol = {pivtol} yes" in log
 
 
-def test_warm_start_from_a_saved_plan(tmp_path):
+@pytest.mark.parametrize("command", ["plan", "run"])
+def test_warm_start_from_a_saved_plan(tmp_path, command):
+    """``plan --warm-start``, and ``run --warm-start`` too (it had none)."""
     r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
                  "--run-id", "cold", *FAST)
     assert r.returncode == 0, r.stderr
     cold = json.loads((tmp_path / "cart_pendulum" / "cold" / "manifest.json").read_text())
-    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+    r = twinplan(command, "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
                  "--run-id", "warm", "--warm-start",
                  str(tmp_path / "cart_pendulum" / "cold" / "plan.json"), *FAST)
-    assert r.returncode == 0, r.stderr
+    assert r.returncode in ((0,) if command == "plan" else (0, 8)), r.stderr
     warm = json.loads((tmp_path / "cart_pendulum" / "warm" / "manifest.json").read_text())
     assert warm["warm_start"] == cold["plan_hash"]
     assert warm["solver"]["iterations"] < cold["solver"]["iterations"]
