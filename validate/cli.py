@@ -78,7 +78,7 @@ def cmd_plan(args: argparse.Namespace) -> int:
     elif r.status.value == "acceptable":
         print(f"warning: {pr.plan_path}: solved only to the acceptable tolerances",
               file=sys.stderr)
-    _warn_integrator(pr)
+    _warn_integrator(pr, config)
     return pr.exit_code
 
 
@@ -107,13 +107,21 @@ def _plan_failed(pr, config, tail: str = "") -> None:
           file=sys.stderr)
 
 
-def _warn_integrator(pr) -> None:
+def _warn_integrator(pr, config=None) -> None:
+    """The warnings a solved plan earns: its integrator's energy ledger; for a user's model, a
+    joint riding its range limit."""
     from validate.report import integrator_warning
 
     if not pr.exit_code:
         w = integrator_warning(pr.outcome.plan.extra.get("energy_ledger"))
         if w:
             print(f"warning: {pr.plan_path}: {w}", file=sys.stderr)
+        if config is not None and hasattr(getattr(config, "model", None), "mjcf"):
+            from planner.systems import mjcf_model
+
+            w = mjcf_model.limit_warning(config, pr.outcome.plan)
+            if w:
+                print(f"warning: {w}", file=sys.stderr)
 
 
 def cmd_validate(args: argparse.Namespace) -> int:
@@ -209,7 +217,7 @@ def cmd_run(args: argparse.Namespace) -> int:
         _plan_failed(pr, config, "; not validated")
         _junit(args, run)
         return pr.exit_code
-    _warn_integrator(pr)
+    _warn_integrator(pr, config)
     code = validate_into(run, system, pr.plan_path, scenario, args.seed, args.draws, args.jobs,
                          record=args.record, scheduler=args.scheduler)
     _spawn(args, run)

@@ -271,3 +271,24 @@ def test_frictionloss_is_never_silently_dropped_from_a_plan(tmp_path):
     r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--frictionloss", "ignore",
                  "--out", str(tmp_path))
     assert r.returncode == 2 and "applies to a model given with --mjcf" in r.stderr
+
+
+def test_a_plan_riding_a_joints_range_limit_is_said_in_one_line(tmp_path):
+    """Gymnasium's inverted double pendulum: the plan rode the slider's range end, where
+    MuJoCo's soft limit pushed the replay off it (error 1e-7 to 1e-2 at 0.80 s); nothing warned."""
+    import math
+
+    model = _model(tmp_path, Path(ACROBOT).read_text().replace(
+        '<joint name="elbow"/>', '<joint name="elbow" range="-60 60"/>'))
+    end = math.radians(60)
+    task = _task(tmp_path, f"[task]\ngoal = {{ elbow = {end!r} }}\nhorizon = 1.0\n"
+                           "[transcription]\nintervals = 10\n")
+    r = twinplan("plan", "--mjcf", model, "--task", task, "--out", str(tmp_path), "--run-id", "r")
+    assert r.returncode == 0, r.stderr
+    [line] = [x for x in r.stderr.splitlines() if "range limit" in x]
+    assert line.startswith(f"warning: {model}: joint 'elbow' rides its range limit at ")
+    assert "t = 1 s" in line  # the goal's node, at the end
+    task = _task(tmp_path, "[task]\ngoal = { elbow = 0.5 }\nhorizon = 1.0\n"
+                           "[transcription]\nintervals = 10\n")
+    r = twinplan("plan", "--mjcf", model, "--task", task, "--out", str(tmp_path), "--run-id", "s")
+    assert r.returncode == 0 and "range limit" not in r.stderr, r.stderr

@@ -132,6 +132,35 @@ def frictionloss_warning(config: Config) -> str | None:
             "(--frictionloss ignore); the twin applies it")
 
 
+# chosen: a coordinate within this share of its range's width of an end rides on it (the
+# solver's tolerance on a bound is 1e-8)
+ON_LIMIT = 1e-6
+
+
+def limit_warning(config: Config, plan) -> str | None:
+    """What to tell a user whose plan rides a joint's range limit (None when none does):
+    there MuJoCo's soft limit (``solreflimit``, from ``margin`` inside the range) pushes the
+    twin back, so the open-loop replay leaves the plan."""
+    model = model_of(config.model.mjcf)
+    hits = []
+    for j in model.joints:
+        if j.kind not in ("hinge", "slide") or j.name not in model.ranges:
+            continue
+        lo, hi = model.ranges[j.name]
+        q = plan.states[:, model.slices[j.name][0].start]
+        tol = ON_LIMIT * (hi - lo) + 1e-12
+        on = np.flatnonzero((q - lo < tol) | (hi - q < tol))
+        if on.size:
+            hits.append((float(plan.t[on[0]]), j.name, on.size))
+    if not hits:
+        return None
+    t, name, n = min(hits)
+    more = f" (and {len(hits) - 1} more joint(s))" if len(hits) > 1 else ""
+    return (f"{model.source}: joint {name!r} rides its range limit at {n} node(s) from "
+            f"t = {t:.3g} s{more}; MuJoCo's soft limit pushes back there, and the twin may "
+            "leave the plan")
+
+
 def system_of_plan(plan) -> System:
     """The system a saved plan of an MJCF model was made with, from its recorded file."""
     path = (plan.config.get("model") or {}).get("mjcf")
@@ -149,5 +178,5 @@ def system_of_plan(plan) -> System:
     return system
 
 
-__all__ = ["PREFIX", "Config", "contact_warning", "frictionloss_warning", "load_config",
-           "stiffness_warning", "system_for", "system_of_plan"]
+__all__ = ["PREFIX", "Config", "contact_warning", "frictionloss_warning", "limit_warning",
+           "load_config", "stiffness_warning", "system_for", "system_of_plan"]

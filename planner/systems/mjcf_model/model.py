@@ -229,6 +229,11 @@ class Model:
                 lb[rot], ub[rot] = -1.2, 1.2
         return lb, ub
 
+    @property
+    def ranges(self) -> dict[str, tuple[float, float]]:
+        """The limited joints' ranges, in compiled units (radians, metres)."""
+        return dict(self._ranges)
+
     def ball_limits(self) -> dict[str, float]:
         """Limited ball joints: the largest rotation angle (rad) from the reference."""
         return {j.name: self._ranges[j.name][1] for j in self.joints
