@@ -234,3 +234,31 @@ def test_the_damping_rates_of_a_model_with_one_degree_of_freedom(tmp_path):
     M = np.zeros((1, 1))
     mujoco.mj_fullM(m, d, M)
     assert rates == pytest.approx({"hinge": 0.5 / M[0, 0]})
+
+
+def test_the_stiffness_check_reads_coupled_links_as_mujoco_linearizes_them(tmp_path):
+    """dm_control's finger: its joints taken alone read 272 /s and the advice was 5 substeps
+    where 16 were needed; its light distal link damped against the proximal one is a
+    1510 /s mode. The rates are the eigenvalues of the model linearized at its reference pose,
+    here against MuJoCo's own finite-difference linearization of a 10 ns Euler step
+    (A_h = I + h A + O(h²): λ to a relative 1e-4 at these rates)."""
+    path = tmp_path / "two.xml"
+    path.write_text("""<mujoco><option gravity="0 0 0" timestep="1e-8" integrator="Euler"/>
+      <worldbody><body name="proximal"><joint name="proximal" axis="0 -1 0" damping="2.5"
+      stiffness="3"/><geom type="capsule" fromto="0 0 0 0 0 -0.17" size="0.03" mass="0.5"/>
+      <body name="distal" pos="0 0 -0.18"><joint name="distal" axis="0 -1 0" damping="2.5"/>
+      <geom type="capsule" fromto="0 0 0 0 0 -0.16" size="0.028" mass="0.05"/></body></body>
+      </worldbody><actuator><motor name="m" joint="proximal"/></actuator></mujoco>""")
+    rates = Model(path).damping_rates()
+    m = mujoco.MjModel.from_xml_path(str(path))
+    d = mujoco.MjData(m)
+    mujoco.mj_forward(m, d)
+    A = np.zeros((2 * m.nv, 2 * m.nv))
+    mujoco.mjd_transitionFD(m, d, 1e-6, True, A, None, None, None)
+    lam = np.linalg.eigvals((A - np.eye(2 * m.nv)) / m.opt.timestep)
+    assert max(rates.values()) == pytest.approx(np.abs(lam).max(), rel=1e-3)
+    assert max(rates, key=rates.get) == "distal"
+    M = np.zeros((m.nv, m.nv))
+    mujoco.mj_fullM(m, d, M)
+    alone = 2.5 / M[1, 1]  # the distal joint taken alone: what the check read before
+    assert rates["distal"] > 1.5 * alone

@@ -240,24 +240,36 @@ class Model:
                 if j.kind == "ball" and j.name in self._ranges}
 
     def damping_rates(self) -> dict[str, float]:
-        """Per joint, the fastest decay rate (1/s) its damping gives on its own degrees of
-        freedom: (joint damping + a velocity servo's gear² kv) over the diagonal of M at the
-        reference pose — the stiff modes an explicit integrator must resolve."""
-        d = np.zeros(self.nv)
+        """Per joint, the fastest rate (1/s) of the passive modes it takes part in: the
+        eigenvalues λ of the model linearized at its reference pose, q̈ = −M⁻¹ (K q + D q̇),
+        with D the joints' damping plus velocity servos' gear² kv and K the hinges' and slides'
+        stiffness plus position servos' gear² kp — coupled through M, so that a light link
+        damped against a heavy one is as fast as it is (dm_control's finger: 1510 /s, where
+        its joints taken alone read 272 /s). A mode belongs to the joint with the largest share
+        of its velocities; |λ| is what an explicit integrator's step must resolve."""
+        nv = self.nv
+        d, k = np.zeros(nv), np.zeros(nv)
         for j in self.joints:
             _, sv = self.slices[j.name]
             d[sv.start - self.nq:sv.stop - self.nq] += j.damping
+            if j.kind in ("hinge", "slide"):
+                k[sv.start - self.nq] += j.stiffness
         for a in self.actuators:
             g = np.asarray(a.gear)
             d[a.dof:a.dof + g.size] += max(-a.bias[2], 0.0) * g ** 2
+            k[a.dof:a.dof + g.size] += max(-a.bias[1], 0.0) * g ** 2
         M = np.atleast_2d(np.asarray(self.tree.mass_matrix(self.qpos0)))  # 1 × 1 comes back 0-d
-        rates = d / np.diag(M)
-        out = {}
+        A = np.block([[np.zeros((nv, nv)), np.eye(nv)],
+                      [-np.linalg.solve(M, np.diag(k)), -np.linalg.solve(M, np.diag(d))]])
+        lam, vec = np.linalg.eig(A)
+        owner = np.empty(nv, dtype=object)
         for j in self.joints:
             _, sv = self.slices[j.name]
-            r = float(rates[sv.start - self.nq:sv.stop - self.nq].max())
-            if r > 0:
-                out[j.name] = r
+            owner[sv.start - self.nq:sv.stop - self.nq] = j.name
+        out: dict[str, float] = {}
+        for i in np.flatnonzero(np.abs(lam) > 1e-9):
+            joint = owner[int(np.argmax(np.abs(vec[nv:, i])))]
+            out[joint] = max(out.get(joint, 0.0), float(np.abs(lam[i])))
         return out
 
     # --- dynamics ---------------------------------------------------------------------------
