@@ -262,3 +262,37 @@ def test_the_stiffness_check_reads_coupled_links_as_mujoco_linearizes_them(tmp_p
     mujoco.mj_fullM(m, d, M)
     alone = 2.5 / M[1, 1]  # the distal joint taken alone: what the check read before
     assert rates["distal"] > 1.5 * alone
+
+
+# dm_control's suite pendulum (suite/pendulum.xml): a 1 kg point at 0.5 m on a hinge damped at
+# 0.1 N m s/rad, a ±1 N m motor; upright is 0. The keyframes are swings about hanging (π), a
+# guess of pumping it up.
+PENDULUM = """<mujoco model="pendulum"><option timestep="0.02"><flag contact="disable"/></option>
+  <worldbody><body name="pole" pos="0 0 .6"><joint name="hinge" type="hinge" axis="0 1 0"
+  damping="0.1"/><geom name="pole" type="capsule" fromto="0 0 0 0 0 0.5" size="0.02" mass="0"/>
+  <geom name="mass" type="sphere" pos="0 0 0.5" size="0.05" mass="1"/></body></worldbody>
+  <actuator><motor name="torque" joint="hinge" gear="1" ctrlrange="-1 1" ctrllimited="true"/>
+  </actuator><keyframe><key name="a" qpos="3.7"/><key name="b" qpos="2.5"/>
+  <key name="c" qpos="4.5"/><key name="d" qpos="1.7"/></keyframe></mujoco>"""
+
+
+def test_a_guess_through_keyframes_solves_what_the_straight_line_guess_cannot(tmp_path):
+    """dm_control's pendulum swung up in 8 s: from the straight-line guess IPOPT ends at a
+    point of local infeasibility; from a guess through four swings (task.guess_keyframes) it
+    solves. An unknown keyframe there is refused, named."""
+    from planner.planning import plan_task
+
+    model = tmp_path / "pendulum.xml"
+    model.write_text(PENDULUM)
+    base = "[task]\nstart = { hinge = 3.14159 }\ngoal = { hinge = 0 }\nhorizon = 8\n"
+    line, swings = tmp_path / "line.toml", tmp_path / "swings.toml"
+    line.write_text(base)
+    swings.write_text(base + 'guess_keyframes = ["a", "b", "c", "d"]\n')
+    straight = plan_task(system_for(model), load_config(model, line)).result
+    pumped = plan_task(system_for(model), load_config(model, swings)).result
+    assert straight.status.value == "infeasible"
+    assert pumped.status.value == "success"
+    bad = tmp_path / "bad.toml"
+    bad.write_text(base + 'guess_keyframes = ["a", "zz"]\n')
+    with pytest.raises(ConfigError, match=r"task.guess_keyframes\[1\]: no keyframe 'zz'"):
+        plan_task(system_for(model), load_config(model, bad))

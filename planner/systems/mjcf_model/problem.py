@@ -72,6 +72,9 @@ class Task:
     site_goal: tuple[float, float, float] = (0.0, 0.0, 0.0)
     site_weight: float = 0.0
     site_final: bool = False
+    # the initial guess passes through these keyframes' poses, evenly spaced in time between
+    # the start and the goal (default: the straight line from start to goal)
+    guess_keyframes: tuple[str, ...] = ()
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -214,16 +217,23 @@ def _running_cost(model: Model, task: Task) -> ca.Function:
     return ca.Function("cost", [x, u], [l], ["x", "u"], ["l"])
 
 
-def _guess(model: Model, x0: np.ndarray, goal: np.ndarray, N: int, horizon: float):
-    """Positions moved linearly from start to goal (quaternions normalised along the way),
-    hinges and slides at the matching constant rate, rotations at rest; no control."""
-    s = np.linspace(0.0, 1.0, N + 1)[:, None]
-    q = (1 - s) * x0[:model.nq] + s * goal
-    v = np.tile(x0[model.nq:], (N + 1, 1)) * 0.0
+def _guess(model: Model, x0: np.ndarray, goal: np.ndarray, N: int, horizon: float,
+           via: tuple[np.ndarray, ...] = ()):
+    """Positions moved piecewise linearly from start through the poses ``via`` to the goal,
+    evenly spaced in time (quaternions normalised along the way), hinges and slides at each
+    piece's constant rate, rotations at rest; no control."""
+    poses = np.vstack([x0[:model.nq], *via, goal])
+    knots = np.linspace(0.0, 1.0, len(poses))
+    s = np.linspace(0.0, 1.0, N + 1)
+    q = np.column_stack([np.interp(s, knots, poses[:, i]) for i in range(model.nq)])
+    v = np.zeros((N + 1, model.nv))
+    piece = np.minimum(np.searchsorted(knots, s, side="right") - 1, len(poses) - 2)
+    span = horizon / (len(poses) - 1)
     for j in model.joints:
         sq, sv = model.slices[j.name]
         if j.kind in ("hinge", "slide"):
-            v[:, sv] = (goal[sq] - x0[sq]) / horizon
+            rate = np.diff(poses[:, sq.start]) / span
+            v[:, sv.start - model.nq] = rate[piece]
         else:
             r = slice(sq.stop - 4, sq.stop)
             q[:, r] /= np.linalg.norm(q[:, r], axis=1, keepdims=True)
@@ -253,7 +263,9 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
         layout=model.layout,
         initial=(state_equals("initial_state", model.nx, range(model.nx), x0),),
         final=_final(model, task, goal, pinned), time_weight=task.time_weight)
-    X, U = _guess(model, x0, goal, N, task.horizon)
+    via = tuple(_keyframe(model, k, f"task.guess_keyframes[{i}]")[0]
+                for i, k in enumerate(task.guess_keyframes))
+    X, U = _guess(model, x0, goal, N, task.horizon, via)
     return problem, X, U, model
 
 
