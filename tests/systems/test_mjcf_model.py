@@ -296,3 +296,21 @@ def test_a_guess_through_keyframes_solves_what_the_straight_line_guess_cannot(tm
     bad.write_text(base + 'guess_keyframes = ["a", "zz"]\n')
     with pytest.raises(ConfigError, match=r"task.guess_keyframes\[1\]: no keyframe 'zz'"):
         plan_task(system_for(model), load_config(model, bad))
+
+
+def test_a_reachs_task_space_error_is_in_the_twins_error_signals():
+    """The report gave no task-space error for a reach: each of a model's first sites is an
+    error signal now, its planned against its simulated world position."""
+    from planner.systems.mjcf_model.twin import twin_of
+
+    model = Model(EXAMPLES / "arm.xml")
+    twin = twin_of(model)
+    fn, tol, unit = twin.errors["hand_position"]
+    Xp = np.zeros((3, model.nx))
+    Xs = Xp.copy()
+    Xs[2, model.slices["shoulder"][0]] = 0.1  # the shoulder 0.1 rad off at the last node
+    e = fn(Xp, Xs)
+    p = model.site_position("hand")
+    moved = np.linalg.norm(np.asarray(p(Xs[2]) - p(Xp[2])).ravel())
+    assert e[:2] == pytest.approx([0.0, 0.0]) and e[2] == pytest.approx(moved) and moved > 0.01
+    assert (tol, unit) == (0.05, "m")

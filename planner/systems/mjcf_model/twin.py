@@ -16,6 +16,9 @@ ANGLE_TOL, DISPLACEMENT_TOL = 0.1, 0.05
 # and keeps an RMS error within the tolerances above; an unstable goal (an inverted pendulum)
 # is reached by a replay that diverges only after the plan ends
 FINAL_ANGLE, FINAL_DISPLACEMENT = 0.2, 0.1
+# chosen: a site's error is reported for the first few of a model's sites (a reach's tip, a
+# finger's touch points), not for the dozens a large model declares
+SITES_SHOWN = 4
 
 
 def _angle(a: np.ndarray, b: np.ndarray) -> np.ndarray:
@@ -81,5 +84,19 @@ def twin_of(model: Model) -> Twin:
         errors["displacement"] = (worst(displacements), DISPLACEMENT_TOL, "m")
         criteria += [Criterion("rms_displacement_error", DISPLACEMENT_TOL, "m"),
                      Criterion("final_displacement_error", FINAL_DISPLACEMENT, "m")]
+    for name in model.sites[:SITES_SHOWN]:  # task space: where each site is against the plan
+        errors[f"{name}_position"] = (_site_error(model, name), DISPLACEMENT_TOL, "m")
     return Twin(joints_of_state, state_of_joints, actuators_of_control, control_of_actuators,
                 bodies=model.bodies, errors=errors, criteria=tuple(criteria))
+
+
+def _site_error(model: Model, name: str):
+    """(planned states, twin states) → the distance between the site's planned and simulated
+    world positions, per node."""
+    position = model.site_position(name)
+
+    def error(Xp, Xs):
+        a = np.asarray(position.map(len(Xp))(np.asarray(Xp, float).T))
+        b = np.asarray(position.map(len(Xs))(np.asarray(Xs, float).T))
+        return np.linalg.norm(a - b, axis=0)
+    return error
