@@ -100,6 +100,11 @@ BAD = {
             '<joint name="elbow"/>', '<joint name="elbow" range="-60 60"/>')),
         lambda t: _task(t, "[task]\nstart = { elbow = -2 }"), 2,
         "task.start: joint 'elbow' at -2 rad is outside its range [-1.0472, 1.0472]"),
+    "qpos0 outside a joint's range": (  # Gymnasium's ant: its ankles' ranges exclude 0
+        lambda t: _model(t, Path(ACROBOT).read_text().replace(
+            '<joint name="elbow"/>', '<joint name="elbow" range="30 70"/>')),
+        lambda t: _task(t, "[task]\ngoal = { shoulder = 0.5 }"), 2,
+        "task.start: joint 'elbow' at 0 rad is outside its range [0.523599, 1.22173] in "),
     "MuJoCo rejects it": (lambda t: _model(t, "<mujoco><worldbody><body>"), lambda t: SWING_UP,
                           3, "model.xml"),
     "a refused element": (lambda t: _model(t, Path(ACROBOT).read_text().replace(

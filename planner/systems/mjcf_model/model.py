@@ -343,11 +343,13 @@ class Model:
     def state(self, qpos, qvel) -> np.ndarray:
         return np.concatenate([np.asarray(qpos, dtype=float), np.asarray(qvel, dtype=float)])
 
-    def check_ranges(self, qpos: np.ndarray, where: str, joints=None) -> None:
+    def check_ranges(self, qpos: np.ndarray, where: str, joints=None, given=None) -> None:
         """Refuse (``ConfigError``, the joint named) a configuration that puts one of
         ``joints`` (default: all) outside its range: hinges and slides by value, a ball by its
         rotation's angle. The planner bounds the joints by their ranges, so such a start or
-        goal would only come back as an infeasible solve naming a constraint row."""
+        goal would only come back as an infeasible solve naming a constraint row. ``given``:
+        the joints the task set by value; another joint's value is the model's ``qpos0``, and
+        the message says so (MuJoCo lets a reference pose lie outside a range)."""
         from planner.errors import ConfigError
 
         for j in self.joints:
@@ -359,8 +361,10 @@ class Model:
                 v = float(qpos[sq][0])
                 if not lo - 1e-9 <= v <= hi + 1e-9:
                     unit = "rad" if j.kind == "hinge" else "m"
+                    qpos0 = (f" (the model's qpos0: give {where}.{j.name})"
+                             if given is not None and j.name not in given else "")
                     raise ConfigError(f"{where}: joint {j.name!r} at {v:g} {unit} is outside "
-                                      f"its range [{lo:g}, {hi:g}] in {self.source}")
+                                      f"its range [{lo:g}, {hi:g}] in {self.source}{qpos0}")
             elif j.kind == "ball":
                 w = min(abs(float(qpos[sq][0])), 1.0)
                 angle = 2 * np.arccos(w)

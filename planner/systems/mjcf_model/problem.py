@@ -128,8 +128,10 @@ def endpoints(model: Model, task: Task) -> tuple[np.ndarray, np.ndarray, set[str
     else:
         qpos = model.joint_values(task.start, model.qpos0, "task.start")
         qvel = np.zeros(model.nv)
-    model.check_ranges(qpos, f"task.start_keyframe {task.start_keyframe!r}"
-                       if task.start_keyframe else "task.start")
+    if task.start_keyframe:
+        model.check_ranges(qpos, f"task.start_keyframe {task.start_keyframe!r}")
+    else:
+        model.check_ranges(qpos, "task.start", given=set(task.start))
     if task.goal_keyframe:
         goal = _keyframe(model, task.goal_keyframe, "task.goal_keyframe")[0]
         pinned = {j.name for j in model.joints}
