@@ -314,3 +314,37 @@ def test_a_reachs_task_space_error_is_in_the_twins_error_signals():
     moved = np.linalg.norm(np.asarray(p(Xs[2]) - p(Xp[2])).ravel())
     assert e[:2] == pytest.approx([0.0, 0.0]) and e[2] == pytest.approx(moved) and moved > 0.01
     assert (tol, unit) == (0.05, "m")
+
+
+def test_a_bodys_position_and_orientation_goal_is_reached_on_the_group(tmp_path):
+    """Only a site could be a target, and only its position: a body's frame is one now, and a
+    goal orientation ``goal_quat`` is held on SO(3) (R_goalᵀ R = I) at the end. The arm's
+    forearm is sent to the pose it has at shoulder −0.3, elbow 0.9 rad, given as a position and
+    a quaternion; the rows a planar arm cannot move (its frame never tilts out of its plane)
+    are left out, not posed as zero rows."""
+    from planner.lie import quat
+    from planner.planning import plan_task
+
+    model = Model(EXAMPLES / "arm.xml")
+    q = np.zeros(model.nx)
+    q[model.slices["shoulder"][0]], q[model.slices["elbow"][0]] = -0.3, 0.9
+    p, R = (np.asarray(v) for v in model.frame_pose(body="fore")(q))
+    w = np.asarray(quat.from_dcm(ca.DM(R))).ravel()
+    task = tmp_path / "pose.toml"
+    goal, rotation = [float(v) for v in p.ravel()], [float(v) for v in w]
+    task.write_text(f"""[task]\nstart = {{ shoulder = -1.5707963, elbow = 0.0 }}\nbody = "fore"
+site_goal = {goal}\ngoal_quat = {rotation}\nsite_final = true\nhorizon = 1.0
+orientation_weight = 0.1\n[transcription]\nintervals = 20\n""")
+    out = plan_task(system_for(EXAMPLES / "arm.xml"), load_config(EXAMPLES / "arm.xml", task))
+    assert out.result.status.value == "success"
+    end = out.plan.states[-1]
+    pe, Re = (np.asarray(v) for v in model.frame_pose(body="fore")(end))
+    assert np.linalg.norm(pe - p) < 1e-6
+    angle = np.arccos(np.clip((np.trace(R.T @ Re) - 1) / 2, -1, 1))
+    assert angle < 1e-5
+    assert end[model.slices["shoulder"][0]][0] + end[model.slices["elbow"][0]][0] == \
+        pytest.approx(0.6, abs=1e-5)  # the forearm's angle in the plane: shoulder + elbow
+    bad = tmp_path / "bad.toml"
+    bad.write_text('[task]\nbody = "nowhere"\nsite_final = true\n')
+    with pytest.raises(ConfigError, match=r"task\.body: no moving body 'nowhere'"):
+        plan_task(system_for(EXAMPLES / "arm.xml"), load_config(EXAMPLES / "arm.xml", bad))

@@ -331,6 +331,21 @@ class Model:
                                  ["x", "a", "u"], ["r"]),
             na=self.nv, lifted=lifted)
 
+    @property
+    def frame_bodies(self) -> tuple[str, ...]:
+        """The bodies whose frames a task can aim at: those the joints move."""
+        return tuple(b.name for b in self.tree.spec.bodies)
+
+    def frame_pose(self, site: str = "", body: str = "") -> ca.Function:
+        """(p_world, R_world)(x) of a site, or of a body's origin frame."""
+        x = ca.SX.sym("x", self.nx)
+        if site:
+            p, R = self.tree.dynamics.site(site)(x[:self.nq], x[self.nq:])[:2]
+        else:
+            T = self.tree.dynamics.body_poses.call({"q": x[:self.nq]})[f"T_world_{body}"]
+            p, R = T[:3, 3], T[:3, :3]
+        return ca.Function(f"pose_{site or body}", [x], [p, R], ["x"], ["p", "R"])
+
     def site_position(self, name: str) -> ca.Function:
         """p_world_site(x)."""
         x = ca.SX.sym("x", self.nx)

@@ -12,7 +12,9 @@ preset (``docs/your_own_model.md``). ``[task]``:
 - the cost, a weighted sum: ``effort_weight`` × ∫ Σ (u_i / u_max,i)² dt (u_max the larger end of
   the actuator's ``ctrlrange``, 1 where it has none), ``time_weight`` × T, and
   ``site_weight`` × ∫ |p_site − site_goal|² dt, the tracking of a goal position of the site
-  named ``site``; ``site_final`` puts the site at its goal at the end.
+  named ``site`` (or of the origin of the body named ``body``), and ``orientation_weight`` ×
+  ∫ (3 − tr(R_goalᵀ R)) dt, of its goal orientation ``goal_quat``; ``site_final`` puts the site
+  (or body) at its goal position, and orientation where given, at the end.
 
 The model table (``[model]``: ``mjcf``, the file; ``contacts``, what to do when the twin can
 make contacts) is set by the command line, not by the task file.
@@ -72,6 +74,10 @@ class Task:
     site_goal: tuple[float, float, float] = (0.0, 0.0, 0.0)
     site_weight: float = 0.0
     site_final: bool = False
+    # or a body's origin frame as the target, instead of a site; and the target's orientation
+    body: str = ""
+    goal_quat: tuple[float, ...] = ()  # [w, x, y, z] in the world frame
+    orientation_weight: float = 0.0
     # the initial guess passes through these keyframes' poses, evenly spaced in time between
     # the start and the goal (default: the straight line from start to goal)
     guess_keyframes: tuple[str, ...] = ()
@@ -83,11 +89,20 @@ class Task:
                 "give start or start_keyframe, not both")
         require(not (self.goal and self.goal_keyframe), f"{w}goal",
                 "give goal or goal_keyframe, not both")
-        for name in ("effort_weight", "time_weight", "site_weight"):
+        for name in ("effort_weight", "time_weight", "site_weight", "orientation_weight"):
             require(getattr(self, name) >= 0, f"{w}{name}", "must be non-negative")
-        require(bool(self.site) or not (self.site_weight or self.site_final), f"{w}site",
-                "site_weight and site_final need a site")
-        require(self.effort_weight > 0 or self.time_weight > 0 or self.site_weight > 0,
+        require(not (self.site and self.body), f"{w}body", "give site or body, not both")
+        target = bool(self.site or self.body)
+        require(target or not (self.site_weight or self.site_final or self.goal_quat),
+                f"{w}site", "site_weight, site_final and goal_quat need a site or a body")
+        require(len(self.goal_quat) in (0, 4), f"{w}goal_quat",
+                f"a quaternion [w, x, y, z], got {len(self.goal_quat)} values")
+        require(not self.goal_quat or float(np.linalg.norm(self.goal_quat)) > 1e-9,
+                f"{w}goal_quat", "the quaternion is zero")
+        require(bool(self.goal_quat) or not self.orientation_weight, f"{w}orientation_weight",
+                "needs goal_quat")
+        require(self.effort_weight > 0 or self.time_weight > 0 or self.site_weight > 0
+                or self.orientation_weight > 0,
                 f"{w}effort_weight", "the cost is zero: give a positive weight")
 
 
@@ -167,22 +182,48 @@ def _final(model: Model, task: Task, goal: np.ndarray, pinned: set[str]) -> tupl
     return tuple(out)
 
 
+def _target(model: Model, task: Task, x):
+    """The task's target frame at ``x``: (p_world, R_world) of its site or body."""
+    return model.frame_pose(task.site, task.body)(x)
+
+
+def _goal_rotation(task: Task) -> ca.DM:
+    from planner.lie import quat
+
+    q = np.asarray(task.goal_quat, dtype=float)
+    return quat.to_dcm(ca.DM(q / np.linalg.norm(q)))
+
+
 def _site_goal(model: Model, task: Task) -> Constraint:
-    """The site at its goal at the end, over the coordinates the joints can move it along (a
-    planar arm's hand never leaves its plane: an equality on that coordinate would be a zero
-    row, which IPOPT reports as infeasible); a fixed coordinate off its goal is refused."""
+    """The target (a site, or a body's frame) at its goal at the end: its position, and with
+    ``goal_quat`` its orientation (R_goalᵀ R = I: the skew part's three rows zero and the trace
+    above 1, which leaves out the half-turn that also zeroes the skew part), over the rows the
+    joints can move (a planar arm's hand never leaves its plane: an equality on that coordinate
+    would be a zero row, which IPOPT reports as infeasible); a fixed row off its goal is
+    refused."""
     x, T = ca.SX.sym("x", model.nx), ca.SX.sym("T")
-    p = model.site_position(task.site)(x)
-    goal = np.asarray(task.site_goal, dtype=float)
-    rows = [i for i in range(3) if ca.depends_on(p[i], x)]
-    for i in sorted(set(range(3)) - set(rows)):
-        fixed = float(ca.Function("p", [x], [p[i]])(np.zeros(model.nx)))
-        if abs(fixed - goal[i]) > 1e-9:
-            raise ConfigError(f"task.site_goal: the model holds site {task.site!r} at "
-                              f"{'xyz'[i]} = {fixed:g}; it cannot reach {goal[i]:g}")
-    return Constraint(f"goal_{task.site}", ca.Function(
-        f"goal_{task.site}", [x, T], [ca.vertcat(*(p[i] for i in rows))], ["x", "T"], ["p"]),
-        goal[rows], goal[rows])
+    p, R = _target(model, task, x)
+    name = task.site or task.body
+    values, lb, ub, labels = [p[i] for i in range(3)], list(task.site_goal), \
+        list(task.site_goal), [f"{'xyz'[i]} = " for i in range(3)]
+    if task.goal_quat:
+        E = _goal_rotation(task).T @ R
+        values += [(E[2, 1] - E[1, 2]) / 2, (E[0, 2] - E[2, 0]) / 2, (E[1, 0] - E[0, 1]) / 2,
+                   ca.trace(E)]
+        lb += [0.0, 0.0, 0.0, 1.0]
+        ub += [0.0, 0.0, 0.0, np.inf]
+        labels += ["its orientation's skew part ", "its orientation's skew part ",
+                   "its orientation's skew part ", "its orientation's trace "]
+    rows = [i for i, v in enumerate(values) if ca.depends_on(v, x)]
+    for i in sorted(set(range(len(values))) - set(rows)):
+        fixed = float(ca.Function("v", [x], [values[i]])(np.zeros(model.nx)))
+        if not lb[i] - 1e-9 <= fixed <= ub[i] + 1e-9:
+            key = "task.site_goal" if i < 3 else "task.goal_quat"
+            raise ConfigError(f"{key}: the model holds {name!r} at {labels[i]}{fixed:g}; it "
+                              "cannot reach the goal")
+    return Constraint(f"goal_{name}", ca.Function(
+        f"goal_{name}", [x, T], [ca.vertcat(*(values[i] for i in rows))], ["x", "T"], ["p"]),
+        np.array([lb[i] for i in rows]), np.array([ub[i] for i in rows]))
 
 
 def _path(model: Model) -> tuple[Constraint, ...]:
@@ -213,9 +254,11 @@ def _scales(model: Model) -> np.ndarray:
 def _running_cost(model: Model, task: Task) -> ca.Function:
     x, u = ca.SX.sym("x", model.nx), ca.SX.sym("u", len(model.actuators))
     l = task.effort_weight * ca.sumsqr(u / ca.DM(_scales(model)))
-    if task.site_weight:
-        p = model.site_position(task.site)(x)
+    if task.site_weight or task.orientation_weight:
+        p, R = _target(model, task, x)
         l += task.site_weight * ca.sumsqr(p - ca.DM(task.site_goal))
+        if task.orientation_weight:  # the chordal distance on SO(3): 2 (1 − cos θ)
+            l += task.orientation_weight * (3 - ca.trace(_goal_rotation(task).T @ R))
     return ca.Function("cost", [x, u], [l], ["x", "u"], ["l"])
 
 
@@ -251,6 +294,9 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
     if task.site and task.site not in model.sites:
         raise ConfigError(f"task.site: no site {task.site!r} in {model.source} "
                           f"(sites: {', '.join(model.sites) or 'none'})")
+    if task.body and task.body not in model.frame_bodies:
+        raise ConfigError(f"task.body: no moving body {task.body!r} in {model.source} "
+                          f"(bodies: {', '.join(model.frame_bodies)})")
     x0, goal, pinned = endpoints(model, task)
     N = tr.intervals
     lb, ub = model.bounds()
