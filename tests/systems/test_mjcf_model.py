@@ -344,6 +344,12 @@ orientation_weight = 0.1\n[transcription]\nintervals = 20\n""")
     assert angle < 1e-5
     assert end[model.slices["shoulder"][0]][0] + end[model.slices["elbow"][0]][0] == \
         pytest.approx(0.6, abs=1e-5)  # the forearm's angle in the plane: shoulder + elbow
+    turned = tmp_path / "turned.toml"  # the cart-pole's cart only slides: it cannot turn
+    turned.write_text('[task]\nbody = "cart"\nsite_goal = [0.0, 0.0, 1.0]\nsite_final = true\n'
+                      'goal_quat = [0.9238795, 0.0, 0.3826834, 0.0]\n')
+    cartpole = EXAMPLES / "cartpole.xml"
+    with pytest.raises(ConfigError, match=r"task\.goal_quat: the model cannot turn body 'cart'"):
+        system_for(cartpole).build(load_config(cartpole, turned))
     bad = tmp_path / "bad.toml"
     bad.write_text('[task]\nbody = "nowhere"\nsite_final = true\n')
     with pytest.raises(ConfigError, match=r"task\.body: no moving body 'nowhere'"):

@@ -204,23 +204,24 @@ def _site_goal(model: Model, task: Task) -> Constraint:
     x, T = ca.SX.sym("x", model.nx), ca.SX.sym("T")
     p, R = _target(model, task, x)
     name = task.site or task.body
-    values, lb, ub, labels = [p[i] for i in range(3)], list(task.site_goal), \
-        list(task.site_goal), [f"{'xyz'[i]} = " for i in range(3)]
+    what = f"{'site' if task.site else 'body'} {name!r}"
+    values, lb, ub = [p[i] for i in range(3)], list(task.site_goal), list(task.site_goal)
     if task.goal_quat:
         E = _goal_rotation(task).T @ R
         values += [(E[2, 1] - E[1, 2]) / 2, (E[0, 2] - E[2, 0]) / 2, (E[1, 0] - E[0, 1]) / 2,
                    ca.trace(E)]
         lb += [0.0, 0.0, 0.0, 1.0]
         ub += [0.0, 0.0, 0.0, np.inf]
-        labels += ["its orientation's skew part ", "its orientation's skew part ",
-                   "its orientation's skew part ", "its orientation's trace "]
     rows = [i for i, v in enumerate(values) if ca.depends_on(v, x)]
     for i in sorted(set(range(len(values))) - set(rows)):
         fixed = float(ca.Function("v", [x], [values[i]])(np.zeros(model.nx)))
-        if not lb[i] - 1e-9 <= fixed <= ub[i] + 1e-9:
-            key = "task.site_goal" if i < 3 else "task.goal_quat"
-            raise ConfigError(f"{key}: the model holds {name!r} at {labels[i]}{fixed:g}; it "
-                              "cannot reach the goal")
+        if lb[i] - 1e-9 <= fixed <= ub[i] + 1e-9:
+            continue
+        if i < 3:
+            raise ConfigError(f"task.site_goal: the model holds {what} at {'xyz'[i]} = "
+                              f"{fixed:g}; it cannot reach {lb[i]:g}")
+        raise ConfigError(f"task.goal_quat: the model cannot turn {what} to that orientation "
+                          "(no joint turns it that way)")
     return Constraint(f"goal_{name}", ca.Function(
         f"goal_{name}", [x, T], [ca.vertcat(*(values[i] for i in rows))], ["x", "T"], ["p"]),
         np.array([lb[i] for i in rows]), np.array([ub[i] for i in rows]))
