@@ -100,6 +100,13 @@ BAD = {
             '<joint name="elbow"/>', '<joint name="elbow" range="-60 60"/>')),
         lambda t: _task(t, "[task]\nstart = { elbow = -2 }"), 2,
         "task.start: joint 'elbow' at -2 rad is outside its range [-1.0472, 1.0472]"),
+    # inside the range but inside the joint's margin too, where MuJoCo's limit already acts
+    "goal within a joint's margin": (
+        lambda t: _model(t, Path(ACROBOT).read_text().replace(
+            '<joint name="elbow"/>', '<joint name="elbow" range="-60 60" margin="0.1"/>')),
+        lambda t: _task(t, "[task]\ngoal = { elbow = 1.0 }"), 2,
+        "task.goal: joint 'elbow' at 1 rad is outside its range [-0.947198, 0.947198] (its "
+        "range less its margin 0.1)"),
     "qpos0 outside a joint's range": (  # Gymnasium's ant: its ankles' ranges exclude 0
         lambda t: _model(t, Path(ACROBOT).read_text().replace(
             '<joint name="elbow"/>', '<joint name="elbow" range="30 70"/>')),

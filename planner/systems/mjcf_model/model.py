@@ -165,9 +165,14 @@ class Model:
         for t in np.flatnonzero(m.tendon_frictionloss > 0):
             dry[f"tendon {_name(m, tendon, int(t), 'tendon')!r}"] = float(m.tendon_frictionloss[t])
         self.frictionloss = list(dry.items())
-        self._ranges = {_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint"):
-                        tuple(float(r) for r in m.jnt_range[j])
-                        for j in range(m.njnt) if m.jnt_limited[j]}
+        # the ranges the plan keeps to: MuJoCo's limit acts from ``margin`` inside the range
+        # (a ball joint's range is its largest angle, its lower end unused)
+        self._margins = {_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint"):
+                         float(m.jnt_margin[j]) for j in range(m.njnt) if m.jnt_limited[j]}
+        self._ranges = {name: (float(m.jnt_range[j][0]) + self._margins[name],
+                               float(m.jnt_range[j][1]) - self._margins[name])
+                        for j in range(m.njnt) if m.jnt_limited[j]
+                        for name in [_name(m, mujoco.mjtObj.mjOBJ_JOINT, j, "joint")]}
         self.digest = hashlib.sha256(self.path.read_bytes()).hexdigest()
 
     # --- layout -----------------------------------------------------------------------------
@@ -231,8 +236,14 @@ class Model:
 
     @property
     def ranges(self) -> dict[str, tuple[float, float]]:
-        """The limited joints' ranges, in compiled units (radians, metres)."""
+        """The limited joints' ranges, in compiled units (radians, metres), each end moved in
+        by the joint's ``margin``, where MuJoCo's limit starts to act."""
         return dict(self._ranges)
+
+    def _range_text(self, name: str) -> str:
+        lo, hi = self._ranges[name]
+        margin = self._margins.get(name, 0.0)
+        return f"[{lo:g}, {hi:g}]" + (f" (its range less its margin {margin:g})" if margin else "")
 
     def ball_limits(self) -> dict[str, float]:
         """Limited ball joints: the largest rotation angle (rad) from the reference."""
@@ -379,7 +390,8 @@ class Model:
                     qpos0 = (f" (the model's qpos0: give {where}.{j.name})"
                              if given is not None and j.name not in given else "")
                     raise ConfigError(f"{where}: joint {j.name!r} at {v:g} {unit} is outside "
-                                      f"its range [{lo:g}, {hi:g}] in {self.source}{qpos0}")
+                                      f"its range {self._range_text(j.name)} in "
+                                      f"{self.source}{qpos0}")
             elif j.kind == "ball":
                 w = min(abs(float(qpos[sq][0])), 1.0)
                 angle = 2 * np.arccos(w)
