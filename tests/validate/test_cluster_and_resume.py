@@ -6,6 +6,7 @@ import subprocess
 
 import pytest
 
+from planner import systems
 from tests.validate.conftest import start_campaign
 from tests.validate.test_validate_cli import twinplan
 from tests.waiting import wait_for
@@ -92,25 +93,19 @@ def test_a_campaign_draws_mcap_gets_its_final_name_only_once_the_draw_is_logged(
     assert seen == [[(False, True)], [(False, True)]]
 
 
-LONG_DRAWS = """[scenario]
-description = "the pushes, each draw replayed on for 15 s: draws long enough to stop mid-way"
-seed = 1
-run_on = 15.0
-
-[[disturbance]]
-kind = "push"
-body = "pendulum"
-start = [0.5, 1.5]
-duration = 0.1
-magnitude = 1.0
-direction = "horizontal"
-"""
+# the shipped pushes scenario, each draw replayed on for 15 s: draws long enough to stop mid-way
+PUSHES = (systems.get("cart_pendulum").scenarios_dir / "pushes.toml").read_text()
+LONG_DRAWS = PUSHES.replace("[scenario]\n", "[scenario]\nrun_on = 15.0\n", 1)
+assert LONG_DRAWS != PUSHES
 
 
 def test_sigterm_stops_a_campaigns_workers_at_once_and_resume_finishes_it(swing_up_plan,
                                                                          tmp_path):
     """SIGTERM to a campaign on a pool of 2 took about 230 s to exit 143, the workers computing
-    their draws to the end; a CI runner kills a few seconds after its SIGTERM."""
+    their draws to the end; a CI runner kills a few seconds after its SIGTERM. The workers
+    must stop at once: the campaign exits with neither draw finished, in a small share of the
+    time the same draws take uninterrupted on this machine, measured here under the same load
+    (an absolute bound would fail a correct run on a busy machine)."""
     import time
 
     scenario = tmp_path / "long.toml"
@@ -126,14 +121,19 @@ def test_sigterm_stops_a_campaigns_workers_at_once_and_resume_finishes_it(swing_
     _, err = p.communicate()
     took = time.monotonic() - sent
     assert p.returncode == 143, err
-    assert took < 5.0, f"exited {took:.1f} s after SIGTERM"
     assert len(err.strip().splitlines()) == 1 and "interrupted" in err
     assert not list(run.glob("draw-*.mcap")) and not (run / "report.json").exists()
     r = twinplan("resume", str(run))
     assert r.returncode in (0, 8), r.stderr
+    started = time.monotonic()
     whole = twinplan("validate", str(swing_up_plan), "--scenario", str(scenario), "--draws",
                      "2", "--jobs", "2", "--out", str(tmp_path), "--run-id", "w")
+    uninterrupted = time.monotonic() - started
     assert whole.returncode == r.returncode
+    # finishing the draws in flight would have taken most of a draw (SIGTERM came 3 s into
+    # draws of about 14 s); stopped at once, the exit takes a small share of it
+    assert took < 0.25 * uninterrupted, (f"exited {took:.1f} s after SIGTERM; the draws take "
+                                          f"{uninterrupted:.1f} s")
     assert _criteria(run) == _criteria(tmp_path / "cart_pendulum" / "w")
     assert [d["sim_state_sha256"] for d in _draws(run)] == [
         d["sim_state_sha256"] for d in _draws(tmp_path / "cart_pendulum" / "w")]

@@ -151,9 +151,12 @@ def test_workers_of_a_killed_campaign_stop_with_it(swing_up_plan, tmp_path):
     assert len(workers) >= 2, "the pool's workers were not found"
     p.send_signal(signal.SIGKILL)  # the campaign's process only, not its workers
     p.wait()
+    dead = time.time_ns()
     # the behaviour under test: the workers stop with it (the kernel kills them as their
-    # parent dies), given a margin a busy machine keeps
-    assert within(60, lambda: not _alive(workers)), "the workers outlived the campaign"
+    # parent dies), so that none writes after its death; the wait is only a hang guard
+    assert within(600, lambda: not _alive(workers)), "the workers outlived the campaign"
+    late = [f.name for f in run.iterdir() if f.stat().st_mtime_ns > dead]
+    assert not late, f"written after the campaign died: {late}"
     before = {f.name: f.stat().st_mtime_ns for f in run.iterdir()}
     time.sleep(1.5)
     assert {f.name: f.stat().st_mtime_ns for f in run.iterdir()} == before  # nothing more
