@@ -46,6 +46,24 @@ class Stage:
     derive: Callable | None = None
 
 
+def sigmas(start: float, factor: float, end: float) -> list[float]:
+    """σ from ``start`` down by ``factor`` to ``end`` (the last value ``end`` itself)."""
+    out = [start]
+    while out[-1] * factor > end * (1 + 1e-9):
+        out.append(out[-1] * factor)
+    if out[-1] > end:
+        out.append(end)
+    return out
+
+
+def homotopy(at_sigma: Callable, start: float, factor: float, end: float) -> tuple[Stage, ...]:
+    """A contact-implicit task's relaxation driven down: one stage per σ of ``sigmas``, each
+    the configuration ``at_sigma(σ)`` started from the last stage's solution (σ is an NLP
+    parameter, so every stage solves the same NLP)."""
+    return tuple(Stage(f"sigma_{s:.0e}".replace("+", ""), at_sigma(s))
+                 for s in sigmas(start, factor, end))
+
+
 def _log(log_path, name: str) -> Path | None:
     """``<log>-<name>.log`` beside the task's IPOPT log."""
     if log_path is None:
@@ -81,8 +99,9 @@ def run(system, stages: tuple[Stage, ...], log_path=None, warm_start=None,
             config = stage.derive(config, previous[1].unpack(previous[2].x))
             extra["derived_from"] = _derived_from(previous)
         if stage.robust is None:
-            tr = transcribe(config, system.build(config), warm_start if previous is None
-                            else None)
+            build = system.build(config)
+            extra = {**build.extra, **extra}  # what the plan records of the problem's origin
+            tr = transcribe(config, build, warm_start if previous is None else None)
             if previous is not None and stage.warm is not None:
                 for name, g in stage.warm(previous[1].unpack(previous[2].x)).items():
                     tr.set_guess(name, g.states, g.controls, g.duration, g.algebraic)

@@ -107,13 +107,27 @@ def _geom(m: mujoco.MjModel, g: int) -> str:
     return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom {g}"
 
 
+def union(runs: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Overlapping or touching intervals merged, in order."""
+    out: list[list[float]] = []
+    for a, b in sorted(runs):
+        if out and a <= out[-1][1] + 1e-12:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return [(a, b) for a, b in out]
+
+
 def planned_stances(plan) -> dict[str, list[tuple[float, float]]]:
     """Per contact the plan's stances [(touchdown, lift-off), …]: a contact-implicit plan's as
     its solver found them (``extra.complementarity``), a multi-phase plan's as the runs of
     phases that hold the contact."""
     found = (plan.extra.get("complementarity") or {}).get("contacts")
     if found:
-        return {name: [tuple(s) for s in c["stances"]] for name, c in found.items()}
+        by_geom: dict[str, list] = {}
+        for name, c in found.items():  # a geom's points (a capsule's two caps) touch as one
+            by_geom.setdefault(c.get("geom", name), []).extend(tuple(s) for s in c["stances"])
+        return {geom: union(runs) for geom, runs in by_geom.items()}
     out: dict[str, list] = {}
     for ph in plan.phases:
         t0, t1 = float(plan.t[ph.start]), float(plan.t[ph.stop])
@@ -124,6 +138,22 @@ def planned_stances(plan) -> dict[str, list[tuple[float, float]]]:
             else:
                 runs.append((t0, t1))
     return out
+
+
+def planned_feet(plan) -> tuple[str, ...]:
+    """The geoms a contact-implicit plan plans contacts of, in order."""
+    found = (plan.extra.get("complementarity") or {}).get("contacts") or {}
+    return tuple(dict.fromkeys(c.get("geom", name) for name, c in found.items()))
+
+
+def planned_normal_force(plan, geom: str) -> np.ndarray | None:
+    """The plan's normal force on ``geom`` per interval (its points' forces summed), or None
+    where the plan plans none on it."""
+    forces = plan.extra.get("contact_forces") or {}
+    found = (plan.extra.get("complementarity") or {}).get("contacts") or {}
+    parts = [f["normal"] for name, f in forces.items()
+             if (found.get(name) or {}).get("geom", name) == geom]
+    return np.sum(parts, axis=0) if parts else None
 
 
 def twin_stances(trace, m: mujoco.MjModel, geom: str,

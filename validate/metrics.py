@@ -132,7 +132,8 @@ def criterion_names(twin) -> list[str]:
     final value of each of its error signals, its own scalar metrics, the plan's invariant
     drift."""
     # a walker's gait metrics; a contact schedule's where the twin's criteria judge one
-    scheduled = any(c.metric in SCHEDULE_METRICS for c in twin.criteria)
+    scheduled = any(c.metric in SCHEDULE_METRICS for c in twin.criteria) or \
+        twin.plan_criteria is not None
     gait_names = gait.METRIC_NAMES if twin.gait else (SCHEDULE_METRICS if scheduled else ())
     names = {c.metric for c in twin.criteria} | set(gait_names) | {
         "plan_invariant_drift"}

@@ -35,7 +35,7 @@ import rerun.blueprint as rrb
 
 from planner import interrupt
 from planner.errors import OutputError
-from validate.contacts import normal_force_on
+from validate.contacts import normal_force_on, planned_normal_force
 from validate.conventions import xyzw
 
 PLAN_COLOR = [80, 160, 255, 90]
@@ -295,6 +295,12 @@ def _log_all(partial: Path, m, body_ids, plan, track, trace, X_sim, events,
                                                                    names=["sim"]), static=True)
             _scalars(rec, f"plots/contact_force/{g}/sim", steps_t,
                      normal_force_on(trace, m.geom(g).id)[steps])
+            own = planned_normal_force(plan, g)
+            if own is not None:
+                rec.log(f"plots/contact_force/{g}/plan",
+                        rr.SeriesLines(colors=[PLAN_COLOR[:3]], names=["plan"]), static=True)
+                _scalars(rec, f"plots/contact_force/{g}/plan", track["t_controls"],
+                         np.tile(own, len(track["t_controls"]) // len(own)))
         if spring:
             _log_springs(rec, m, spring, track, trace, every)
         if events:

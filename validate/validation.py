@@ -23,7 +23,7 @@ from planner.ocp.plan import Plan
 from validate import cycles, record_mcap, record_rerun
 from validate import metrics as metrics_mod
 from validate import report as report_mod
-from validate.contacts import contact_events, phase_events
+from validate.contacts import contact_events, phase_events, planned_feet
 from validate.disturbances import Disturbances
 from validate.progress import ProgressLine
 from validate.replay import plan_states_of, replay
@@ -107,7 +107,7 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
     pv = plan_view(system, plan, tw)
     metrics = metrics_mod.compute(plan, trace, plan_states_of(trace, system, plan, tw.map, nodes),
                                   twin, tw.m, pv["qpos"], pv["qvel"])
-    verdict = metrics_mod.judge(metrics, twin.criteria, scenario.criteria)
+    verdict = metrics_mod.judge(metrics, twin.criteria_for(plan), scenario.criteria)
     if not recording:
         return DrawResult(index, seed, trace.status, verdict.passed, verdict.criteria, metrics,
                           {}, None, trace.disturbance_report)
@@ -138,7 +138,7 @@ def run_draw(system, plan: Plan, scenario, seed: int, index: int, out_dir: Path,
                     plan.state_names) if twin.gait else None)
         files[rrd_name] = record_rerun.write(
             out_dir / rrd_name, tw.m, tw.map.bodies, plan, track, trace, X_sim, events,
-            f"{mcap_name}", twin.reset_geoms, signals, strikes,
+            f"{mcap_name}", twin.reset_geoms or planned_feet(plan), signals, strikes,
             twin.gait.trunk if twin.gait else None)
         png = out_dir / "report.png"
         report_mod.figure(png.with_name("report.png.partial"), plan, trace.t, X_sim, twin,

@@ -500,6 +500,21 @@ class Dynamics:
                            [se3.from_rotation_translation(*poses[i]) for i in sorted(poses)],
                            ["q"], names)
 
+    def body_point(self, body: str) -> ca.Function:
+        """(q, v, ℓ) → (p_world, v_world, J_world): the world position and velocity of the
+        material point of ``body`` at body-frame coordinates ℓ, and J_world (3 × nv) with
+        v_world = J_world v, whose transpose maps a force there to generalized forces."""
+        index = {b.name: i for i, b in enumerate(self.spec.bodies)}
+        if body not in index:
+            raise KeyError(f"no body {body!r} in the tree")
+        ell = SX.sym("l", 3)
+        R, d = self._body_poses(self.q)[index[body]]
+        V = self._body_twists(self.q, self.v)[index[body]]
+        vel = R @ (V[0:3] + ca.cross(V[3:6], ell))
+        return ca.Function(f"point_{body}", [self.q, self.v, ell],
+                           [R @ ell + d, vel, ca.jacobian(vel, self.v)],
+                           ["q", "v", "l"], ["p_world", "v_world", "J_world"])
+
     def site(self, name: str) -> ca.Function:
         """Position, orientation, velocities and Jacobian of a site, all in world coordinates:
         p_world_site, R_world_site, v_world_site (linear), w_world_site (angular) and

@@ -26,6 +26,7 @@ NLP. The residual of a solution is its largest product (in absolute value).
 
 from __future__ import annotations
 
+import re
 from dataclasses import dataclass
 from typing import Literal
 
@@ -47,7 +48,9 @@ SIZE = {"coulomb": 4, "sticking": 2}
 @dataclass(frozen=True)
 class ContactPoint:
     """A point that may touch the ground: its gap (x → metres, ≥ 0) and its velocity along the
-    ground's tangent (x → m/s), its friction coefficient, and a guess of the normal force."""
+    ground's tangent (x → m/s), its friction coefficient, and a guess of the normal force;
+    ``geom``, the twin's geom the point belongs to where that is not its own name (a capsule's
+    two end caps are two points of one geom)."""
 
     name: str
     gap: ca.Function
@@ -55,6 +58,7 @@ class ContactPoint:
     friction: float
     force_guess: float = 0.0
     law: Literal["sticking", "coulomb"] = "coulomb"
+    geom: str = ""
 
     @property
     def size(self) -> int:
@@ -107,6 +111,13 @@ def _factors(x, z, contact: ContactPoint, base: int):
             (s, contact.friction * n - tp - tm))
 
 
+def _function_name(text: str) -> str:
+    """``text`` as a CasADi function name: letters, digits and single underscores, a letter
+    first (a contact's name may hold brackets: a capsule's end cap ``foot[0]``)."""
+    out = re.sub(r"_+", "_", re.sub(r"[^A-Za-z0-9]", "_", text)).strip("_")
+    return out if out[:1].isalpha() else f"c_{out}"
+
+
 def constraints(contacts: tuple[ContactPoint, ...], nx: int, nz: int, n_params: int,
                 sigma_index: int, offset: int = 0) -> tuple[Constraint, ...]:
     """Per contact: its factors ≥ 0 and its products ≤ σ (σ = p[sigma_index]), held at each
@@ -128,10 +139,11 @@ def constraints(contacts: tuple[ContactPoint, ...], nx: int, nz: int, n_params: 
             lo, hi = np.full(4, -np.inf), np.zeros(4)
         k = factors.shape[0]
         out.append(Constraint(f"{c.name}.factors", ca.Function(
-            f"{c.name}_factors", [x, z], [factors], ["x", "z"], ["factors"]),
+            _function_name(f"{c.name}_factors"), [x, z], [factors], ["x", "z"], ["factors"]),
             np.zeros(k), np.full(k, np.inf), nodes="end"))
         out.append(Constraint(f"{c.name}.complementarity", ca.Function(
-            f"{c.name}_complementarity", [x, z, p], [relaxed], ["x", "z", "p"], ["products"]),
+            _function_name(f"{c.name}_complementarity"), [x, z, p], [relaxed],
+            ["x", "z", "p"], ["products"]),
             lo, hi, nodes="end"))
     return tuple(out)
 
@@ -195,5 +207,6 @@ def report(contacts: tuple[ContactPoint, ...], segment, min_phase: float = 0.0) 
         out["contacts"][c.name] = {
             "stances": [list(s) for s in stances(segment.t, gaps, min_phase)],
             "tangential_force": np.asarray(lam_t).ravel().tolist(),
-            "normal_force": np.asarray(lam_n).ravel().tolist(), "min_gap": float(gaps.min())}
+            "normal_force": np.asarray(lam_n).ravel().tolist(), "min_gap": float(gaps.min()),
+            "geom": c.geom or c.name}
     return out

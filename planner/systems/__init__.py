@@ -99,9 +99,17 @@ class Twin:
     # (another actuation of the robot, say), before disturbances and terrain
     edit: Callable | None = None
 
+    # plan -> the criteria a plan of this twin is judged on besides ``criteria``: those of
+    # what the plan itself decides (a contact-implicit plan's contact schedule)
+    plan_criteria: Callable | None = None
+
     @property
     def reset_geoms(self) -> tuple[str, ...]:
         return self.gait.reset_geoms if self.gait else ()
+
+    def criteria_for(self, plan) -> tuple[Criterion, ...]:
+        """The criteria a replay of ``plan`` is judged on."""
+        return self.criteria + (tuple(self.plan_criteria(plan)) if self.plan_criteria else ())
 
 
 @dataclass(frozen=True)

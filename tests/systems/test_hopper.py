@@ -7,8 +7,9 @@ import mujoco
 import numpy as np
 import pytest
 
+from planner.stages import sigmas
 from planner.systems.hopper.model import MJCF, Model
-from planner.systems.hopper.problem import at_least, durations, sigmas
+from planner.systems.hopper.problem import at_least, durations
 
 
 @pytest.fixture(scope="module")

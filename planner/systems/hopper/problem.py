@@ -319,16 +319,6 @@ def hybrid_guess(config: Config, segments) -> dict[str, Guess]:
     return out
 
 
-def sigmas(start: float, factor: float, end: float) -> list[float]:
-    """σ from ``start`` down by ``factor`` to ``end`` (the last value ``end`` itself)."""
-    out = [start]
-    while out[-1] * factor > end * (1 + 1e-9):
-        out.append(out[-1] * factor)
-    if out[-1] > end:
-        out.append(end)
-    return out
-
-
 def _at_sigma(config: Config, sigma: float) -> Config:
     return replace(config, task=replace(config.task, sigma=sigma))
 
@@ -337,20 +327,19 @@ def stages(config: Config):
     """The task's strategy as stages: ``single`` one solve, ``homotopy`` one per σ, each from
     the last; ``two_stage`` the homotopy to ``stage_one_sigma``, then the hybrid problem on
     the schedule it found (a task with a schedule is one hybrid solve)."""
-    from planner.stages import Stage
+    from planner.stages import Stage, homotopy
 
     task = config.task
     if task.schedule or task.strategy == "single":
         return (Stage("plan", config),)
     end = task.sigma if task.strategy == "homotopy" else task.stage_one_sigma
-    homotopy = tuple(Stage(f"sigma_{s:.0e}".replace("+", ""), _at_sigma(config, s))
-                     for s in sigmas(task.sigma_start, task.sigma_factor, end))
+    down = homotopy(lambda s: _at_sigma(config, s), task.sigma_start, task.sigma_factor, end)
     if task.strategy == "homotopy":
-        return homotopy
+        return down
     stage_one = config
 
     def warm(segments):
         return hybrid_guess(hybrid_config(stage_one, segments), segments)
 
-    return (*homotopy, Stage("hybrid", _at_sigma(config, end),
-                             derive=lambda c, segments: hybrid_config(c, segments), warm=warm))
+    return (*down, Stage("hybrid", _at_sigma(config, end),
+                         derive=lambda c, segments: hybrid_config(c, segments), warm=warm))

@@ -18,7 +18,7 @@ import numpy as np
 from planner.config import apply_overrides, build, load_toml
 from planner.errors import ConfigError, ModelError
 from planner.systems import System
-from planner.systems.mjcf_model.problem import Config, model_of
+from planner.systems.mjcf_model.problem import Config, model_of, stages, unplanned_pairs
 from planner.systems.mjcf_model.problem import build as _build
 from planner.systems.mjcf_model.twin import twin_of
 
@@ -32,7 +32,7 @@ def _system(path: str, digest: str) -> System:
         name=PREFIX + Path(path).stem,
         summary=f"{Path(path).name}: {len(model.joints)} joints, {len(model.actuators)} "
                 "actuators (--mjcf)",
-        config_class=Config, build=_build, mjcf=Path(path),
+        config_class=Config, build=_build, mjcf=Path(path), stages=stages,
         twin=lambda rotation="quat": twin_of(model_of(path)),
         home=Path(__file__).parent)  # its scenarios: the generic ones beside this file
 
@@ -102,14 +102,17 @@ def stiffness_warning(config: Config) -> str | None:
 
 def contact_warning(config: Config) -> str | None:
     """What to tell a user whose twin can make contacts the plan does not know about (None
-    when it cannot); with ``model.contacts = refuse`` that is a ``ModelError``."""
+    when it cannot): every pair of a contact-free plan, the pairs other than with the ground
+    of a contact-implicit one; with ``model.contacts = refuse`` that is a ``ModelError``."""
     model = model_of(config.model.mjcf)
-    if not model.contacts:
+    pairs = unplanned_pairs(config)
+    if not pairs:
         return None
-    a, b = model.contacts[0]
-    more = f" and {len(model.contacts) - 1} more pairs" if len(model.contacts) > 1 else ""
-    text = (f"{model.source}: geoms {a!r} and {b!r}{more} can touch in the twin; the plan "
-            "is contact-free")
+    a, b = pairs[0]
+    more = f" and {len(pairs) - 1} more pairs" if len(pairs) > 1 else ""
+    planned = ("the plan plans only their contacts with the ground"
+               if config.task.contacts == "implicit" else "the plan is contact-free")
+    text = f"{model.source}: geoms {a!r} and {b!r}{more} can touch in the twin; {planned}"
     if config.model.contacts == "refuse":
         raise ModelError(text + " (--contacts refuse)")
     return text

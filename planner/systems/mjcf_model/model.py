@@ -36,9 +36,11 @@ import numpy as np
 
 from planner.errors import ModelError
 from planner.integrators import RotationBlock, StateLayout
+from planner.multibody import ground
 from planner.multibody.facade import Tree
 from planner.multibody.mjcf import compile_mjcf, tree_from_model
 from planner.multibody.mjcf import element_name as _name
+from planner.ocp.complementarity import ContactPoint, forces
 from planner.ocp.problem import ImplicitDynamics, Lifted
 
 GAIN_FIXED = int(mujoco.mjtGain.mjGAIN_FIXED)
@@ -156,6 +158,12 @@ class Model:
         self.bodies = tuple(_name(m, mujoco.mjtObj.mjOBJ_BODY, b, "body")
                             for b in range(1, m.nbody))
         self.contacts = _may_touch(m)
+        self.moving_mass = float(sum(m.body_mass[b] for b in range(1, m.nbody)
+                                     if m.body_weldid[b] != 0))
+        try:  # the points that may touch the ground, for contact-implicit plans
+            self._ground, self._ground_refusal = ground.ground_points(m, self.source), ""
+        except ModelError as e:
+            self._ground, self._ground_refusal = (), str(e)
         # dry friction, applied by the twin's constraint solver, not in the planner's dynamics
         joint, tendon = mujoco.mjtObj.mjOBJ_JOINT, mujoco.mjtObj.mjOBJ_TENDON
         dry = {}
@@ -341,6 +349,83 @@ class Model:
             residual=ca.Function("mjcf_inverse_dynamics", [x, a, u], [ca.cse(r)],
                                  ["x", "a", "u"], ["r"]),
             na=self.nv, lifted=lifted)
+
+    # --- contacts with the ground (contact-implicit plans) --------------------------------
+
+    def ground_points(self) -> tuple[ground.GroundPoint, ...]:
+        """The model's points that may touch a world-fixed plane (``planner.multibody.
+        ground``); refused, naming what is in the way, where contact-implicit planning cannot
+        take the model: a shape it does not represent, no such point, a rotation in the
+        state (its time stepping needs q̇ = v), or motion out of one vertical plane."""
+        if self._ground_refusal:
+            raise ModelError(self._ground_refusal)
+        if not self._ground:
+            raise ModelError(f"{self.source}: no geom can touch a plane fixed to the world: "
+                             "no contact to plan (task.contacts = \"none\")")
+        rotations = [j for j in self.joints if j.kind in ("ball", "free")]
+        if rotations:
+            raise ModelError(f"{self.source}: joint {rotations[0].name!r} is a "
+                             f"{rotations[0].kind} joint; contact-implicit planning steps "
+                             "q⁺ = q + h v⁺ and takes hinges and slides only")
+        return self._ground
+
+    @cached_property
+    def ground_tangent(self) -> np.ndarray:
+        """The ground's direction (a unit vector in the plane) along which the contact points
+        move: the model must move in one vertical plane; a model whose points move in 3-D is
+        refused (one tangent direction per contact is planned)."""
+        points = self.ground_points()
+        t = ground.tangents(self.tree.dynamics, points, self.qpos0, np.random.default_rng(0))
+        if len(t) > 1:
+            raise ModelError(f"{self.source}: the points that may touch the ground move in "
+                             "3-D; contact-implicit planning takes models that move in one "
+                             "vertical plane")
+        if len(t) == 0:  # they only move along the normal: any tangent will do
+            n = points[0].normal
+            t = np.cross(n, [1.0, 0.0, 0.0] if abs(n[0]) < 0.9 else [0.0, 1.0, 0.0])[None]
+        return t[0] / np.linalg.norm(t[0])
+
+    def contact_points(self, law: str) -> tuple[ContactPoint, ...]:
+        """Every ground point as a contact of the contact-implicit transcription: its gap and
+        its contact's velocity along the ground's tangent, the pair's friction; the normal
+        force guessed as the model's weight shared by the points that touch at its
+        reference pose."""
+        points = self.ground_points()
+        dyn, t = self.tree.dynamics, ca.DM(self.ground_tangent)
+        x = ca.SX.sym("x", self.nx)
+        q, v = x[:self.nq], x[self.nq:]
+        out, gaps = [], []
+        for k, pt in enumerate(points):
+            gap, vel, _ = ground.point_kinematics(dyn, pt)
+            sub = ca.Function("k", [dyn.q, dyn.v], [gap, vel])
+            g, w = sub(q, v)
+            gaps.append(float(ca.Function("g", [x], [g])(np.r_[self.qpos0, np.zeros(self.nv)])))
+            out.append((pt, ca.Function(f"gap_{k}", [x], [g], ["x"], ["gap"]),
+                        ca.Function(f"v_t_{k}", [x], [ca.dot(t, w)], ["x"], ["v_t"])))
+        touching = max(sum(g < 1e-3 for g in gaps), 1)
+        weight = self.moving_mass * float(np.linalg.norm(self.tree.spec.gravity))
+        return tuple(ContactPoint(pt.name, gap, vt, pt.friction,
+                                  force_guess=weight / touching if g < 1e-3 else 0.0,
+                                  law=law, geom=pt.geom)
+                     for (pt, gap, vt), g in zip(out, gaps, strict=True))
+
+    def contact_ode(self, contacts: tuple[ContactPoint, ...]) -> ca.Function:
+        """(x, u, z) → ẋ with each contact's force, (λ_t t + λ_n n) from its variables in z, on
+        its material point: M v̇ + b = τ + passive + Σ Jᵢᵀ fᵢ."""
+        nz = sum(c.size for c in contacts)
+        x, u, z = ca.SX.sym("x", self.nx), ca.SX.sym("u", len(self.actuators)), ca.SX.sym("z", nz)
+        q, v = x[:self.nq], x[self.nq:]
+        dyn, t = self.tree.dynamics, ca.DM(self.ground_tangent)
+        tau = self._tau(x, u)
+        by_name = {pt.name: pt for pt in self.ground_points()}
+        for c, (lam_t, lam_n) in zip(contacts, forces(z, contacts), strict=True):
+            pt = by_name[c.name]
+            _, _, J = ground.point_kinematics(dyn, pt)
+            J = ca.Function("J", [dyn.q, dyn.v], [J])(q, v)
+            tau += J.T @ (lam_t * t + lam_n * ca.DM(pt.normal))
+        xdot = ca.vertcat(dyn.qdot(q, v), dyn.forward_dynamics(q, v, tau))
+        return ca.Function("mjcf_contact_ode", [x, u, z], [ca.cse(xdot)], ["x", "u", "z"],
+                           ["xdot"])
 
     @property
     def frame_bodies(self) -> tuple[str, ...]:

@@ -15,6 +15,14 @@ preset (``docs/your_own_model.md``). ``[task]``:
   named ``site`` (or of the origin of the body named ``body``), and ``orientation_weight`` ×
   ∫ (3 − tr(R_goalᵀ R)) dt, of its goal orientation ``goal_quat``; ``site_final`` puts the site
   (or body) at its goal position, and orientation where given, at the end.
+- ``contacts``: ``"none"`` (the default) plans contact-free; ``"implicit"`` plans through the
+  model's own contacts with the ground (``planner.multibody.ground``: its spheres, capsules and
+  boxes that MuJoCo would let touch a world-fixed plane), contact-implicit: each point's normal
+  and friction force per interval are variables under relaxed complementarity
+  (``planner.ocp.complementarity``, ``friction_law`` sticking or Coulomb, the pair's friction),
+  stepped by semi-implicit Euler, and the solver finds when each point lands and leaves.
+  ``strategy`` ``homotopy`` (the default) drives the relaxation σ from ``sigma_start`` down by
+  ``sigma_factor`` to ``sigma``, each solve from the last; ``single`` solves at ``sigma`` once.
 
 The model table (``[model]``: ``mjcf``, the file; ``contacts``, what to do when the twin can
 make contacts) is set by the command line, not by the task file.
@@ -33,8 +41,15 @@ import numpy as np
 
 from planner.config import require, require_horizon
 from planner.errors import ConfigError, ModelError
-from planner.ocp import Constraint, Phase, Problem, orientation_equals, state_equals
-from planner.ocp.problem import Build, Guess
+from planner.ocp import (
+    Constraint,
+    Phase,
+    Problem,
+    complementarity,
+    orientation_equals,
+    state_equals,
+)
+from planner.ocp.problem import Build, Guess, Parameter
 from planner.ocp.settings import SolverConfig, TranscriptionConfig
 from planner.systems.mjcf_model.model import Model
 
@@ -81,10 +96,21 @@ class Task:
     # the initial guess passes through these keyframes' poses, evenly spaced in time between
     # the start and the goal (default: the straight line from start to goal)
     guess_keyframes: tuple[str, ...] = ()
+    # contacts with the ground: none (contact-free) or implicit (found by the solver)
+    contacts: Literal["none", "implicit"] = "none"
+    friction_law: Literal["sticking", "coulomb"] = "sticking"
+    strategy: Literal["single", "homotopy"] = "homotopy"
+    # the relaxation's schedule, the hopper's (thesis ch. 5): from 1 down by tenths to 1e-9
+    sigma: float = 1e-6
+    sigma_start: float = 1.0
+    sigma_factor: float = 0.1
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
         require_horizon(w, self.horizon, self.free_time, self.time_bounds)
+        require(self.sigma > 0, f"{w}sigma", f"must be positive, got {self.sigma}")
+        require(self.sigma_start >= self.sigma, f"{w}sigma_start", "must be at least sigma")
+        require(0 < self.sigma_factor < 1, f"{w}sigma_factor", "need 0 < factor < 1")
         require(not (self.start and self.start_keyframe), f"{w}start",
                 "give start or start_keyframe, not both")
         require(not (self.goal and self.goal_keyframe), f"{w}goal",
@@ -114,6 +140,15 @@ class Config:
     task: Task = field(default_factory=Task)
     transcription: TranscriptionConfig = field(default_factory=TranscriptionConfig)
     solver: SolverConfig = field(default_factory=SolverConfig)
+
+    def check(self, where: str) -> None:
+        w = f"{where}." if where else ""
+        tr = self.transcription
+        require(self.task.contacts != "implicit" or (tr.method == "multiple_shooting" and
+                                                     tr.integrator == "semi_implicit_euler"),
+                f"{w}transcription.integrator", "a contact-implicit plan (task.contacts = "
+                "\"implicit\") steps by method = \"multiple_shooting\", integrator = "
+                "\"semi_implicit_euler\" (its contact forces act as impulses)")
 
 
 @cache
@@ -286,6 +321,20 @@ def _guess(model: Model, x0: np.ndarray, goal: np.ndarray, N: int, horizon: floa
     return np.hstack([q, v]), np.zeros((N, len(model.actuators)))
 
 
+# chosen: a start this far into the ground (1 mm, MuJoCo's contact margin of many models) is
+# a pose the twin pushes out at once; the plan's gap ≥ 0 holds from the first interval on
+PENETRATION = 1e-3
+
+
+def _check_above_ground(model: Model, contacts, x0: np.ndarray) -> None:
+    """Refuse a start that puts a contact point into the ground, naming it."""
+    for c in contacts:
+        gap = float(c.gap(x0))
+        if gap < -PENETRATION:
+            raise ConfigError(f"task.start: geom {c.geom!r} ({c.name}) starts {-gap * 1e3:.3g} mm "
+                              f"into the ground in {model.source}")
+
+
 def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Model]:
     task, tr = config.task, config.transcription
     if tr.rotation != "quat":
@@ -302,19 +351,33 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
     N = tr.intervals
     lb, ub = model.bounds()
     ctrl = [a.ctrlrange or (-np.inf, np.inf) for a in model.actuators]
-    phase = Phase(PHASE, model.ode, N, task.horizon, _running_cost(model, task),
+    ode, path, algebraic, contacts, parameters = model.ode, _path(model), (), (), ()
+    if task.contacts == "implicit":
+        contacts = model.contact_points(task.friction_law)
+        _check_above_ground(model, contacts, x0)
+        algebraic = complementarity.algebraic(contacts)
+        nz = sum(a.size for a in algebraic)
+        ode = model.contact_ode(contacts)
+        path = (*path, *complementarity.constraints(contacts, model.nx, nz, 1, 0))
+        parameters = (Parameter("sigma", np.array([task.sigma])),)
+    phase = Phase(PHASE, ode, N, task.horizon, _running_cost(model, task),
                   u_lb=np.array([c[0] for c in ctrl]), u_ub=np.array([c[1] for c in ctrl]),
                   duration_bounds=tuple(task.time_bounds) if task.free_time else None,
-                  path=_path(model), implicit=model.implicit)
+                  path=path, implicit=None if contacts else model.implicit,
+                  algebraic=algebraic, contacts=tuple(dict.fromkeys(c.geom for c in contacts)))
     problem = Problem(
         name=f"{model.path.stem}/{task.kind}", state_names=model.state_names,
         control_names=model.control_names, phases=(phase,), x_lb=lb, x_ub=ub,
         layout=model.layout,
         initial=(state_equals("initial_state", model.nx, range(model.nx), x0),),
-        final=_final(model, task, goal, pinned), time_weight=task.time_weight)
+        final=_final(model, task, goal, pinned), time_weight=task.time_weight,
+        parameters=parameters, contact_points=contacts)
     via = tuple(_keyframe(model, k, f"task.guess_keyframes[{i}]")[0]
                 for i, k in enumerate(task.guess_keyframes))
-    X, U = _guess(model, x0, goal, N, task.horizon, via)
+    if contacts and not via:  # standing still where it starts, as the hopper's guess
+        X, U = np.tile(x0, (N + 1, 1)), np.zeros((N, len(model.actuators)))
+    else:
+        X, U = _guess(model, x0, goal, N, task.horizon, via)
     return problem, X, U, model
 
 
@@ -327,5 +390,39 @@ def build(config: Config) -> Build:
     if model.frictionloss:  # planned without it (model.frictionloss = ignore)
         extra["frictionloss_ignored"] = [{"element": e, "frictionloss": f}
                                          for e, f in model.frictionloss]
+    if config.task.contacts == "implicit":
+        extra["contacts"] = "implicit"
+        extra.pop("contact_free", None)  # the ground is planned; other pairs are said below
+        others = unplanned_pairs(config)
+        if others:
+            extra["contact_free"] = {"pairs": len(others), "example": list(others[0])}
     return Build(problem, {PHASE: Guess(X, U, config.task.horizon)}, extra)
+
+
+def stages(config: Config):
+    """A contact-implicit task's σ homotopy (``strategy = homotopy``); one solve otherwise."""
+    from dataclasses import replace
+
+    from planner.stages import Stage, homotopy
+
+    task = config.task
+    if task.contacts != "implicit" or task.strategy == "single":
+        return (Stage("plan", config),)
+    return homotopy(lambda s: replace(config, task=replace(task, sigma=s)), task.sigma_start,
+                    task.sigma_factor, task.sigma)
+
+
+def unplanned_pairs(config: Config) -> list[tuple[str, str]]:
+    """The geom pairs the twin may make that the plan does not plan: every pair of a
+    contact-free plan, those not with the ground of a contact-implicit one."""
+    model = model_of(config.model.mjcf)
+    if config.task.contacts != "implicit":
+        return list(model.contacts)
+    return [p for p in model.contacts if not _with_ground(model, p)]
+
+
+def _with_ground(model: Model, pair: tuple[str, str]) -> bool:
+    """Whether a pair the twin may make is one a contact-implicit plan plans."""
+    planned = {(p.geom, p.plane) for p in model.ground_points()}
+    return tuple(pair) in planned or tuple(reversed(pair)) in planned
 

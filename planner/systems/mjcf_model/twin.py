@@ -87,7 +87,21 @@ def twin_of(model: Model) -> Twin:
     for name in model.sites[:SITES_SHOWN]:  # task space: where each site is against the plan
         errors[f"{name}_position"] = (_site_error(model, name), DISPLACEMENT_TOL, "m")
     return Twin(joints_of_state, state_of_joints, actuators_of_control, control_of_actuators,
-                bodies=model.bodies, errors=errors, criteria=tuple(criteria))
+                bodies=model.bodies, errors=errors, criteria=tuple(criteria),
+                plan_criteria=schedule_criteria)
+
+
+def schedule_criteria(plan) -> tuple[Criterion, ...]:
+    """A contact-implicit plan is judged on the contact schedule its solver found as well:
+    every touchdown and lift-off in the twin within one of the plan's intervals of the plan's
+    (the plan's resolution: its solver puts each event at a node), and as many stances per
+    geom as planned."""
+    if plan.extra.get("contacts") != "implicit":
+        return ()
+    h = float(plan.t[1] - plan.t[0])
+    return (Criterion("max_touchdown_time_error", h, "s"),
+            Criterion("max_lift_off_time_error", h, "s"),
+            Criterion("stance_count_error", 0.0, "stances"))
 
 
 def _site_error(model: Model, name: str):
