@@ -16,7 +16,7 @@ from planner.systems.mjcf_model import load_config, system_for
 from planner.systems.mjcf_model.model import Model
 from planner.systems.mjcf_model.problem import build
 
-LEG = Path(__file__).parent / "fixtures" / "leg.xml"
+LEG = Path(__file__).parents[2] / "docs" / "examples" / "leg.xml"
 HOP = """
 [task]
 contacts = "implicit"
