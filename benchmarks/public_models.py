@@ -1,5 +1,7 @@
 """Every MJCF model under a folder through ``load_mjcf``: which load, which are refused and why,
-and how far the loaded trees' accelerations are from MuJoCo's on random states.
+how far the loaded trees' accelerations are from MuJoCo's on random states, and whether the
+model can be planned through its contacts with the ground (``task.contacts = "implicit"``:
+its points that may touch a world-fixed plane, or why not).
 
 A file MuJoCo cannot compile on its own (an included fragment, a missing asset) or without
 degrees of freedom is counted apart. The relative error is max |a − qacc| / max(1, max |qacc|)
@@ -53,7 +55,23 @@ def check(path: Path, states: int) -> dict:
         mujoco.mj_forward(m, d)
         a = tree.forward_dynamics(q, v, tau)
         err = max(err, float(np.max(np.abs(a - d.qacc)) / max(1.0, np.max(np.abs(d.qacc)))))
-    return {"file": str(path), "outcome": "loaded", "nv": int(m.nv), "relative_error": err}
+    return {"file": str(path), "outcome": "loaded", "nv": int(m.nv), "relative_error": err,
+            "contact_implicit": contact_implicit(path)}
+
+
+def contact_implicit(path: Path) -> dict:
+    """The model's points that may touch the ground, as a contact-implicit plan takes them, or
+    the refusal that says why it cannot (its actuators, a joint, a shape, 3-D motion)."""
+    from planner.systems.mjcf_model.model import Model
+
+    try:
+        model = Model(path)
+        points = model.ground_points()
+        tangent = model.ground_tangent  # refuses 3-D motion
+    except ModelError as e:
+        return {"refused": str(e).split(": ", 1)[-1]}
+    return {"points": len(points), "geoms": sorted({p.geom for p in points}),
+            "tangent": tangent.tolist()}
 
 
 def main() -> None:

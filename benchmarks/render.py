@@ -986,12 +986,49 @@ def study(d: dict) -> list[str]:
                             "objective vs best", "max drift"), rows, after)
 
 
+def _stances(runs) -> str:
+    return ", ".join(f"{a:.3f}–{b:.3f}" for a, b in runs) or "–"
+
+
+def legged_plans(d: dict) -> list[str]:
+    """Legged models planned through their own contacts, beside the built-in hopper."""
+    rows = []
+    for c in d["cases"]:
+        what = (f"`twinplan run {c['case']}`" if not c["model"] else
+                f"`{Path(c['model']).name}` with `{Path(c['task']).name}`")
+        if "status" not in c:
+            rows.append((c["case"], what, f"exit {c['exit_code']}", *["–"] * 7))
+            continue
+        feet = {g: s for g, s in (c.get("schedule") or {}).items() if s["planned"] or s["twin"]}
+        schedule = "; ".join(f"{g}: {_stances(s['planned'])} (twin {_stances(s['twin'])})"
+                             for g, s in feet.items()) or "–"
+        err = [c.get("max_touchdown_time_error_s"), c.get("max_lift_off_time_error_s")]
+        rows.append((
+            c["case"], what, c["status"], str(c["iterations"]), _s(c["cpu_s"]),
+            f"{c['moved_m']:.2f} m in {c['horizon_s']:g} s",
+            f"{c['residual']:.1e}" if c.get("residual") is not None else "exact (hybrid)",
+            schedule, " / ".join("–" if e is None else f"{e * 1e3:.0f} ms" for e in err),
+            f"exit {c['exit_code']}"))
+    intro = (f"`python benchmarks/legged_plans.py` (casadi {d['casadi']}, mujoco "
+             f"{d['mujoco']}, {d['cpus']} cores): each case is `twinplan run` as a user runs "
+             "it, in its own process from an empty build cache; iterations and CPU are "
+             "IPOPT's, summed over the stages (a contact-implicit plan's σ homotopy; the "
+             "built-in hopper's two-stage strategy ends in an exact hybrid plan). The stances "
+             "are the plan's per contact geom (s), the twin's in brackets; the errors are the "
+             "largest touchdown and lift-off time errors of the twin; the exit code is the "
+             "verdict's (8: a criterion not met).")
+    return _section(intro, ("case", "model and task", "plan", "iterations", "CPU", "moved",
+                            "residual", "stances, plan (twin)", "touchdown / lift-off error",
+                            "verdict"), rows)
+
+
 COMPASS = PAGE.parent / "systems" / "compass_gait.md"
 CART_PENDULUM = PAGE.parent / "systems" / "cart_pendulum.md"
 # per page, the blocks it may mark for generation
 PAGE_BLOCKS = {COMPASS: {"impact": impact, "spread_vs_noise": spread_vs_noise,
                          "campaign": campaign},
-               CART_PENDULUM: {"study_cart_pendulum": study}}
+               CART_PENDULUM: {"study_cart_pendulum": study},
+               PAGE.parent / "your_own_model.md": {"legged_plans": legged_plans}}
 
 
 def _block(name: str) -> tuple[str, str]:

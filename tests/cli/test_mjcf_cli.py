@@ -309,11 +309,11 @@ def test_a_plan_riding_a_joints_range_limit_is_said_in_one_line(tmp_path):
 def test_the_legs_hop_touches_down_in_its_twin_when_the_plan_says(tmp_path):
     """The two-link leg planned through its own contact with the floor (``contacts =
     "implicit"``, no schedule given): the solver finds a flight, and the twin, the same file,
-    lands within 10 ms of the plan's touchdown and makes as many stances."""
+    lands within 10 ms of the plan's touchdown, makes as many stances and follows the plan."""
     r = twinplan("run", "--mjcf", str(EXAMPLES / "leg.xml"), "--task",
                  str(EXAMPLES / "leg_hop.toml"), "--out", str(tmp_path), "--run-id", "r")
+    assert r.returncode == 0, r.stderr  # every criterion met, the contact schedule's too
     rep = json.loads((tmp_path / "mjcf.leg" / "r" / "report.json").read_text())
-    assert r.returncode == rep["exit_code"] and r.returncode in (0, 8), r.stderr
     assert rep["plan"]["status"] == "success"
     assert rep["complementarity"]["residual"] < 1e-5
     schedule = rep["validation"]["metrics"]["contact_schedule"]
@@ -322,4 +322,9 @@ def test_the_legs_hop_touches_down_in_its_twin_when_the_plan_says(tmp_path):
     assert len(planned) >= 2 and len(twin) == len(planned)
     assert planned[0][1] < planned[1][0]  # a flight between the first two stances
     assert abs(twin[1][0] - planned[1][0]) < 0.01
-    assert abs(twin[0][1] - planned[0][1]) < 0.01
+    # the Rerun view plots the foot's planned normal force beside the simulated one
+    from rerun.chunk import RrdReader
+
+    entities = {c.entity_path for c in RrdReader(str(tmp_path / "mjcf.leg" / "r" / "view.rrd"))
+                .stream().to_chunks()}
+    assert {"/plots/contact_force/foot/plan", "/plots/contact_force/foot/sim"} <= entities

@@ -107,3 +107,15 @@ def test_a_staged_plan_keeps_what_its_build_records(tmp_path):
     assert extra["contacts"] == "implicit"
     assert extra["mjcf_sha256"] == Model(LEG).digest
     assert set(extra["complementarity"]["contacts"]) == {"foot", "torso"}
+
+
+def test_the_guess_holds_the_start_at_rest_on_its_foot(tmp_path):
+    """The contact-implicit guess stands still: its controls and the foot's force balance
+    gravity at the start, so that every interval's dynamics hold at the guess."""
+    b = build(load_config(LEG, _task(tmp_path)))
+    phase, guess = b.problem.phases[0], b.guess["motion"]
+    xdot = np.asarray(phase.ode(guess.states[0], guess.controls[0], guess.algebraic[0])).ravel()
+    np.testing.assert_allclose(xdot, 0.0, atol=1e-9)
+    names = [c.name for c in b.problem.contact_points]
+    foot = sum(c.size for c in b.problem.contact_points[:names.index("foot")])
+    assert guess.algebraic[0][foot] > 0  # the foot carries the weight

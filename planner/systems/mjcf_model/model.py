@@ -409,6 +409,47 @@ class Model:
                                   law=law, geom=pt.geom)
                      for (pt, gap, vt), g in zip(out, gaps, strict=True))
 
+    def standing_guess(self, x0: np.ndarray, contacts: tuple[ContactPoint, ...]):
+        """Controls and contact forces that hold the start pose at rest, as far as its
+        touching points and motors can: the least-squares solution of
+        B u + Σ Jᵢᵀ fᵢ = b(q, 0) − passive(q, 0) − τ(x, 0) over the points within 1 mm of the
+        ground, u clipped to its ``ctrlrange`` and each normal force to ≥ 0 (a start in the
+        air, or one the motors cannot hold, gets what comes closest). Returns u (nu,) and
+        the contacts' variables z (nz,)."""
+        dyn, nu = self.tree.dynamics, len(self.actuators)
+        q, v = x0[:self.nq], np.zeros(self.nv)
+        x, u = ca.SX.sym("x", self.nx), ca.SX.sym("u", nu)
+        tau = ca.Function("tau", [x, u], [self._tau(x, u)])
+        x_rest = np.r_[q, v]
+        tau0 = np.asarray(tau(x_rest, np.zeros(nu))).ravel()
+        B = np.column_stack([np.asarray(tau(x_rest, e)).ravel() - tau0 for e in np.eye(nu)])
+        rhs = (np.asarray(dyn.bias_forces(q, v)).ravel()
+               - np.asarray(dyn.passive_forces(q, v)).ravel() - tau0)
+        points = {pt.name: pt for pt in self.ground_points()}
+        cols, where = [B], []
+        for i, c in enumerate(contacts):
+            if float(c.gap(x_rest)) < 1e-3:
+                _, _, J = ground.point_kinematics(dyn, points[c.name])
+                J = np.asarray(ca.Function("J", [dyn.q, dyn.v], [J])(q, v))
+                cols += [J.T @ points[c.name].normal, J.T @ self.ground_tangent]
+                where.append(i)
+        w = np.linalg.lstsq(np.column_stack(cols), rhs, rcond=None)[0]
+        lo = np.array([a.ctrlrange[0] if a.ctrlrange else -np.inf for a in self.actuators])
+        hi = np.array([a.ctrlrange[1] if a.ctrlrange else np.inf for a in self.actuators])
+        u0 = np.clip(w[:nu], lo, hi)
+        z = np.zeros(sum(c.size for c in contacts))
+        offsets = np.cumsum([0, *(c.size for c in contacts)])
+        for k, i in enumerate(where):
+            n, t = max(w[nu + 2 * k], 0.0), w[nu + 2 * k + 1]
+            t = float(np.clip(t, -contacts[i].friction * n, contacts[i].friction * n))
+            base = offsets[i]
+            z[base] = n
+            if contacts[i].law == "sticking":
+                z[base + 1] = t
+            else:
+                z[base + 1], z[base + 2] = max(t, 0.0), max(-t, 0.0)
+        return u0, z
+
     def contact_ode(self, contacts: tuple[ContactPoint, ...]) -> ca.Function:
         """(x, u, z) → ẋ with each contact's force, (λ_t t + λ_n n) from its variables in z, on
         its material point: M v̇ + b = τ + passive + Σ Jᵢᵀ fᵢ."""

@@ -335,7 +335,8 @@ def _check_above_ground(model: Model, contacts, x0: np.ndarray) -> None:
                               f"into the ground in {model.source}")
 
 
-def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Model]:
+def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, np.ndarray | None,
+                                           Model]:
     task, tr = config.task, config.transcription
     if tr.rotation != "quat":
         raise ConfigError("transcription.rotation: an MJCF model's rotations are quaternions, "
@@ -374,15 +375,17 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, Mode
         parameters=parameters, contact_points=contacts)
     via = tuple(_keyframe(model, k, f"task.guess_keyframes[{i}]")[0]
                 for i, k in enumerate(task.guess_keyframes))
-    if contacts and not via:  # standing still where it starts, as the hopper's guess
-        X, U = np.tile(x0, (N + 1, 1)), np.zeros((N, len(model.actuators)))
+    Z = None
+    if contacts and not via:  # standing still where it starts, held there as far as it can be
+        u0, z0 = model.standing_guess(x0, contacts)
+        X, U, Z = np.tile(x0, (N + 1, 1)), np.tile(u0, (N, 1)), np.tile(z0, (N, 1))
     else:
         X, U = _guess(model, x0, goal, N, task.horizon, via)
-    return problem, X, U, model
+    return problem, X, U, Z, model
 
 
 def build(config: Config) -> Build:
-    problem, X, U, model = build_problem(config)
+    problem, X, U, Z, model = build_problem(config)
     extra = {"mjcf_sha256": model.digest}
     if model.contacts:  # the twin can touch where the plan does not
         extra["contact_free"] = {"pairs": len(model.contacts),
@@ -396,7 +399,7 @@ def build(config: Config) -> Build:
         others = unplanned_pairs(config)
         if others:
             extra["contact_free"] = {"pairs": len(others), "example": list(others[0])}
-    return Build(problem, {PHASE: Guess(X, U, config.task.horizon)}, extra)
+    return Build(problem, {PHASE: Guess(X, U, config.task.horizon, Z)}, extra)
 
 
 def stages(config: Config):

@@ -91,16 +91,21 @@ def twin_of(model: Model) -> Twin:
                 plan_criteria=schedule_criteria)
 
 
+# chosen, as the built-in hopper's: a touchdown or a lift-off 20 ms off the plan's visibly
+# changes a hop (a 0.3 m/s foot moves 6 mm in that time)
+EVENT_TOL = 0.02
+
+
 def schedule_criteria(plan) -> tuple[Criterion, ...]:
     """A contact-implicit plan is judged on the contact schedule its solver found as well:
-    every touchdown and lift-off in the twin within one of the plan's intervals of the plan's
-    (the plan's resolution: its solver puts each event at a node), and as many stances per
-    geom as planned."""
+    every touchdown and lift-off in the twin within ``EVENT_TOL`` of the plan's, or within one
+    of its intervals where they are longer (its solver puts each event at a node), and as many
+    stances per geom as planned."""
     if plan.extra.get("contacts") != "implicit":
         return ()
-    h = float(plan.t[1] - plan.t[0])
-    return (Criterion("max_touchdown_time_error", h, "s"),
-            Criterion("max_lift_off_time_error", h, "s"),
+    tol = max(float(plan.t[1] - plan.t[0]), EVENT_TOL)
+    return (Criterion("max_touchdown_time_error", tol, "s"),
+            Criterion("max_lift_off_time_error", tol, "s"),
             Criterion("stance_count_error", 0.0, "stances"))
 
 
