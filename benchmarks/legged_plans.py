@@ -9,9 +9,10 @@ touchdown and lift-off time errors).
 
     python benchmarks/legged_plans.py [--case NAME MODEL TASK ...] [--no-defaults]
 
-The default cases are the built-in hopper's hop (``twinplan run hopper``, its two-stage
-strategy) and the example leg (``docs/examples/leg.xml`` with ``leg_hop.toml``); ``--case``
-adds any other, e.g. Gymnasium's ``hopper.xml`` with ``docs/examples/gymnasium_hopper_hop.toml``.
+The default cases are the built-in hopper's hop (``twinplan run hopper --task hop``, its
+two-stage strategy) and the example leg (``docs/examples/leg.xml`` with ``leg_hop.toml``);
+``--case`` adds any other, e.g. Gymnasium's ``hopper.xml`` with
+``docs/examples/gymnasium_hopper_hop.toml``.
 """
 
 from __future__ import annotations
@@ -32,18 +33,29 @@ EXAMPLES = ROOT / "docs" / "examples"
 TWINPLAN = Path(sys.executable).with_name("twinplan")
 
 
+def _shown(path: str | None) -> str | None:
+    """A path as the results record it: relative to the checkout where it lies in it."""
+    if path is None or not Path(path).is_absolute():
+        return path
+    try:
+        return str(Path(path).resolve().relative_to(ROOT))
+    except ValueError:
+        return path
+
+
 def run_case(name: str, model: str | None, task: str | None) -> dict:
-    """One case through the command line; its plan and report read back."""
+    """One case through the command line — a built-in system ``name``'s task preset ``task``
+    where ``model`` is None — its plan and report read back."""
     work = Path(tempfile.mkdtemp(prefix="twinplan-legged-"))
     env = {**os.environ, "TWINPLAN_CACHE": str(work / "cache")}
     args = ([str(TWINPLAN), "run", "--mjcf", model, "--task", task] if model
-            else [str(TWINPLAN), "run", name])
+            else [str(TWINPLAN), "run", name, "--task", task])
     t0 = time.perf_counter()
     r = subprocess.run([*args, "--out", str(work / "logs"), "--run-id", "r"],
                        capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
     runs = list((work / "logs").glob("*/r"))
-    out = {"case": name, "model": model, "task": task, "exit_code": r.returncode,
+    out = {"case": name, "model": _shown(model), "task": _shown(task), "exit_code": r.returncode,
            "wall_s": wall, "stderr": r.stderr.strip().splitlines()[-1:] if r.stderr else []}
     if not runs:
         return out
@@ -89,7 +101,7 @@ def main() -> None:
     parser.add_argument("--no-defaults", action="store_true")
     args = parser.parse_args()
     cases = [] if args.no_defaults else [
-        ("hopper", None, None),
+        ("hopper", None, "hop"),
         ("leg", str(EXAMPLES / "leg.xml"), str(EXAMPLES / "leg_hop.toml"))]
     cases += [tuple(c) for c in args.case]
     import casadi

@@ -994,7 +994,7 @@ def legged_plans(d: dict) -> list[str]:
     """Legged models planned through their own contacts, beside the built-in hopper."""
     rows = []
     for c in d["cases"]:
-        what = (f"`twinplan run {c['case']}`" if not c["model"] else
+        what = (f"`twinplan run {c['case']} --task {c['task']}`" if not c["model"] else
                 f"`{Path(c['model']).name}` with `{Path(c['task']).name}`")
         if "status" not in c:
             rows.append((c["case"], what, f"exit {c['exit_code']}", *["–"] * 7))
@@ -1022,13 +1022,36 @@ def legged_plans(d: dict) -> list[str]:
                             "verdict"), rows)
 
 
+def public_models_gymnasium(d: dict) -> list[str]:
+    """Each of Gymnasium's MuJoCo assets: does it load, and can it be planned through its
+    contacts with the ground."""
+    rows = []
+    for r in d["models"]:
+        name = f"`{Path(r['file']).name}`"
+        if r["outcome"] != "loaded":
+            rows.append((name, f"{r['outcome']}: {r['reason']}", "–"))
+            continue
+        c = r["contact_implicit"]
+        contacts = (f"refused: {c['refused']}" if "refused" in c else
+                    f"{c['points']} points on {len(c['geoms'])} geoms "
+                    f"({', '.join(c['geoms'])})")
+        rows.append((name, f"loads, {r['nv']} dofs, accelerations within "
+                     f"{r['relative_error']:.0e} of MuJoCo's", contacts))
+    intro = (f"`python benchmarks/public_models.py DIR` on `gymnasium/envs/mujoco/assets` "
+             f"(mujoco {d['mujoco']}): {d['loaded']} of {d['files']} files load; for each, "
+             "what `contacts = \"implicit\"` would plan, or why it is refused.")
+    return _section(intro, ("file", "the model", "planned through its contacts"), rows)
+
+
 COMPASS = PAGE.parent / "systems" / "compass_gait.md"
 CART_PENDULUM = PAGE.parent / "systems" / "cart_pendulum.md"
 # per page, the blocks it may mark for generation
 PAGE_BLOCKS = {COMPASS: {"impact": impact, "spread_vs_noise": spread_vs_noise,
                          "campaign": campaign},
                CART_PENDULUM: {"study_cart_pendulum": study},
-               PAGE.parent / "your_own_model.md": {"legged_plans": legged_plans}}
+               PAGE.parent / "your_own_model.md": {
+                   "legged_plans": legged_plans,
+                   "public_models_gymnasium": public_models_gymnasium}}
 
 
 def _block(name: str) -> tuple[str, str]:
