@@ -119,3 +119,15 @@ def test_the_guess_holds_the_start_at_rest_on_its_foot(tmp_path):
     names = [c.name for c in b.problem.contact_points]
     foot = sum(c.size for c in b.problem.contact_points[:names.index("foot")])
     assert guess.algebraic[0][foot] > 0  # the foot carries the weight
+
+
+def test_task_bounds_keep_a_joint_within_them_and_refuse_a_start_outside(tmp_path):
+    text = HOP.replace("horizon = 0.8", "horizon = 0.8\nbounds = { hip = [0.2, 0.8] }")
+    b = build(load_config(LEG, _task(tmp_path, text)))
+    names = list(b.problem.state_names)
+    assert (b.problem.x_lb[names.index("hip")], b.problem.x_ub[names.index("hip")]) == (0.2, 0.8)
+    for bad, why in (("hip = [0.6, 0.8]", "task.start: joint 'hip' at 0.5 is outside"),
+                     ("knee = [0.1, 0.0]", "low < high"), ("ankle = [0, 1]", "no joint")):
+        with pytest.raises(ConfigError, match=why):
+            build(load_config(LEG, _task(tmp_path, HOP.replace(
+                "horizon = 0.8", f"horizon = 0.8\nbounds = {{ {bad} }}"))))

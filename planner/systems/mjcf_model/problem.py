@@ -96,6 +96,9 @@ class Task:
     # the initial guess passes through these keyframes' poses, evenly spaced in time between
     # the start and the goal (default: the straight line from start to goal)
     guess_keyframes: tuple[str, ...] = ()
+    # joint values by name kept within [low, high] throughout the plan (hinges and slides),
+    # inside the model's own ranges: a posture the task asks for (a walker's trunk upright)
+    bounds: dict[str, tuple[float, float]] = field(default_factory=dict)
     # contacts with the ground: none (contact-free) or implicit (found by the solver)
     contacts: Literal["none", "implicit"] = "none"
     friction_law: Literal["sticking", "coulomb"] = "sticking"
@@ -321,6 +324,31 @@ def _guess(model: Model, x0: np.ndarray, goal: np.ndarray, N: int, horizon: floa
     return np.hstack([q, v]), np.zeros((N, len(model.actuators)))
 
 
+def _task_bounds(model: Model, task: Task, x0: np.ndarray, goal: np.ndarray,
+                 pinned: set[str]) -> tuple[np.ndarray, np.ndarray]:
+    """The model's state bounds narrowed by ``task.bounds``; a joint that is not a hinge or a
+    slide, a range upside down, or a start or pinned goal outside it is refused, named."""
+    lb, ub = model.bounds()
+    kinds = {j.name: j.kind for j in model.joints}
+    for name, values in task.bounds.items():
+        where = f"task.bounds.{name}"
+        if name not in kinds:
+            raise ConfigError(f"{where}: no joint {name!r} in {model.source} "
+                              f"(joints: {', '.join(kinds)})")
+        if kinds[name] not in ("hinge", "slide"):
+            raise ConfigError(f"{where}: a {kinds[name]} joint; bounds take hinges and slides")
+        if len(values) != 2 or not values[0] < values[1]:
+            raise ConfigError(f"{where}: need [low, high] with low < high, got {list(values)}")
+        i = model.slices[name][0].start
+        lb[i], ub[i] = max(lb[i], values[0]), min(ub[i], values[1])
+        for what, value in (("task.start", x0[i]), *((("task.goal", goal[i]),)
+                                                      if name in pinned else ())):
+            if not lb[i] - 1e-9 <= value <= ub[i] + 1e-9:
+                raise ConfigError(f"{what}: joint {name!r} at {value:g} is outside "
+                                  f"{where} [{lb[i]:g}, {ub[i]:g}]")
+    return lb, ub
+
+
 # chosen: a start this far into the ground (1 mm, MuJoCo's contact margin of many models) is
 # a pose the twin pushes out at once; the plan's gap ≥ 0 holds from the first interval on
 PENETRATION = 1e-3
@@ -350,7 +378,7 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, np.n
                           f"(bodies: {', '.join(model.frame_bodies)})")
     x0, goal, pinned = endpoints(model, task)
     N = tr.intervals
-    lb, ub = model.bounds()
+    lb, ub = _task_bounds(model, task, x0, goal, pinned)
     ctrl = [a.ctrlrange or (-np.inf, np.inf) for a in model.actuators]
     ode, path, algebraic, contacts, parameters = model.ode, _path(model), (), (), ()
     if task.contacts == "implicit":
