@@ -124,6 +124,35 @@ def test_an_nlp_whose_generated_source_is_over_the_limit_is_solved_interpreted(t
 
 
 
+def _mapped_nlp():
+    """20 intervals of a function dense in its 12 inputs: CasADi's derivatives of it carry
+    many directions per generated function."""
+    from planner.ocp import NLP
+
+    nlp = NLP()
+    X = nlp.variable("x", 12, 20, lb=-2.0, ub=2.0, guess=0.1)
+    z = ca.SX.sym("z", 12)
+    F = ca.Function("F", [z], [ca.vertcat(*[ca.sin(ca.dot(z, ca.DM(np.arange(12.0) + k)))
+                                            for k in range(6)])])
+    nlp.minimize(ca.sumsqr(F.map(20)(X)) + ca.sumsqr(X) / 10)
+    return nlp
+
+
+def test_an_nlp_over_the_limit_is_generated_again_with_fewer_directions(tmp_path, monkeypatch):
+    """Its C at CasADi's default directions per derivative is 0.35 MB, at two 0.17 MB: with
+    the limit between them the NLP compiles the second time, and solves as interpreted."""
+    from planner.ocp import SolverOptions, solve
+
+    monkeypatch.setenv("TWINPLAN_CACHE", str(tmp_path))
+    interpreted = solve(_mapped_nlp(), SolverOptions())
+    monkeypatch.setenv("TWINPLAN_MAX_NLP_SOURCE_MB", "0.25")
+    r = solve(_mapped_nlp(), SolverOptions(compiled=True))
+    assert r.summary["compiled"] == "native"
+    assert len(list(tmp_path.glob("nlp_*.so"))) == 1
+    assert r.status.value == interpreted.status.value == "success"
+    np.testing.assert_allclose(r.x, interpreted.x, atol=1e-8)
+
+
 @pytest.mark.skipif(len(os.sched_getaffinity(0)) < 2, reason="one core: nothing runs side by side")
 def test_an_nlps_functions_compile_side_by_side_into_one_library(tmp_path, monkeypatch):
     """Each function the NLP evaluates is its own translation unit, compiled at the same time

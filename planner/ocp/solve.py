@@ -251,6 +251,42 @@ def _fatrop_options(options: SolverOptions, order: stagewise.StageOrder, equalit
     }
 
 
+# CasADi takes an NLP's derivatives as directional derivatives of each function it calls, up to
+# 64 directions in one generated function, whose C grows with that count: an NLP whose source
+# is over the limit is generated again with FEWER_DIRECTIONS per function (measured: walker2d's
+# contact-implicit NLP, 75 intervals, 172 MB at CasADi's default and 21 MB at 2, built in 52 s,
+# 0.12 s per iteration against 0.57 interpreted). Not the default: the swing-up's 4.5 MB went
+# to 4.1 MB and solved 11% slower.
+FEWER_DIRECTIONS = 2
+
+
+def _native(solver: ca.Function, problem: dict, plugin: str, opts: dict,
+            functions: ca.Function) -> tuple[ca.Function, str]:
+    """``solver`` with its NLP's functions compiled where they can be (over the source limit,
+    once more with ``FEWER_DIRECTIONS``), and what ran: "native", or why it is interpreted."""
+    t0 = time.perf_counter()
+    try:
+        compiled, built = codegen.compiled_nlp(solver, plugin, opts,
+                                               codegen.nlp_key(functions, plugin, opts))
+    except codegen.NotCompiled as e:
+        if codegen.compiler() is None:
+            log.warning("the NLP stays interpreted: %s", e)
+            return solver, f"interpreted: {e}"
+        log.info("%s; generating it again with %d directions per derivative", e,
+                 FEWER_DIRECTIONS)
+        fewer = {**opts, "oracle_options": {"max_num_dir": FEWER_DIRECTIONS}}
+        try:
+            compiled, built = codegen.compiled_nlp(ca.nlpsol("solver", plugin, problem, fewer),
+                                                   plugin, fewer,
+                                                   codegen.nlp_key(functions, plugin, fewer))
+        except codegen.NotCompiled as e:
+            log.warning("the NLP stays interpreted: %s", e)
+            return solver, f"interpreted: {e}"
+    if built:
+        log.info("compiled the NLP's functions in %.1f s", time.perf_counter() - t0)
+    return compiled, "native"
+
+
 def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Path | None = None,
           x0: np.ndarray | None = None, progress: bool = False) -> SolveResult:
     """Solve ``nlp`` from its guess (or ``x0``); the solver's iteration log goes to
@@ -286,17 +322,8 @@ def solve(nlp: NLP, options: SolverOptions = SolverOptions(), log_path: str | Pa
     solver = ca.nlpsol("solver", options.name, problem, opts)
     native = ""
     if options.compiled:
-        t0 = time.perf_counter()
-        try:
-            key = codegen.nlp_key(ca.Function("nlp", [x, nlp.p], [objective, g]), options.name,
-                                  opts)
-            solver, built = codegen.compiled_nlp(solver, options.name, opts, key)
-            native = "native"
-            if built:
-                log.info("compiled the NLP's functions in %.1f s", time.perf_counter() - t0)
-        except codegen.NotCompiled as e:
-            native = f"interpreted: {e}"
-            log.warning("the NLP stays interpreted: %s", e)
+        solver, native = _native(solver, problem, options.name, opts,
+                                 ca.Function("nlp", [x, nlp.p], [objective, g]))
     wall0, cpu0 = time.perf_counter(), time.process_time()
     watchdog.start = wall0
     args = {"p": nlp.p0} if nlp.parameters else {}
