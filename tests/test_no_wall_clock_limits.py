@@ -1,8 +1,11 @@
 """The suite must pass on a machine busy with other work, so no test fails because a clock ran
-out: no per-test timeout, no ``timeout=`` on a subprocess or a wait, no polling deadline. Where
-how long something takes is the behaviour under test, the test measures it and asserts it."""
+out: no per-test timeout, no ``timeout=`` on a subprocess or a wait, no polling deadline, no
+solver time limit under ``SOLVER_LIMIT_S`` but in a test of the time limit itself. Where how
+long something takes is the behaviour under test, the test measures it and asserts it against
+what it measured in the same run."""
 
 import ast
+import re
 import tomllib
 from pathlib import Path
 
@@ -10,9 +13,36 @@ ROOT = Path(__file__).resolve().parents[1]
 CLOCK_NAMES = {"timeout", "timeout_s", "deadline"}
 
 
+# a solver's wall-clock limit below this in a test is one a busy machine can run out (the
+# presets' own are 120-900 s); only a test of the time limit itself sets a shorter one
+SOLVER_LIMIT_S = 600.0
+
+
+def _solver_limits(tree: ast.AST, path: Path) -> list[str]:
+    """``time_limit=`` keywords and ``solver.time_limit=`` overrides under ``SOLVER_LIMIT_S``
+    outside tests whose name says they test the time limit."""
+    found = []
+    for fn in ast.walk(tree):
+        if not isinstance(fn, ast.FunctionDef) or "time_limit" in fn.name:
+            continue
+        for node in ast.walk(fn):
+            if isinstance(node, ast.keyword) and node.arg == "time_limit":
+                v = node.value
+                seconds = v.value if isinstance(v, ast.Constant) else None
+            elif isinstance(node, ast.Constant) and isinstance(node.value, str) and \
+                    "time_limit=" in node.value:
+                m = re.search(r"time_limit=([0-9.eE+-]+)", node.value)
+                seconds = float(m.group(1)) if m else None
+            else:
+                continue
+            if not isinstance(seconds, (int, float)) or seconds < SOLVER_LIMIT_S:
+                found.append(f"{path.name}:{node.lineno} time_limit in {fn.name}")
+    return found
+
+
 def _limits(path: Path) -> list[str]:
     tree = ast.parse(path.read_text(), str(path))
-    found = []
+    found = _solver_limits(tree, path)
     for node in ast.walk(tree):
         if isinstance(node, ast.Call):
             found += [f"{path.name}:{node.lineno} {k.arg}=" for k in node.keywords
@@ -47,3 +77,15 @@ def test_the_scan_finds_each_kind_of_limit(tmp_path):
     kinds = [hit.split(" ", 1)[1] for hit in _limits(probe)]
     assert sorted(kinds) == sorted(["pytest.mark.timeout", "parameter timeout", "timeout=",
                                     "deadline ="])
+
+
+def test_the_scan_finds_a_short_solver_time_limit_outside_a_test_of_it(tmp_path):
+    probe = tmp_path / "probe.py"
+    probe.write_text("def test_a_plan():\n"
+                     "    solve(nlp, SolverOptions(time_limit=260))\n"
+                     "    twinplan('plan', '--set', 'solver.time_limit=30')\n"
+                     "    twinplan('plan', '--set', 'solver.time_limit=3600')\n"
+                     "def test_the_time_limit_is_reported():\n"
+                     "    solve(nlp, SolverOptions(time_limit=1e-6))\n")
+    assert [hit.split(" ", 1)[1] for hit in _limits(probe)] == [
+        "time_limit in test_a_plan", "time_limit in test_a_plan"]

@@ -236,14 +236,14 @@ def test_sigterm_during_a_plan_prints_one_line_not_a_traceback_nor_the_solvers_s
 
 
 def test_time_limit_exits_5_within_the_limit(tmp_path):
-    import time
-
-    t0 = time.monotonic()
+    """The limit is the behaviour under test: the solve runs until it and stops within two of
+    its own iterations after it, however slow the machine makes each iteration (the bound is
+    the solve's own mean iteration, measured in the same run, not a fixed time)."""
     r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
                  "--run-id", "tl", "--set", "solver.time_limit=1.0")
-    elapsed = time.monotonic() - t0
     assert r.returncode == 5, r.stderr
     manifest = json.loads((tmp_path / "cart_pendulum" / "tl" / "manifest.json").read_text())
     assert manifest["status"] == "time_limit"
-    assert manifest["solver"]["wall_s"] < 1.0 + 1.0  # stops within one iteration of the limit
-    assert elapsed < 30
+    wall, iterations = manifest["solver"]["wall_s"], manifest["solver"]["iterations"]
+    assert wall >= 1.0
+    assert wall - 1.0 <= 2 * wall / max(iterations, 1)
