@@ -100,7 +100,10 @@ SOLVES = [(rot, m) for rot in ("quat", "dcm")
 def _sets(rotation, method):
     return [f"transcription.rotation={rotation}",
             "transcription.method=collocation" if method == "collocation" else
-            f"transcription.integrator={method}"]
+            f"transcription.integrator={method}",
+            # a hang guard, not the preset's 300 s: the slowest of these solves takes 107 s on an
+            # idle machine (DCM, Baumgarte: docs/benchmarks.md), which a busy one can stretch
+            "solver.time_limit=3600"]
 
 
 @pytest.mark.slow
@@ -118,7 +121,7 @@ def test_transcriptions_agree_on_the_optimal_cost(swing_up):
     costs = {}
     for rotation, method in SOLVES:
         if (rotation, method) == ("dcm", "collocation"):
-            continue  # over the 300 s limit warm-started (README, 'Known limits')
+            continue  # over the preset's 300 s limit warm-started (README, 'Known limits')
         config = SYSTEM.load_config("swing_up", _sets(rotation, method))
         warm = _as_dcm(reference.plan) if rotation == "dcm" else reference.plan
         outcome = plan_task(SYSTEM, config, warm_start=warm)
