@@ -7,10 +7,12 @@ time, complementarity residual, how far the model moved and its flights per cont
 and the twin's verdict (its exit code, the contact schedule beside the plan's, the largest
 touchdown and lift-off time errors).
 
-    python benchmarks/legged_plans.py [--case NAME MODEL TASK ...] [--no-defaults]
+    python benchmarks/legged_plans.py [--case NAME MODEL TASK ...]
+        [--two-stage NAME MODEL TASK ...] [--no-defaults]
 
 The default cases are the built-in hopper's hop (``twinplan run hopper --task hop``, its
-two-stage strategy) and the example leg (``docs/examples/leg.xml`` with ``leg_hop.toml``);
+two-stage strategy) and the example leg (``docs/examples/leg.xml`` with ``leg_hop.toml``),
+by its σ homotopy and by the two-stage strategy (``--set task.strategy="two_stage"``);
 ``--case`` adds any other, e.g. Gymnasium's ``hopper.xml`` with
 ``docs/examples/gymnasium_hopper_hop.toml``.
 """
@@ -43,19 +45,21 @@ def _shown(path: str | None) -> str | None:
         return path
 
 
-def run_case(name: str, model: str | None, task: str | None) -> dict:
+def run_case(name: str, model: str | None, task: str | None, settings: tuple = ()) -> dict:
     """One case through the command line — a built-in system ``name``'s task preset ``task``
-    where ``model`` is None — its plan and report read back."""
+    where ``model`` is None, with ``--set`` ``settings`` — its plan and report read back."""
     work = Path(tempfile.mkdtemp(prefix="twinplan-legged-"))
     env = {**os.environ, "TWINPLAN_CACHE": str(work / "cache")}
     args = ([str(TWINPLAN), "run", "--mjcf", model, "--task", task] if model
             else [str(TWINPLAN), "run", name, "--task", task])
     t0 = time.perf_counter()
+    args += [a for s in settings for a in ("--set", s)]
     r = subprocess.run([*args, "--out", str(work / "logs"), "--run-id", "r"],
                        capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0
     runs = list((work / "logs").glob("*/r"))
-    out = {"case": name, "model": _shown(model), "task": _shown(task), "exit_code": r.returncode,
+    out = {"case": name, "model": _shown(model), "task": _shown(task),
+           "settings": list(settings), "exit_code": r.returncode,
            "wall_s": wall, "stderr": r.stderr.strip().splitlines()[-1:] if r.stderr else []}
     if not runs:
         return out
@@ -98,12 +102,18 @@ def main() -> None:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--case", nargs=3, action="append", default=[],
                         metavar=("NAME", "MODEL", "TASK"))
+    parser.add_argument("--two-stage", nargs=3, action="append", default=[],
+                        metavar=("NAME", "MODEL", "TASK"),
+                        help="a case planned by the two-stage strategy")
     parser.add_argument("--no-defaults", action="store_true")
     args = parser.parse_args()
     cases = [] if args.no_defaults else [
         ("hopper", None, "hop"),
-        ("leg", str(EXAMPLES / "leg.xml"), str(EXAMPLES / "leg_hop.toml"))]
+        ("leg", str(EXAMPLES / "leg.xml"), str(EXAMPLES / "leg_hop.toml")),
+        ("leg", str(EXAMPLES / "leg.xml"), str(EXAMPLES / "leg_hop.toml"),
+         ('task.strategy="two_stage"',))]
     cases += [tuple(c) for c in args.case]
+    cases += [(*c, ('task.strategy="two_stage"',)) for c in args.two_stage]
     import casadi
     import mujoco
 

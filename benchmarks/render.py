@@ -996,6 +996,7 @@ def legged_plans(d: dict) -> list[str]:
     for c in d["cases"]:
         what = (f"`twinplan run {c['case']} --task {c['task']}`" if not c["model"] else
                 f"`{Path(c['model']).name}` with `{Path(c['task']).name}`")
+        what += "".join(f", `--set {s}`" for s in c.get("settings", []))
         if "status" not in c:
             rows.append((c["case"], what, f"exit {c['exit_code']}", *["–"] * 7))
             continue
@@ -1006,14 +1007,16 @@ def legged_plans(d: dict) -> list[str]:
         rows.append((
             c["case"], what, c["status"], str(c["iterations"]), _s(c["cpu_s"]),
             f"{c['moved_m']:.2f} m in {c['horizon_s']:g} s",
-            f"{c['residual']:.1e}" if c.get("residual") is not None else "exact (hybrid)",
+            "exact (schedule)" if (c.get("stages") or [{}])[-1].get("stage") == "scheduled"
+            else f"{c['residual']:.1e}" if c.get("residual") is not None else "exact (hybrid)",
             schedule, " / ".join("–" if e is None else f"{e * 1e3:.0f} ms" for e in err),
             f"exit {c['exit_code']}"))
     intro = (f"`python benchmarks/legged_plans.py` (casadi {d['casadi']}, mujoco "
              f"{d['mujoco']}, {d['cpus']} cores): each case is `twinplan run` as a user runs "
              "it, in its own process from an empty build cache; iterations and CPU are "
              "IPOPT's, summed over the stages (a contact-implicit plan's σ homotopy; the "
-             "built-in hopper's two-stage strategy ends in an exact hybrid plan). The stances "
+             "built-in hopper's two-stage strategy ends in an exact hybrid plan, a model "
+             "file's in an exact plan on the contact schedule it found). The stances "
              "are the plan's per contact geom (s), the twin's in brackets; the errors are the "
              "largest touchdown and lift-off time errors of the twin; the exit code is the "
              "verdict's (8: a criterion not met).")

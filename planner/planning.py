@@ -226,8 +226,9 @@ def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
             extra["validity"] = validity.check(problem, segments, tr.nlp.p0)
     if problem.contact_points and result.status.converged:
         from planner.ocp.complementarity import report
+        from planner.ocp.transcription import joined
 
-        extra["complementarity"] = report(problem.contact_points, segments[0])
+        extra["complementarity"] = report(problem.contact_points, joined(segments))
     forces = contact_forces(problem, segments, tr.nlp.p0, extra.get("complementarity"))
     if forces:
         extra["contact_forces"] = forces

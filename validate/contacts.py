@@ -119,15 +119,24 @@ def union(runs: list[tuple[float, float]]) -> list[tuple[float, float]]:
 
 
 def planned_stances(plan) -> dict[str, list[tuple[float, float]]]:
-    """Per contact the plan's stances [(touchdown, lift-off), …]: a contact-implicit plan's as
-    its solver found them (``extra.complementarity``), a multi-phase plan's as the runs of
-    phases that hold the contact."""
+    """Per contact the plan's stances [(touchdown, lift-off), …]: a one-phase contact-implicit
+    plan's as its solver found them (``extra.complementarity``), a multi-phase plan's (one on
+    a contact schedule among them) as the runs of phases that hold the contact."""
     found = (plan.extra.get("complementarity") or {}).get("contacts")
+    if found and len(plan.phases) > 1:
+        runs = _phase_runs(plan)
+        return {c.get("geom", name): runs.get(c.get("geom", name), [])
+                for name, c in found.items()}
     if found:
         by_geom: dict[str, list] = {}
         for name, c in found.items():  # a geom's points (a capsule's two caps) touch as one
             by_geom.setdefault(c.get("geom", name), []).extend(tuple(s) for s in c["stances"])
         return {geom: union(runs) for geom, runs in by_geom.items()}
+    return _phase_runs(plan)
+
+
+def _phase_runs(plan) -> dict[str, list[tuple[float, float]]]:
+    """Per contact the runs of the plan's phases that hold it."""
     out: dict[str, list] = {}
     for ph in plan.phases:
         t0, t1 = float(plan.t[ph.start]), float(plan.t[ph.stop])

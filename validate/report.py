@@ -144,7 +144,8 @@ def report_md(report: dict, first, summary: dict, figure: str | None) -> str:
     if "contact_free" in report:
         c = report["contact_free"]
         a, b = c["example"]
-        lines += [f"**Planned contact-free**: the twin can make contacts the plan does not know "
+        what = "Contacts not planned" if "complementarity" in report else "Planned contact-free"
+        lines += [f"**{what}**: the twin can make contacts the plan does not know "
                   f"about ({c['pairs']} geom pair(s), e.g. `{a}` and `{b}`).", ""]
     if "frictionloss_ignored" in report:
         f = report["frictionloss_ignored"]

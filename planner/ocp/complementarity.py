@@ -50,7 +50,7 @@ class ContactPoint:
     """A point that may touch the ground: its gap (x → metres, ≥ 0) and its velocity along the
     ground's tangent (x → m/s), its friction coefficient, and a guess of the normal force;
     ``geom``, the twin's geom the point belongs to where that is not its own name (a capsule's
-    two end caps are two points of one geom)."""
+    two end caps are two points of one geom), and ``body``, the body that carries it."""
 
     name: str
     gap: ca.Function
@@ -59,6 +59,7 @@ class ContactPoint:
     force_guess: float = 0.0
     law: Literal["sticking", "coulomb"] = "coulomb"
     geom: str = ""
+    body: str = ""  # the rigid body it is a point of, where known
 
     @property
     def size(self) -> int:

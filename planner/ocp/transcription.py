@@ -74,6 +74,21 @@ class Segment:
     duration: float
 
 
+def joined(segments: list[Segment]) -> Segment:
+    """Phases one after another as one segment (each phase's nodes but its last, then the last
+    phase's last node), for phases whose algebraic variables have one layout: a contact
+    schedule's phases, each with every contact point's forces."""
+    if len(segments) == 1:
+        return segments[0]
+    last = segments[-1]
+    return Segment("+".join(s.phase for s in segments),
+                   np.concatenate([s.t[:-1] for s in segments] + [last.t[-1:]]),
+                   np.concatenate([s.states[:-1] for s in segments] + [last.states[-1:]]),
+                   np.concatenate([s.controls for s in segments]),
+                   np.concatenate([s.algebraic for s in segments]),
+                   float(sum(s.duration for s in segments)))
+
+
 @dataclass
 class Transcription:
     """An NLP built from a problem, and the maps between its variables and trajectories."""

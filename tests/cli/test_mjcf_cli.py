@@ -322,6 +322,8 @@ def test_the_legs_hop_touches_down_in_its_twin_when_the_plan_says(tmp_path):
     assert len(planned) >= 2 and len(twin) == len(planned)
     assert planned[0][1] < planned[1][0]  # a flight between the first two stances
     assert abs(twin[1][0] - planned[1][0]) < 0.01
+    # the torso–foot pair is one the plan leaves out, and the report says so as such
+    assert "**Contacts not planned**" in (tmp_path / "mjcf.leg" / "r" / "report.md").read_text()
     # the Rerun view plots the foot's planned normal force beside the simulated one
     from rerun.chunk import RrdReader
 

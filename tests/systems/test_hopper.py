@@ -7,9 +7,10 @@ import mujoco
 import numpy as np
 import pytest
 
+from planner.ocp.contact_modes import at_least
 from planner.stages import sigmas
 from planner.systems.hopper.model import MJCF, Model
-from planner.systems.hopper.problem import at_least, durations
+from planner.systems.hopper.problem import durations
 
 
 @pytest.fixture(scope="module")

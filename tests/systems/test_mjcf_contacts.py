@@ -21,7 +21,7 @@ HOP = """
 [task]
 contacts = "implicit"
 start_keyframe = "stand"
-goal = { x = 0.3, z = 0.55655, hip = 0.5, knee = -1.0 }
+goal = { x = 0.3, z = 0.55654954, hip = 0.5, knee = -1.0 }
 horizon = 0.8
 
 [transcription]
@@ -86,7 +86,7 @@ def test_a_model_that_turns_in_3d_is_refused_for_contact_implicit_planning(tmp_p
     ball = LEG.read_text().replace('<joint name="hip" type="hinge" axis="0 1 0" '
                                    'range="-1.5 1.5"/>', '<joint name="hip" type="ball"/>')
     ball = ball.replace('<motor name="hip" joint="hip" gear="25" ctrlrange="-1 1"/>', "")
-    ball = ball.replace('qpos="0 0.55655 0.5 -1.0"', 'qpos="0 0.55655 1 0 0 0 -1.0"')
+    ball = ball.replace('qpos="0 0.55654954 0.5 -1.0"', 'qpos="0 0.55654954 1 0 0 0 -1.0"')
     path = tmp_path / "ball_leg.xml"
     path.write_text(ball)
     task = HOP.replace("hip = 0.5, ", "")
@@ -131,3 +131,54 @@ def test_task_bounds_keep_a_joint_within_them_and_refuse_a_start_outside(tmp_pat
         with pytest.raises(ConfigError, match=why):
             build(load_config(LEG, _task(tmp_path, HOP.replace(
                 "horizon = 0.8", f"horizon = 0.8\nbounds = {{ {bad} }}"))))
+
+
+def test_two_stage_plans_on_the_contact_schedule_its_first_stage_found(tmp_path):
+    """``strategy = "two_stage"``: the homotopy to σ = 1e-3, its schedule read off, then the
+    plan on that schedule: the foot exactly on the floor in each stance (pressing on it),
+    above it and free of force in each flight, the durations free and summing to the
+    horizon, and the plan's stances those of its phases."""
+    from planner.planning import plan_task
+    from validate.contacts import planned_stances
+
+    config = load_config(LEG, _task(tmp_path, HOP.replace(
+        "horizon = 0.8", "horizon = 0.8\nstrategy = \"two_stage\"")))
+    outcome = plan_task(system_for(LEG), config)
+    assert outcome.result.status.converged
+    plan = outcome.plan
+    stages = [s["stage"] for s in plan.extra["stages"]]
+    assert stages == ["sigma_1e00", "sigma_1e-01", "sigma_1e-02", "sigma_1e-03", "scheduled"]
+    assert plan.extra["derived_from"]["stage"] == "sigma_1e-03"
+    schedule = plan.config["task"]["schedule"]
+    assert len(schedule) == len(plan.phases) >= 3  # a flight at least, between two stances
+    assert [bool(held) for _, held in schedule][:3] == [True, False, True]
+    assert sum(ph.stop - ph.start for ph in plan.phases) == len(plan.controls)
+    assert plan.t[-1] == pytest.approx(0.8, abs=1e-9)
+    model = Model(LEG)
+    foot = next(c for c in model.contact_points("sticking") if c.name == "foot")
+    gaps = np.asarray(foot.gap.map(len(plan.t))(plan.states.T)).ravel()
+    normal = np.asarray(plan.extra["contact_forces"]["foot"]["normal"])
+    weight = model.moving_mass * 9.81
+    for ph, (_, held) in zip(plan.phases, schedule, strict=True):
+        ends = gaps[ph.start + 1:ph.stop + 1]  # each interval's end state
+        if held:
+            np.testing.assert_allclose(ends, 0.0, atol=1e-7)
+            assert normal[ph.start:ph.stop].min() >= 0.01 * weight - 1e-6
+        else:
+            assert ends.min() > -1e-7
+            np.testing.assert_allclose(normal[ph.start:ph.stop], 0.0, atol=1e-7)
+    runs = planned_stances(plan)["foot"]
+    assert runs[0][0] == 0.0 and runs[-1][1] == pytest.approx(0.8)
+    assert len(runs) == sum(1 for _, held in schedule if held)
+    assert plan.extra["complementarity"]["residual"] < 1e-6
+
+
+def test_a_schedule_naming_no_contact_point_is_refused(tmp_path):
+    text = HOP.replace("horizon = 0.8", "horizon = 0.8\nschedule = [[0.4, [\"foot\"]], "
+                       "[0.4, [\"heel\"]]]")
+    with pytest.raises(ConfigError, match=r"task.schedule\[1\]: no contact point 'heel'"):
+        build(load_config(LEG, _task(tmp_path, text)))
+    text = HOP.replace("horizon = 0.8", "horizon = 0.8\nstrategy = \"two_stage\"\n"
+                       "friction_law = \"coulomb\"")
+    with pytest.raises(ConfigError, match="stances stick"):
+        load_config(LEG, _task(tmp_path, text))

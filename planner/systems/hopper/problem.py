@@ -40,6 +40,7 @@ import numpy as np
 from planner.config import require
 from planner.integrators import StateLayout
 from planner.ocp import complementarity
+from planner.ocp.contact_modes import at_least, guess_from
 from planner.ocp.problem import Build, Constraint, Guess, Parameter, Phase, Problem
 from planner.ocp.settings import SolverConfig, TranscriptionConfig
 from planner.systems.hopper.model import NAME, Model
@@ -257,17 +258,6 @@ def durations(stances: list[tuple[float, float]], horizon: float) -> tuple[float
     return tuple(float(v) for v in d)
 
 
-def at_least(durations_: tuple[float, ...], shortest: float) -> tuple[float, ...]:
-    """Phase durations lengthened to at least ``shortest`` each, the others shortened in
-    proportion so that the total stays (a stance of one node, such as a foot lifted at the
-    first interval, becomes a phase the hybrid problem can hold)."""
-    d = np.asarray(durations_, dtype=float)
-    short = d < shortest
-    d[~short] *= (d.sum() - short.sum() * shortest) / d[~short].sum()
-    d[short] = shortest
-    return tuple(float(v) for v in d)
-
-
 def gaps_of(model: Model, states: np.ndarray) -> np.ndarray:
     x = ca.SX.sym("x", model.nx)
     fn = ca.Function("gap", [x], [model.gap(x[:4])])
@@ -302,19 +292,14 @@ def hybrid_config(config: Config, segments) -> Config:
 
 
 def hybrid_guess(config: Config, segments) -> dict[str, Guess]:
-    """Each hybrid phase's guess from the contact-implicit solution: its states at the phase's
-    node times (linear between nodes), its controls at the intervals' midpoints."""
+    """Each hybrid phase's guess from the contact-implicit solution (``contact_modes.
+    guess_from``), without its contact variables (the hybrid phases have none)."""
     seg = segments[0]
-    N = config.task.hybrid_intervals
     out, t0 = {}, float(seg.t[0])
     for name, duration in zip(phase_names(config.task.schedule), config.task.schedule,
                               strict=True):
-        t = t0 + np.linspace(0.0, duration, N + 1)
-        X = np.column_stack([np.interp(t, seg.t, seg.states[:, i])
-                             for i in range(seg.states.shape[1])])
-        mid = (t[:-1] + t[1:]) / 2
-        idx = np.clip(np.searchsorted(seg.t, mid) - 1, 0, len(seg.controls) - 1)
-        out[name] = Guess(X, seg.controls[idx], duration)
+        g = guess_from(seg, t0, duration, config.task.hybrid_intervals)
+        out[name] = Guess(g.states, g.controls, duration)
         t0 += duration
     return out
 

@@ -406,7 +406,7 @@ class Model:
         weight = self.moving_mass * float(np.linalg.norm(self.tree.spec.gravity))
         return tuple(ContactPoint(pt.name, gap, vt, pt.friction,
                                   force_guess=weight / touching if g < 1e-3 else 0.0,
-                                  law=law, geom=pt.geom)
+                                  law=law, geom=pt.geom, body=pt.body)
                      for (pt, gap, vt), g in zip(out, gaps, strict=True))
 
     def standing_guess(self, x0: np.ndarray, contacts: tuple[ContactPoint, ...]):

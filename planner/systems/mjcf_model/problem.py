@@ -22,7 +22,10 @@ preset (``docs/your_own_model.md``). ``[task]``:
   (``planner.ocp.complementarity``, ``friction_law`` sticking or Coulomb, the pair's friction),
   stepped by semi-implicit Euler, and the solver finds when each point lands and leaves.
   ``strategy`` ``homotopy`` (the default) drives the relaxation σ from ``sigma_start`` down by
-  ``sigma_factor`` to ``sigma``, each solve from the last; ``single`` solves at ``sigma`` once.
+  ``sigma_factor`` to ``sigma``, each solve from the last; ``single`` solves at ``sigma`` once;
+  ``two_stage`` drives it to ``stage_one_sigma`` only, reads off the contact schedule found
+  (``planner.ocp.contact_modes``) and plans again on it, each point held or free by phase,
+  exactly, the phases' durations free. ``schedule`` gives such a schedule directly.
 
 The model table (``[model]``: ``mjcf``, the file; ``contacts``, what to do when the twin can
 make contacts) is set by the command line, not by the task file.
@@ -31,7 +34,7 @@ make contacts) is set by the command line, not by the task file.
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from functools import cache
 from pathlib import Path
 from typing import Literal
@@ -46,6 +49,7 @@ from planner.ocp import (
     Phase,
     Problem,
     complementarity,
+    contact_modes,
     orientation_equals,
     state_equals,
 )
@@ -102,11 +106,18 @@ class Task:
     # contacts with the ground: none (contact-free) or implicit (found by the solver)
     contacts: Literal["none", "implicit"] = "none"
     friction_law: Literal["sticking", "coulomb"] = "sticking"
-    strategy: Literal["single", "homotopy"] = "homotopy"
+    strategy: Literal["single", "homotopy", "two_stage"] = "homotopy"
     # the relaxation's schedule, the hopper's (thesis ch. 5): from 1 down by tenths to 1e-9
     sigma: float = 1e-6
     sigma_start: float = 1.0
     sigma_factor: float = 0.1
+    # two_stage: the homotopy down to this σ, its contact schedule read off, then the problem
+    # on that schedule (the hopper's, thesis ch. 5); phases and flights at least min_phase long
+    stage_one_sigma: float = 1e-3
+    min_phase: float = 0.02
+    # a contact schedule: phases of [duration (s, a guess: the durations are free, summing to
+    # the horizon), [the contact points on the ground]]; planned with each point held or free
+    schedule: tuple[tuple[float, tuple[str, ...]], ...] = ()
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -114,6 +125,17 @@ class Task:
         require(self.sigma > 0, f"{w}sigma", f"must be positive, got {self.sigma}")
         require(self.sigma_start >= self.sigma, f"{w}sigma_start", "must be at least sigma")
         require(0 < self.sigma_factor < 1, f"{w}sigma_factor", "need 0 < factor < 1")
+        require(0 < self.stage_one_sigma <= self.sigma_start, f"{w}stage_one_sigma",
+                "need 0 < stage_one_sigma ≤ sigma_start")
+        require(0 < self.min_phase < self.horizon, f"{w}min_phase",
+                "need 0 < min_phase < horizon")
+        require(not (self.schedule or self.strategy == "two_stage")
+                or (self.contacts == "implicit" and self.friction_law == "sticking"),
+                f"{w}schedule" if self.schedule else f"{w}strategy",
+                "a contact schedule's stances stick: it needs contacts = \"implicit\" and "
+                "friction_law = \"sticking\"")
+        for i, phase in enumerate(self.schedule):
+            require(phase[0] > 0, f"{w}schedule[{i}]", f"a duration > 0, got {phase[0]}")
         require(not (self.start and self.start_keyframe), f"{w}start",
                 "give start or start_keyframe, not both")
         require(not (self.goal and self.goal_keyframe), f"{w}goal",
@@ -381,25 +403,32 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, np.n
     lb, ub = _task_bounds(model, task, x0, goal, pinned)
     ctrl = [a.ctrlrange or (-np.inf, np.inf) for a in model.actuators]
     ode, path, algebraic, contacts, parameters = model.ode, _path(model), (), (), ()
+    u_lb, u_ub = np.array([c[0] for c in ctrl]), np.array([c[1] for c in ctrl])
+    cost, final = _running_cost(model, task), _final(model, task, goal, pinned)
     if task.contacts == "implicit":
         contacts = model.contact_points(task.friction_law)
         _check_above_ground(model, contacts, x0)
         algebraic = complementarity.algebraic(contacts)
         nz = sum(a.size for a in algebraic)
         ode = model.contact_ode(contacts)
-        path = (*path, *complementarity.constraints(contacts, model.nx, nz, 1, 0))
-        parameters = (Parameter("sigma", np.array([task.sigma])),)
-    phase = Phase(PHASE, ode, N, task.horizon, _running_cost(model, task),
-                  u_lb=np.array([c[0] for c in ctrl]), u_ub=np.array([c[1] for c in ctrl]),
-                  duration_bounds=tuple(task.time_bounds) if task.free_time else None,
-                  path=path, implicit=None if contacts else model.implicit,
-                  algebraic=algebraic, contacts=tuple(dict.fromkeys(c.geom for c in contacts)))
+    if task.schedule:
+        phases, final = _scheduled_phases(model, task, contacts, ode, path, cost, u_lb,
+                                          u_ub, N), (*final, _total_time(model, task))
+    else:
+        if contacts:
+            path = (*path, *complementarity.constraints(contacts, model.nx, nz, 1, 0))
+            parameters = (Parameter("sigma", np.array([task.sigma])),)
+        phases = (Phase(PHASE, ode, N, task.horizon, cost, u_lb=u_lb, u_ub=u_ub,
+                        duration_bounds=tuple(task.time_bounds) if task.free_time else None,
+                        path=path, implicit=None if contacts else model.implicit,
+                        algebraic=algebraic,
+                        contacts=tuple(dict.fromkeys(c.geom for c in contacts))),)
     problem = Problem(
         name=f"{model.path.stem}/{task.kind}", state_names=model.state_names,
-        control_names=model.control_names, phases=(phase,), x_lb=lb, x_ub=ub,
+        control_names=model.control_names, phases=phases, x_lb=lb, x_ub=ub,
         layout=model.layout,
         initial=(state_equals("initial_state", model.nx, range(model.nx), x0),),
-        final=_final(model, task, goal, pinned), time_weight=task.time_weight,
+        final=final, time_weight=task.time_weight,
         parameters=parameters, contact_points=contacts)
     via = tuple(_keyframe(model, k, f"task.guess_keyframes[{i}]")[0]
                 for i, k in enumerate(task.guess_keyframes))
@@ -410,6 +439,50 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, np.n
     else:
         X, U = _guess(model, x0, goal, N, task.horizon, via)
     return problem, X, U, Z, model
+
+
+# chosen: a body held on the ground in a scheduled phase presses on it with at least 1% of the
+# model's weight (without a least push the leg's planned stance held its foot on the floor
+# with no force for 33 ms, where its twin lifted off and bounced)
+MIN_PUSH = 0.01
+
+
+def _modes(task: Task, contacts) -> tuple[contact_modes.Mode, ...]:
+    """The task's schedule as modes, each contact point it names one of the model's."""
+    names = [c.name for c in contacts]
+    for i, (_, held) in enumerate(task.schedule):
+        for name in held:
+            if name not in names:
+                raise ConfigError(f"task.schedule[{i}]: no contact point {name!r} (points: "
+                                  f"{', '.join(names)})")
+    return tuple(contact_modes.Mode(float(d), tuple(held)) for d, held in task.schedule)
+
+
+def _scheduled_phases(model: Model, task: Task, contacts, ode, path, cost, u_lb, u_ub,
+                      intervals: int) -> tuple[Phase, ...]:
+    """One phase per mode of the task's schedule (``planner.ocp.contact_modes``): its points
+    held or free, its duration free, its share of the intervals by its duration."""
+    modes = _modes(task, contacts)
+    nz = 2 * len(contacts)
+    geoms = {c.name: c.geom for c in contacts}
+    bounds = (task.min_phase, task.time_bounds[1] if task.free_time else task.horizon)
+    push = MIN_PUSH * model.moving_mass * float(np.linalg.norm(model.tree.spec.gravity))
+    out = []
+    for name, mode, n in zip(contact_modes.phase_names(modes), modes,
+                             contact_modes.phase_intervals(modes, intervals), strict=True):
+        algebraic, held = contact_modes.phase_parts(contacts, mode.held, model.nx, nz, push)
+        out.append(Phase(name, ode, n, mode.duration, cost, u_lb=u_lb, u_ub=u_ub,
+                         duration_bounds=bounds, path=(*path, *held), algebraic=algebraic,
+                         contacts=tuple(dict.fromkeys(geoms[p] for p in mode.held))))
+    return tuple(out)
+
+
+def _total_time(model: Model, task: Task) -> Constraint:
+    """The phases' durations sum to the horizon (within ``time_bounds``, with ``free_time``)."""
+    x, T = ca.SX.sym("x", model.nx), ca.SX.sym("T")
+    lo, hi = task.time_bounds if task.free_time else (task.horizon, task.horizon)
+    return Constraint("horizon", ca.Function("horizon", [x, T], [T], ["x", "T"], ["total"]),
+                      np.array([lo]), np.array([hi]))
 
 
 def build(config: Config) -> Build:
@@ -427,20 +500,61 @@ def build(config: Config) -> Build:
         others = unplanned_pairs(config)
         if others:
             extra["contact_free"] = {"pairs": len(others), "example": list(others[0])}
-    return Build(problem, {PHASE: Guess(X, U, config.task.horizon, Z)}, extra)
+    if config.task.schedule:  # each phase standing where the plan starts
+        guess = {ph.name: Guess(X[:ph.intervals + 1], U[:1].repeat(ph.intervals, 0),
+                                ph.duration, np.zeros((ph.intervals, ph.nz)))
+                 for ph in problem.phases}
+    else:
+        guess = {PHASE: Guess(X, U, config.task.horizon, Z)}
+    return Build(problem, guess, extra)
 
 
 def stages(config: Config):
-    """A contact-implicit task's σ homotopy (``strategy = homotopy``); one solve otherwise."""
-    from dataclasses import replace
-
+    """A contact-implicit task's σ homotopy (``strategy = homotopy``), or the homotopy to
+    ``stage_one_sigma`` and then the problem on the contact schedule it found
+    (``two_stage``); one solve otherwise (a task with a schedule is one solve)."""
     from planner.stages import Stage, homotopy
 
     task = config.task
-    if task.contacts != "implicit" or task.strategy == "single":
+    if task.contacts != "implicit" or task.strategy == "single" or task.schedule:
         return (Stage("plan", config),)
-    return homotopy(lambda s: replace(config, task=replace(task, sigma=s)), task.sigma_start,
-                    task.sigma_factor, task.sigma)
+    end = task.sigma if task.strategy == "homotopy" else task.stage_one_sigma
+    down = homotopy(lambda s: replace(config, task=replace(task, sigma=s)), task.sigma_start,
+                    task.sigma_factor, end)
+    if task.strategy == "homotopy":
+        return down
+    return (*down, Stage("scheduled", down[-1].config, derive=scheduled_config,
+                         warm=lambda segments: scheduled_guess(
+                             scheduled_config(down[-1].config, segments), segments)))
+
+
+def scheduled_config(config: Config, segments) -> Config:
+    """The two-stage strategy's second stage: the task on the contact schedule of the
+    contact-implicit solution ``segments`` (``contact_modes.schedule``), on as many
+    intervals."""
+    model = model_of(config.model.mjcf)
+    seg = segments[0]
+    contacts = model.contact_points(config.task.friction_law)
+    gaps = np.column_stack([np.asarray(c.gap.map(len(seg.t))(seg.states.T)).ravel()
+                            for c in contacts])
+    modes = contact_modes.schedule(seg.t, gaps, tuple(c.name for c in contacts),
+                                   config.task.min_phase)
+    schedule = tuple((m.duration, m.held) for m in modes)
+    return replace(config, task=replace(config.task, schedule=schedule))
+
+
+def scheduled_guess(config: Config, segments) -> dict[str, Guess]:
+    """Each scheduled phase's guess from the contact-implicit solution: its states, controls
+    and contact forces on the phase's own grid (``contact_modes.guess_from``)."""
+    seg = segments[0]
+    modes = _modes(config.task, model_of(config.model.mjcf).contact_points("sticking"))
+    out, t0 = {}, float(seg.t[0])
+    for name, mode, n in zip(contact_modes.phase_names(modes), modes,
+                             contact_modes.phase_intervals(modes, config.transcription
+                                                           .intervals), strict=True):
+        out[name] = contact_modes.guess_from(seg, t0, mode.duration, n)
+        t0 += mode.duration
+    return out
 
 
 def unplanned_pairs(config: Config) -> list[tuple[str, str]]:
