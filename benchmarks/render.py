@@ -903,7 +903,40 @@ def render() -> str:
         lines += scaling(_load("scaling"))
     if (RESULTS / "humanoid.json").is_file():
         lines += humanoid(_load("humanoid"))
+    if (RESULTS / "linear_solvers.json").is_file():
+        lines += linear_solvers(_load("linear_solvers"))
     return "\n".join(lines).rstrip() + "\n"
+
+
+def linear_solvers(d: dict) -> list[str]:
+    """IPOPT's MUMPS against SPRAL on the same problems, in the same run."""
+    def cell(r: dict) -> str:
+        if "cpu_per_iteration_s" not in r:
+            return f"{r['status']}: {r.get('error', '')}"
+        return (f"{r['status']}, {r['iterations']} its, cost {r['cost']:.6g}, "
+                f"{_s(r['cpu_per_iteration_s'])} CPU / {_s(r['wall_per_iteration_s'])} wall "
+                "per iteration")
+
+    rows, ratios = [], []
+    for c in d["cases"]:
+        q = c.get("spral_over_mumps")
+        rows.append((c["case"], cell(c["mumps"]), cell(c["spral"]),
+                     f"{q['cpu']:.2f} / {q['wall']:.2f}" if q else "–"))
+        if q:
+            ratios.append((c["case"], q["wall"]))
+    v = d["versions"]
+    intro = (f"## IPOPT's linear solver\n\n`python benchmarks/linear_solvers.py` (casadi "
+             f"{v.get('casadi', '?')}, {d['cpus']} cores): the same problems factorized by "
+             "MUMPS (the planner's ordering for each transcription) and by SPRAL "
+             "(`solver.linear_solver = \"spral\"`, its defaults, OpenMP on every core), in "
+             "the same run; the chains (`benchmarks/scaling.py`'s, implicit Radau, "
+             f"interpreted) for {d['iterations']} iterations from one guess, the other "
+             f"cases to convergence, medians of {d['repeats']}.")
+    faster = [n for n, r in ratios if r < 0.9]
+    verdict = ("SPRAL is faster by wall time on " + ", ".join(faster) + "." if faster else
+               "SPRAL is faster by wall time on no case: MUMPS stays the default.")
+    return _section(intro, ("case", "MUMPS", "SPRAL", "SPRAL ÷ MUMPS, CPU / wall"), rows,
+                    verdict)
 
 
 def campaign(d: dict) -> list[str]:

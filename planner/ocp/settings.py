@@ -110,7 +110,9 @@ class SolverConfig:
     ``mumps`` leaves it to MUMPS. ``pivot_tolerance``: MUMPS's relative pivot tolerance, 0 to
     pick it by transcription (``AUTO_PIVOT_TOLERANCE``); a larger one pivots more for
     stability, so that the factorization reports the KKT matrix's inertia truly where small
-    pivots would mislead IPOPT into regularizing the Hessian in every iteration."""
+    pivots would mislead IPOPT into regularizing the Hessian in every iteration.
+    ``linear_solver``: IPOPT's sparse symmetric indefinite solver, MUMPS or SPRAL (both ship
+    in CasADi's IPOPT; ``ordering`` and ``pivot_tolerance`` are MUMPS's)."""
 
     name: Literal["ipopt", "fatrop"] = "ipopt"
     tol: float = 1e-8
@@ -124,6 +126,7 @@ class SolverConfig:
     mu_init: float = 0.0
     ordering: Literal["auto", "mumps", "amd", "qamd", "amf", "pord", "metis"] = "auto"
     pivot_tolerance: float = 0.0
+    linear_solver: Literal["mumps", "spral"] = "mumps"
 
     def check(self, where: str) -> None:
         w = f"{where}." if where else ""
@@ -134,6 +137,10 @@ class SolverConfig:
         require(self.mu_init >= 0, f"{w}mu_init", f"must be non-negative, got {self.mu_init}")
         require(0 <= self.pivot_tolerance < 1, f"{w}pivot_tolerance",
                 f"need 0 ≤ tolerance < 1, got {self.pivot_tolerance}")
+        require(self.linear_solver in ("mumps", "spral"), f"{w}linear_solver",
+                f"expected 'mumps' or 'spral', got {self.linear_solver!r}")
+        require(self.name == "ipopt" or self.linear_solver == "mumps", f"{w}linear_solver",
+                "a linear solver of IPOPT's; FATROP factorizes its own")
         require(self.name == "ipopt" or self.hessian == "exact", f"{w}hessian",
                 "limited-memory is IPOPT's; FATROP uses the exact Hessian")
 
@@ -143,6 +150,7 @@ class SolverConfig:
                              max_iter=self.max_iter, time_limit=self.time_limit,
                              compiled=self.compiled, mu_strategy=self.mu_strategy,
                              hessian=self.hessian, mu_init=self.mu_init or None,
+                             linear_solver=self.linear_solver,
                              ordering=ordering_for(tr, self.ordering),
                              pivot_tolerance=self.pivot_tolerance or AUTO_PIVOT_TOLERANCE[
                                  "collocation" if tr.degree else "multiple_shooting"])

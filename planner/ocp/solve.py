@@ -226,6 +226,7 @@ def _ipopt_options(options: SolverOptions, log_path: Path | None) -> dict:
            if options.linear_solver == "mumps" else {}),
         **({"ipopt.mumps_pivtol": options.pivot_tolerance}
            if options.linear_solver == "mumps" and options.pivot_tolerance is not None else {}),
+        **({"ipopt.spral_use_gpu": "no"} if options.linear_solver == "spral" else {}),
         "ipopt.mu_strategy": options.mu_strategy,
         **({"ipopt.mu_init": options.mu_init} if options.mu_init is not None else {}),
         **({"ipopt.hessian_approximation": "limited-memory"}

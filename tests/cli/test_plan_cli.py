@@ -81,6 +81,24 @@ def test_the_solver_log_names_the_ordering_mumps_factorized_with(tmp_path, sets,
         assert f"mumps_pivtol = {pivtol} yes" in log
 
 
+def test_spral_factorizes_the_swing_up_to_mumpss_optimum(tmp_path):
+    """``solver.linear_solver = "spral"``: IPOPT's other linear solver, the same optimum."""
+    costs = {}
+    for ls in ("mumps", "spral"):
+        r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                     "--run-id", ls, *FAST, "--set", f"solver.linear_solver={ls}")
+        assert r.returncode == 0, r.stderr
+        log = " ".join((tmp_path / "cart_pendulum" / ls / "ipopt.log").read_text().split())
+        assert f"linear_solver = {ls} yes" in log  # the option, and that it was used
+        costs[ls] = json.loads((tmp_path / "cart_pendulum" / ls / "manifest.json")
+                               .read_text())["solver"]["cost"]
+    assert costs["spral"] == pytest.approx(costs["mumps"], rel=1e-6)
+    r = twinplan("plan", "cart_pendulum", "--task", "swing_up", "--out", str(tmp_path),
+                 "--run-id", "x", *FAST, "--set", "solver.linear_solver=ma57")
+    assert r.returncode == 2 and "solver.linear_solver" in r.stderr
+    assert not (tmp_path / "cart_pendulum" / "x").exists()
+
+
 @pytest.mark.parametrize("command", ["plan", "run"])
 def test_warm_start_from_a_saved_plan(tmp_path, command):
     """``plan --warm-start``, and ``run --warm-start`` too (it had none)."""

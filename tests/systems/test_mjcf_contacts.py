@@ -86,7 +86,7 @@ def test_a_model_that_turns_in_3d_is_refused_for_contact_implicit_planning(tmp_p
     ball = LEG.read_text().replace('<joint name="hip" type="hinge" axis="0 1 0" '
                                    'range="-1.5 1.5"/>', '<joint name="hip" type="ball"/>')
     ball = ball.replace('<motor name="hip" joint="hip" gear="25" ctrlrange="-1 1"/>', "")
-    ball = ball.replace('qpos="0 0.55654954 0.5 -1.0"', 'qpos="0 0.55654954 1 0 0 0 -1.0"')
+    ball = ball.replace('qpos="0 0.55655 0.5 -1.0"', 'qpos="0 0.55655 1 0 0 0 -1.0"')
     path = tmp_path / "ball_leg.xml"
     path.write_text(ball)
     task = HOP.replace("hip = 0.5, ", "")
