@@ -2,8 +2,8 @@
 
 Rotation vectors φ = θ n (axis-angle) are the exponential coordinates. Jacobians follow the
 convention  exp(φ + δ) ≈ exp(J_l(φ) δ) exp(φ) ≈ exp(φ) exp(J_r(φ) δ),  so J_r(φ) = J_l(−φ) and
-J_l(φ) is the differential of the exponential (dexp). Seed §2.1: Ṙ = R ω̂_b (eq. 2.11),
-RᵀR = I (eq. 2.10).
+J_l(φ) is the differential of the exponential (dexp). The thesis, §2.1: Ṙ = R ω̂_b
+(eq. 2.11), RᵀR = I (eq. 2.10).
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
 """The analytic tree against MuJoCo on random states: mass matrix, bias forces, accelerations,
-energies, sites and coordinate rates (DESIGN.md: "Parity is a test, not a hope")."""
+energies, sites and coordinate rates."""
 
 import mujoco
 import numpy as np

@@ -65,7 +65,7 @@ def test_the_passive_plan_walks_in_the_twin(tmp_path):
     assert m["errors"]["leg_angles"]["final"] < 0.01
     assert "Gait: 6 heel strikes for 6 planned steps, did not fall" in (
         tmp_path / "compass_gait" / "w" / "report.md").read_text()
-    periodic = report["periodic"]  # DESIGN.md: the orbit's report beside the verdict
+    periodic = report["periodic"]  # the orbit's report beside the verdict
     np.testing.assert_allclose(periodic["fixed_point"], [0.2187, -0.3234, -1.0918, -0.3772],
                                atol=1e-3)
     assert 0.5 < periodic["spectral_radius"] < 0.7

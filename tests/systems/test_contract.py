@@ -1,4 +1,4 @@
-"""The system contract (DESIGN.md, "System"), checked over every registered system: each task
+"""The system contract (docs/adding_a_system.md), checked over every registered system: each task
 preset builds and plans (with a few iterations: the pipeline, not the optimum), each plan
 re-loads bit for bit, the twin map round-trips the plan's states through MuJoCo's qpos/qvel and
 its controls through the actuators' ctrl, and each shipped scenario loads and checks against

@@ -68,7 +68,8 @@ def test_default_criteria_hold_for_the_nominal_replay(nominal):
 
 
 def test_poses_recorded_after_a_step_belong_to_the_state_before_it(nominal):
-    """notes/apis.md §1.3: xpos computed inside step k is the kinematics of qpos_k."""
+    """MuJoCo computes xpos inside step k from qpos_k: the poses a step leaves belong to the
+    state before it."""
     _, trace, tw, _, _ = nominal
     d = mujoco.MjData(tw.m)
     for k in (0, 1234, 3999):
