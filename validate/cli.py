@@ -540,12 +540,6 @@ def build_parser() -> argparse.ArgumentParser:
                        "without redoing its finished draws")
     p.add_argument("run", metavar="RUN_DIR")
     p.add_argument("--jobs", type=int, default=0, help="worker processes (default: all cores)")
-    p.add_argument("--grid", help="a sweep's values, comma-separated (default: the system's)")
-    p.add_argument("--recheck", metavar="STUDY_JSON",
-                   help="a sweep study's plans checked again for validity between their "
-                        "nodes: its table and findings rewritten into a new run directory")
-    p.add_argument("--curve", action="append", default=[],
-                   help="a sweep's curve to run, e.g. walk/rigid (default: all)")
     p.add_argument("--scheduler", metavar="tcp://HOST:PORT", help="a Dask cluster instead")
     p.set_defaults(func=cmd_resume)
 

@@ -25,11 +25,6 @@ def conjugate(q):
     return ca.vertcat(q[0], -q[1:4])
 
 
-@dual("q", outputs=("q_unit",))
-def normalize(q):
-    """q / ‖q‖."""
-    return q / ca.norm_2(q)
-
 
 @dual("q", outputs=("Gs",))
 def Gs(q):
@@ -123,8 +118,3 @@ def to_axis_angle(q):
     theta = ca.sqrt(t2)
     return ca.if_else(t2 > 0, phi / theta, ca.DM([1.0, 0.0, 0.0])), ca.if_else(t2 > 0, theta, 0)
 
-
-@dual("q", outputs=("defect",))
-def norm_defect(q):
-    """qᵀq − 1, the quaternion invariant."""
-    return ca.dot(q, q) - 1

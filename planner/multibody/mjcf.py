@@ -32,7 +32,6 @@ KINDS = {
     int(mujoco.mjtJoint.mjJNT_BALL): "ball",
     int(mujoco.mjtJoint.mjJNT_FREE): "free",
 }
-NDOF = {"free": 6, "ball": 3, "slide": 1, "hinge": 1}
 
 # Every field of MjModel, by exact name or by prefix (the longest match wins), under its role.
 # Actuators' forces are actuation, but their armature, damping and transmission are read;

@@ -192,7 +192,6 @@ class Problem:
     # spent: they feed back into nothing), left out of its Floquet multipliers
     neutral: tuple[int, ...] = ()
     parameters: tuple[Parameter, ...] = ()
-    x_scale: np.ndarray | None = field(default=None)
     convention: str = ""  # what the states mean, for reports (a periodic orbit's fixed point)
     energy: EnergyAccount | None = None  # for the plan's energy ledger
     # a contact-implicit problem's contacts (planner.ocp.complementarity.ContactPoint), whose

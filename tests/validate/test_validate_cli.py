@@ -237,3 +237,16 @@ def test_a_claims_campaign_of_one_draw_exits_2_before_planning(tmp_path):
                  str(tmp_path / "out"))
     assert r.returncode == 2 and "need at least 2 draws, got 1" in r.stderr
     assert len(r.stderr.strip().splitlines()) == 1 and not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("flag", [["--grid", "0.5"], ["--curve", "walk/rigid"],
+                                  ["--recheck", "study.json"]])
+def test_resume_refuses_the_study_flags_it_used_to_ignore(tmp_path, flag):
+    """``resume`` took a study's ``--grid``, ``--curve`` and ``--recheck`` and did nothing
+    with them; it refuses them now (exit 2) and touches nothing."""
+    run = tmp_path / "run"
+    run.mkdir()
+    r = twinplan("resume", str(run), *flag)
+    assert r.returncode == 2
+    assert "unrecognized arguments" in r.stderr
+    assert list(run.iterdir()) == []

@@ -107,7 +107,6 @@ class Model:
                                     for j in JOINTS])
         self.speed_max = np.array([SPEED_MAX[j.split("_")[0]] * (1 - C_LIM) for j in JOINTS])
         self.joint_range = {j: tuple(m.jnt_range[m.joint(j).id]) for j in JOINTS}
-        self.home_height = float(m.body_pos[m.body("trunk").id][2])  # where qpos z = 0 puts it
 
     # -- coordinates -------------------------------------------------------------------------
     def split(self, x):
