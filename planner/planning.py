@@ -229,6 +229,11 @@ def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
         from planner.ocp.transcription import joined
 
         extra["complementarity"] = report(problem.contact_points, joined(segments))
+        if len(segments) > 1:  # a contact schedule's phases: which a bound shaped
+            from planner.ocp.validity import on_duration_bounds
+
+            extra["complementarity"]["on_duration_bound"] = on_duration_bounds(problem,
+                                                                               segments)
     forces = contact_forces(problem, segments, tr.nlp.p0, extra.get("complementarity"))
     if forces:
         extra["contact_forces"] = forces

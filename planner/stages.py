@@ -140,11 +140,13 @@ def _derived_from(previous) -> dict:
     out = {"stage": stage.name, "cost": result.cost}
     points = tr.problem.contact_points
     if points:
-        from planner.ocp.complementarity import report
+        from planner.ocp.complementarity import report, stances_by_geom
+        from planner.ocp.transcription import joined
 
-        found = report(points, tr.unpack(result.x)[0])
+        found = report(points, joined(tr.unpack(result.x)))
         out["residual"] = found["residual"]
-        out["stances"] = {n: c["stances"] for n, c in found["contacts"].items()}
+        out["stances"] = {g: [list(s) for s in runs]
+                          for g, runs in stances_by_geom(found["contacts"]).items()}
     return out
 
 

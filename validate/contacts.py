@@ -11,6 +11,8 @@ from __future__ import annotations
 import mujoco
 import numpy as np
 
+from planner.ocp.complementarity import stances_by_geom
+
 # what ``schedule_metrics`` measures, as criteria may name it
 SCHEDULE_METRICS = ("max_touchdown_time_error", "max_lift_off_time_error", "stance_count_error")
 DEBOUNCE_S = 0.002  # chosen: 20 steps of the finest twin timestep (0.1 ms), below any gait phase
@@ -107,17 +109,6 @@ def _geom(m: mujoco.MjModel, g: int) -> str:
     return mujoco.mj_id2name(m, mujoco.mjtObj.mjOBJ_GEOM, g) or f"geom {g}"
 
 
-def union(runs: list[tuple[float, float]]) -> list[tuple[float, float]]:
-    """Overlapping or touching intervals merged, in order."""
-    out: list[list[float]] = []
-    for a, b in sorted(runs):
-        if out and a <= out[-1][1] + 1e-12:
-            out[-1][1] = max(out[-1][1], b)
-        else:
-            out.append([a, b])
-    return [(a, b) for a, b in out]
-
-
 def planned_stances(plan) -> dict[str, list[tuple[float, float]]]:
     """Per contact the plan's stances [(touchdown, lift-off), …]: a one-phase contact-implicit
     plan's as its solver found them (``extra.complementarity``), a multi-phase plan's (one on
@@ -128,10 +119,7 @@ def planned_stances(plan) -> dict[str, list[tuple[float, float]]]:
         return {c.get("geom", name): runs.get(c.get("geom", name), [])
                 for name, c in found.items()}
     if found:
-        by_geom: dict[str, list] = {}
-        for name, c in found.items():  # a geom's points (a capsule's two caps) touch as one
-            by_geom.setdefault(c.get("geom", name), []).extend(tuple(s) for s in c["stances"])
-        return {geom: union(runs) for geom, runs in by_geom.items()}
+        return stances_by_geom(found)
     return _phase_runs(plan)
 
 

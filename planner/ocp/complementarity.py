@@ -195,6 +195,26 @@ def stances(t: np.ndarray, gaps: np.ndarray, min_phase: float) -> list[tuple[flo
     return [tuple(r) for r in merged]
 
 
+def union(runs: list[tuple[float, float]]) -> list[tuple[float, float]]:
+    """Overlapping or touching intervals merged, in order."""
+    out: list[list[float]] = []
+    for a, b in sorted(runs):
+        if out and a <= out[-1][1] + 1e-12:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return [(a, b) for a, b in out]
+
+
+def stances_by_geom(contacts: dict) -> dict[str, list[tuple[float, float]]]:
+    """Per geom the stances of its points in a ``report``'s ``contacts`` (a capsule's two caps
+    touch as one geom)."""
+    by_geom: dict[str, list] = {}
+    for name, c in contacts.items():
+        by_geom.setdefault(c.get("geom", name), []).extend(tuple(s) for s in c["stances"])
+    return {geom: union(runs) for geom, runs in by_geom.items()}
+
+
 def report(contacts: tuple[ContactPoint, ...], segment, min_phase: float = 0.0) -> dict:
     """A contact-implicit solution's contacts: its complementarity residual (the largest
     product, per product too), and per contact the stances it found (touchdown and lift-off

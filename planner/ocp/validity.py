@@ -73,6 +73,20 @@ def checked(problem: Problem) -> bool:
     return any(ph.friction is not None or ph.impact is not None for ph in problem.phases)
 
 
+def on_duration_bounds(problem: Problem, segments) -> list[str]:
+    """The free phases of a solution whose duration sits on one of its bounds: a bound, not
+    the physics, shaped them."""
+    out = []
+    for seg in segments:
+        phase = problem.phase(seg.phase)
+        if phase.free:
+            lo, hi = phase.duration_bounds
+            for side, bound in (("min", lo), ("max", hi)):
+                if abs(seg.duration - bound) <= ON_BOUND * max(abs(bound), 1e-12):
+                    out.append(f"{phase.name} duration at its {side} {bound:g} s")
+    return out
+
+
 def check(problem: Problem, segments, p, substeps: int = SUBSTEPS) -> dict:
     """The validity of a solved ``problem``'s ``segments`` (phase after phase) under NLP
     parameters ``p`` (each phase's contact forces held to its ``friction`` cone, where it
@@ -84,7 +98,6 @@ def check(problem: Problem, segments, p, substeps: int = SUBSTEPS) -> dict:
     worst: dict[str, float] = {}
     force = {"tensile": 0.0, "cone_ratio": 0.0}
     impulse = {"tensile": 0.0, "cone_ratio": 0.0}
-    on_bound = []
     for seg in segments:
         phase = problem.phase(seg.phase)
         n = len(seg.controls)
@@ -120,11 +133,6 @@ def check(problem: Problem, segments, p, substeps: int = SUBSTEPS) -> dict:
             tensile, ratio = _cone(lam, impact.friction)
             impulse["tensile"] = min(impulse["tensile"], tensile)
             impulse["cone_ratio"] = max(impulse["cone_ratio"], ratio)
-        if phase.free:
-            lo, hi = phase.duration_bounds
-            for side, bound in (("min", lo), ("max", hi)):
-                if abs(seg.duration - bound) <= ON_BOUND * max(abs(bound), 1e-12):
-                    on_bound.append(f"{phase.name} duration at its {side} {bound:g} s")
     failed = [f"{name} violated by {v:.3g} between nodes" for name, v in worst.items()
               if v > TOLERANCE]
     for what, d, unit in (("a contact force", force, "N"), ("an impulse", impulse, "N s")):
@@ -136,6 +144,7 @@ def check(problem: Problem, segments, p, substeps: int = SUBSTEPS) -> dict:
                 "tangential at zero normal)"))
         if not np.isfinite(d["cone_ratio"]):
             d["cone_ratio"] = None  # JSON has no infinity: a tangential part at no normal one
+    on_bound = on_duration_bounds(problem, segments)
     failed += on_bound
     return {"path": worst, "force": force, "impulse": impulse, "on_bound": on_bound,
             "substeps": substeps, "failed": failed, "passed": not failed}

@@ -167,6 +167,13 @@ def test_two_stage_plans_on_the_contact_schedule_its_first_stage_found(tmp_path)
         else:
             assert ends.min() > -1e-7
             np.testing.assert_allclose(normal[ph.start:ph.stop], 0.0, atol=1e-7)
+    # each phase's step within half its planned length either way (the time stepping's
+    # error is not the optimum's to exploit), and the plan says which phases a bound shaped
+    h = 0.8 / len(plan.controls)
+    for ph in plan.phases:
+        n = ph.stop - ph.start
+        assert n * h * 0.5 - 1e-9 <= plan.t[ph.stop] - plan.t[ph.start] <= n * h * 1.5 + 1e-9
+    assert isinstance(plan.extra["complementarity"]["on_duration_bound"], list)
     runs = planned_stances(plan)["foot"]
     assert runs[0][0] == 0.0 and runs[-1][1] == pytest.approx(0.8)
     assert len(runs) == sum(1 for _, held in schedule if held)

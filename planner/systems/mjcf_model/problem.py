@@ -441,6 +441,12 @@ def build_problem(config: Config) -> tuple[Problem, np.ndarray, np.ndarray, np.n
     return problem, X, U, Z, model
 
 
+# chosen: a scheduled phase's step stays within half its planned length either way (its
+# intervals are counted from the schedule's durations): free to stretch further, the first-order
+# time stepping's error is what the optimum exploits (Gymnasium's hopper stretched a four-
+# interval flight to 0.71 s, 176 ms steps, and its cost fell 3.4× to a plan its twin could not
+# follow)
+STEP_CHANGE = 0.5
 # chosen: a body held on the ground in a scheduled phase presses on it with at least 1% of the
 # model's weight (without a least push the leg's planned stance held its foot on the floor
 # with no force for 33 ms, where its twin lifted off and bounced)
@@ -465,14 +471,16 @@ def _scheduled_phases(model: Model, task: Task, contacts, ode, path, cost, u_lb,
     modes = _modes(task, contacts)
     nz = 2 * len(contacts)
     geoms = {c.name: c.geom for c in contacts}
-    bounds = (task.min_phase, task.time_bounds[1] if task.free_time else task.horizon)
     push = MIN_PUSH * model.moving_mass * float(np.linalg.norm(model.tree.spec.gravity))
+    counts = contact_modes.phase_intervals(modes, intervals)
+    h = sum(m.duration for m in modes) / sum(counts)
     out = []
-    for name, mode, n in zip(contact_modes.phase_names(modes), modes,
-                             contact_modes.phase_intervals(modes, intervals), strict=True):
+    for name, mode, n in zip(contact_modes.phase_names(modes), modes, counts, strict=True):
         algebraic, held = contact_modes.phase_parts(contacts, mode.held, model.nx, nz, push)
-        out.append(Phase(name, ode, n, mode.duration, cost, u_lb=u_lb, u_ub=u_ub,
-                         duration_bounds=bounds, path=(*path, *held), algebraic=algebraic,
+        bounds = (n * h * (1 - STEP_CHANGE), n * h * (1 + STEP_CHANGE))
+        out.append(Phase(name, ode, n, float(np.clip(mode.duration, *bounds)), cost,
+                         u_lb=u_lb, u_ub=u_ub, duration_bounds=bounds, path=(*path, *held),
+                         algebraic=algebraic,
                          contacts=tuple(dict.fromkeys(geoms[p] for p in mode.held))))
     return tuple(out)
 
