@@ -2,8 +2,9 @@
 
 Each case runs ``twinplan run`` as a user does — a built-in system's task preset, or a model
 file with a task file (``contacts = "implicit"``) — in a process of its own from an empty build
-cache, and reports the plan (status, the stages of its σ homotopy, iterations, CPU and wall
-time, complementarity residual, how far the model moved and its flights per contact geom)
+cache, and reports the plan (status, cost, the stages of its σ homotopy, iterations, CPU and
+wall time, complementarity residual, how far the model moved and its flights per contact geom,
+and for a model file how high each contact geom rises)
 and the twin's verdict (its exit code, the contact schedule beside the plan's, the largest
 touchdown and lift-off time errors).
 
@@ -45,6 +46,17 @@ def _shown(path: str | None) -> str | None:
         return path
 
 
+def _clearance(model: str, states: np.ndarray) -> dict[str, float]:
+    """Per contact geom of a model file the highest its lowest point rises over the plan."""
+    from planner.systems.mjcf_model.model import Model
+
+    lowest: dict[str, np.ndarray] = {}
+    for c in Model(model).contact_points("sticking"):
+        gaps = np.asarray(c.gap.map(len(states))(states.T)).ravel()
+        lowest[c.geom] = np.minimum(lowest.get(c.geom, np.inf), gaps)
+    return {g: float(v.max()) for g, v in lowest.items()}
+
+
 def run_case(name: str, model: str | None, task: str | None, settings: tuple = ()) -> dict:
     """One case through the command line — a built-in system ``name``'s task preset ``task``
     where ``model`` is None, with ``--set`` ``settings`` — its plan and report read back."""
@@ -71,13 +83,15 @@ def run_case(name: str, model: str | None, task: str | None, settings: tuple = (
     comp = plan["extra"].get("complementarity") or {}
     out.update({
         "status": plan["solver"]["status"],
-        "stages": [{k: s[k] for k in ("stage", "status", "iterations", "cpu_s", "wall_s")}
-                   for s in stages],
+        "stages": [{k: s[k] for k in ("stage", "status", "iterations", "cpu_s", "wall_s",
+                                      "cost")} for s in stages],
+        "cost": plan["solver"]["cost"],
         "iterations": sum(s["iterations"] for s in stages) or plan["solver"]["iterations"],
         "cpu_s": sum(s["cpu_s"] for s in stages) or plan["solver"].get("cpu_s"),
         "solve_wall_s": sum(s["wall_s"] for s in stages) or plan["solver"].get("wall_s"),
         "residual": comp.get("residual"),
         "moved_m": float(states[-1, 0] - states[0, 0]),
+        "clearance_m": _clearance(model, states) if model else None,
         "horizon_s": float(plan["t"][-1]),
     })
     report = run / "report.json"

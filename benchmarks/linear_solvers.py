@@ -79,7 +79,7 @@ def _planned(args: list[str], repeats: int) -> dict:
 
 def cases(links: list[int]) -> list[tuple[str, object]]:
     examples = ROOT / "docs" / "examples"
-    out = [(f"chain n = {n}", lambda s, n=n, r=0: _chain(n, s, ITERATIONS)) for n in links]
+    out = [(f"chain n = {n}", lambda s, r, n=n: _chain(n, s, ITERATIONS)) for n in links]
     out.append(("cart_pendulum swing_up", lambda s, r: _planned(
         ["cart_pendulum", "--task", "swing_up", "--set", f"solver.linear_solver={s}"], r)))
     out.append(("leg hop on a contact schedule", lambda s, r: _planned(

@@ -917,13 +917,19 @@ def linear_solvers(d: dict) -> list[str]:
                 f"{_s(r['cpu_per_iteration_s'])} CPU / {_s(r['wall_per_iteration_s'])} wall "
                 "per iteration")
 
-    rows, ratios = [], []
+    def solve_wall(r: dict) -> float:
+        return r["iterations"] * r["wall_per_iteration_s"]
+
+    rows, per_iteration, per_solve = [], [], []
     for c in d["cases"]:
         q = c.get("spral_over_mumps")
+        whole = solve_wall(c["spral"]) / solve_wall(c["mumps"]) if q else None
         rows.append((c["case"], cell(c["mumps"]), cell(c["spral"]),
-                     f"{q['cpu']:.2f} / {q['wall']:.2f}" if q else "–"))
+                     f"{q['cpu']:.2f} / {q['wall']:.2f}" if q else "–",
+                     f"{whole:.2f}" if q else "–"))
         if q:
-            ratios.append((c["case"], q["wall"]))
+            per_iteration.append(q["wall"])
+            per_solve.append((c["case"], whole))
     v = d["versions"]
     intro = (f"## IPOPT's linear solver\n\n`python benchmarks/linear_solvers.py` (casadi "
              f"{v.get('casadi', '?')}, {d['cpus']} cores): the same problems factorized by "
@@ -931,12 +937,16 @@ def linear_solvers(d: dict) -> list[str]:
              "(`solver.linear_solver = \"spral\"`, its defaults, OpenMP on every core), in "
              "the same run; the chains (`benchmarks/scaling.py`'s, implicit Radau, "
              f"interpreted) for {d['iterations']} iterations from one guess, the other "
-             f"cases to convergence, medians of {d['repeats']}.")
-    faster = [n for n, r in ratios if r < 0.9]
-    verdict = ("SPRAL is faster by wall time on " + ", ".join(faster) + "." if faster else
-               "SPRAL is faster by wall time on no case: MUMPS stays the default.")
-    return _section(intro, ("case", "MUMPS", "SPRAL", "SPRAL ÷ MUMPS, CPU / wall"), rows,
-                    verdict)
+             f"cases to convergence, medians of {d['repeats']}; the solve's wall time is its "
+             "iterations times its wall time per iteration.")
+    faster = [f"{n} ({w:.2f}×)" for n, w in per_solve if w < 1]
+    verdict = (f"SPRAL's wall time per iteration is {min(per_iteration):.2f}× to "
+               f"{max(per_iteration):.2f}× MUMPS's"
+               + (f"; its whole solve is shorter only on {', '.join(faster)}, where it takes "
+                  "fewer iterations" if faster else "") +
+               ". MUMPS stays the default; `spral` stays an option.") if per_iteration else None
+    return _section(intro, ("case", "MUMPS", "SPRAL", "SPRAL ÷ MUMPS per iteration, CPU / wall",
+                            "SPRAL ÷ MUMPS, the solve's wall time"), rows, verdict)
 
 
 def campaign(d: dict) -> list[str]:
@@ -1031,14 +1041,18 @@ def legged_plans(d: dict) -> list[str]:
                 f"`{Path(c['model']).name}` with `{Path(c['task']).name}`")
         what += "".join(f", `--set {s}`" for s in c.get("settings", []))
         if "status" not in c:
-            rows.append((c["case"], what, f"exit {c['exit_code']}", *["–"] * 7))
+            rows.append((c["case"], what, f"exit {c['exit_code']}", *["–"] * 8))
             continue
         feet = {g: s for g, s in (c.get("schedule") or {}).items() if s["planned"] or s["twin"]}
-        schedule = "; ".join(f"{g}: {_stances(s['planned'])} (twin {_stances(s['twin'])})"
-                             for g, s in feet.items()) or "–"
+        rises = c.get("clearance_m") or {}
+        schedule = "; ".join(
+            f"{g}{f' (rises {rises[g] * 1e3:.1f} mm)' if s['planned'] and g in rises else ''}: "
+            f"{_stances(s['planned'])} (twin {_stances(s['twin'])})"
+            for g, s in feet.items()) or "–"
         err = [c.get("max_touchdown_time_error_s"), c.get("max_lift_off_time_error_s")]
         rows.append((
-            c["case"], what, c["status"], str(c["iterations"]), _s(c["cpu_s"]),
+            c["case"], what, c["status"], f"{c['cost']:.5g}" if "cost" in c else "–",
+            str(c["iterations"]), _s(c["cpu_s"]),
             f"{c['moved_m']:.2f} m in {c['horizon_s']:g} s",
             "exact (schedule)" if (c.get("stages") or [{}])[-1].get("stage") == "scheduled"
             else f"{c['residual']:.1e}" if c.get("residual") is not None else "exact (hybrid)",
@@ -1050,10 +1064,12 @@ def legged_plans(d: dict) -> list[str]:
              "IPOPT's, summed over the stages (a contact-implicit plan's σ homotopy; the "
              "built-in hopper's two-stage strategy ends in an exact hybrid plan, a model "
              "file's in an exact plan on the contact schedule it found). The stances "
-             "are the plan's per contact geom (s), the twin's in brackets; the errors are the "
+             "are the plan's per contact geom (s), the twin's in brackets, with how high the "
+             "geom's lowest point rises over the plan; the errors are the "
              "largest touchdown and lift-off time errors of the twin; the exit code is the "
              "verdict's (8: a criterion not met).")
-    return _section(intro, ("case", "model and task", "plan", "iterations", "CPU", "moved",
+    return _section(intro, ("case", "model and task", "plan", "cost", "iterations", "CPU",
+                            "moved",
                             "residual", "stances, plan (twin)", "touchdown / lift-off error",
                             "verdict"), rows)
 
