@@ -663,7 +663,7 @@ def scaling(d: dict) -> list[str]:
     out += _scaling_verdict(d)
     out += ["Figure: CPU time per iteration, interpreted (solid) and compiled (dashed; a "
             "compiled configuration over the source limit is drawn where it ran interpreted).",
-            "", "![time per iteration against links](scaling.png)", ""]
+            "", "![time per iteration against links](figures/scaling.png)", ""]
     return out
 
 
@@ -1133,9 +1133,10 @@ def main() -> None:
         sys.path.insert(0, str(ROOT))
         from planner.study import figure
 
-        figure(_load("study_cart_pendulum")["table"], PAGE.parent / "study_cart_pendulum_n200.png")
+        figure(_load("study_cart_pendulum")["table"],
+               PAGE.parent / "figures" / "study_cart_pendulum_n200.png")
     if (RESULTS / "scaling.json").is_file():
-        scaling_figure(_load("scaling"), PAGE.parent / "scaling.png")
+        scaling_figure(_load("scaling"), PAGE.parent / "figures" / "scaling.png")
     print(f"{PAGE}: written from {len(list(RESULTS.glob('*.json')))} results", file=sys.stderr)
 
 

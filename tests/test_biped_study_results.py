@@ -1,6 +1,6 @@
-"""The chapter-6 study as published (``docs/study_biped.json`` and the plans in
-``docs/study_biped/``, written by ``twinplan study biped``): every converged gait's energy
-ledger closes, and the README's table and findings are the rendering of that run."""
+"""The chapter-6 study as published (``docs/results/study_biped.json`` and the plans in
+``docs/results/study_biped/``, written by ``twinplan study biped``): every converged gait's
+energy ledger closes, and the README's table and findings are the rendering of that run."""
 
 import json
 from pathlib import Path
@@ -11,8 +11,9 @@ from planner.sweep_report import compact, fed, markdown
 from planner.systems.biped import SWEEP
 
 ROOT = Path(__file__).resolve().parents[1]
-STUDY = json.loads((ROOT / "docs" / "study_biped.json").read_text())
-PLANS = ROOT / "docs" / "study_biped"  # each converged point's plan, as the run saved it
+STUDY = json.loads((ROOT / "docs" / "results" / "study_biped.json").read_text())
+# each converged point's plan, as the run saved it
+PLANS = ROOT / "docs" / "results" / "study_biped"
 
 
 def test_every_converged_gait_of_the_study_is_kept_and_its_physical_ones_closed_in_the_run():
@@ -68,13 +69,13 @@ def test_the_walks_are_the_robots_at_their_12_rk4_steps():
 
 
 def test_the_published_validity_is_what_the_recheck_of_the_stored_plans_finds(tmp_path):
-    """``twinplan study biped --recheck docs/study_biped.json`` writes the study whose table the
-    docs show: every converged point's validity, found again from its stored plan."""
+    """``twinplan study biped --recheck docs/results/study_biped.json`` writes the study whose
+    table the docs show: every converged point's validity, found again from its stored plan."""
     import subprocess
     import sys
 
     r = subprocess.run([sys.executable, "-m", "validate.cli", "study", "biped", "--recheck",
-                        str(ROOT / "docs" / "study_biped.json"), "--out", str(tmp_path),
+                        str(ROOT / "docs" / "results" / "study_biped.json"), "--out", str(tmp_path),
                         "--run-id", "again"], capture_output=True, text=True)
     assert r.returncode == 0, r.stderr
     again = json.loads((tmp_path / "biped" / "again" / "study.json").read_text())
@@ -91,9 +92,10 @@ def test_recheck_refuses_what_is_not_a_sweep_study_in_one_line(tmp_path):
         return subprocess.run([sys.executable, "-m", "validate.cli", "study", *args, "--out",
                                str(tmp_path)], capture_output=True, text=True)
 
-    for args in (("cart_pendulum", "--recheck", str(ROOT / "docs" / "study_biped.json")),
+    results = ROOT / "docs" / "results"
+    for args in (("cart_pendulum", "--recheck", str(results / "study_biped.json")),
                  ("biped", "--recheck", str(tmp_path / "missing.json")),
-                 ("biped", "--recheck", str(ROOT / "docs" / "study_hopper.json"))):
+                 ("biped", "--recheck", str(results / "study_hopper.json"))):
         r = run(*args)
         assert r.returncode == 2, (args, r.stderr)
         assert len(r.stderr.strip().splitlines()) == 1 and "Traceback" not in r.stderr
