@@ -434,9 +434,9 @@ def stages(config: Config):
 
 def _started_near(config: Config) -> Config:
     """A solve warm-started from a nearby gait starts IPOPT's barrier at 10⁻⁴ (unless the
-    configuration sets it): from its default 0.1 the first iterations leave the feasible
-    start (measured on the series-elastic walk, one RK4 step per interval: in IPOPT's
-    restoration phase by iteration 387; with 10⁻⁴ converged in 858)."""
+    configuration sets it): at its default 0.1 the barrier pushes the iterates away from
+    the feasible start it was given, and the solve can end in IPOPT's restoration phase
+    where the same start converges at 10⁻⁴."""
     if config.solver.mu_init:
         return config
     return replace(config, solver=replace(config.solver, mu_init=1e-4))
