@@ -60,12 +60,18 @@ def _clearance(model: str, states: np.ndarray) -> dict[str, float]:
 def run_case(name: str, model: str | None, task: str | None, settings: tuple = ()) -> dict:
     """One case through the command line — a built-in system ``name``'s task preset ``task``
     where ``model`` is None, with ``--set`` ``settings`` — its plan and report read back."""
-    work = Path(tempfile.mkdtemp(prefix="twinplan-legged-"))
+    with tempfile.TemporaryDirectory(prefix="twinplan-legged-") as tmp:
+        return _run_in(Path(tmp), name, model, task, settings)
+
+
+def _run_in(work: Path, name: str, model: str | None, task: str | None,
+            settings: tuple) -> dict:
+    """``run_case`` in the directory ``work``, removed after it."""
     env = {**os.environ, "TWINPLAN_CACHE": str(work / "cache")}
     args = ([str(TWINPLAN), "run", "--mjcf", model, "--task", task] if model
             else [str(TWINPLAN), "run", name, "--task", task])
-    t0 = time.perf_counter()
     args += [a for s in settings for a in ("--set", s)]
+    t0 = time.perf_counter()
     r = subprocess.run([*args, "--out", str(work / "logs"), "--run-id", "r"],
                        capture_output=True, text=True, env=env)
     wall = time.perf_counter() - t0

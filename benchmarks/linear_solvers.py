@@ -58,16 +58,17 @@ def _planned(args: list[str], repeats: int) -> dict:
     solver's figures read back from the plan."""
     runs = []
     for _ in range(repeats):
-        work = Path(tempfile.mkdtemp(prefix="twinplan-linsol-"))
-        env = {**os.environ, "TWINPLAN_CACHE": str(work / "cache")}
-        p = subprocess.run([str(Path(sys.executable).with_name("twinplan")), "plan", *args,
-                            "--out", str(work), "--run-id", "r"], capture_output=True,
-                           text=True, env=env)
-        plans = list(work.glob("*/r/plan.json")) + list(work.glob("*/r/plan.failed.json"))
-        if not plans:
-            return {"status": "error", "error": (p.stderr.strip().splitlines() or ["?"])[-1]}
-        s = json.loads(plans[0].read_text())["solver"]
-        runs.append(s)
+        with tempfile.TemporaryDirectory(prefix="twinplan-linsol-") as tmp:
+            work = Path(tmp)
+            env = {**os.environ, "TWINPLAN_CACHE": str(work / "cache")}
+            p = subprocess.run([str(Path(sys.executable).with_name("twinplan")), "plan",
+                                *args, "--out", str(work), "--run-id", "r"],
+                               capture_output=True, text=True, env=env)
+            plans = list(work.glob("*/r/plan.json")) + list(work.glob("*/r/plan.failed.json"))
+            if not plans:
+                return {"status": "error",
+                        "error": (p.stderr.strip().splitlines() or ["?"])[-1]}
+            runs.append(json.loads(plans[0].read_text())["solver"])
     its = [max(s["iterations"], 1) for s in runs]
     return {"status": runs[-1]["status"], "iterations": runs[-1]["iterations"],
             "cost": runs[-1]["cost"],
