@@ -4,6 +4,7 @@ jump), a task preset, its twin map and a scenario — registered, planned and va
 twin like the shipped systems."""
 
 from dataclasses import dataclass, field
+from pathlib import Path
 
 import casadi as ca
 import numpy as np
@@ -180,3 +181,73 @@ def test_a_task_without_its_kind_is_refused_naming_the_key_before_the_solve(ball
     assert code == 2, err
     assert err.strip().splitlines() == [err.strip()] and "task.kind:" in err
     assert "KindlessTask" in err and not (tmp_path / "logs").exists()
+
+
+def _install_plugin(site: Path) -> None:
+    """The worked example as a package of its own, ``twinplan_ball``, laid out in ``site`` as
+    an installer lays out a wheel: the package (this module's definitions, then its
+    registration, its twin, preset and scenario beside it) and its ``.dist-info`` declaring
+    the ``twinplan.systems`` entry point."""
+    import inspect
+    import sys
+
+    package = site / "twinplan_ball"
+    (package / "tasks").mkdir(parents=True)
+    (package / "scenarios").mkdir()
+    (package / "tasks" / "bounce.toml").write_text(TASK)
+    (package / "scenarios" / "nominal.toml").write_text(SCENARIO)
+    (package / "ball.xml").write_text(TWIN)
+    source = inspect.getsource(sys.modules[__name__])
+    (package / "__init__.py").write_text(
+        source + "\n\nfrom pathlib import Path as _Path\n\n_HOME = _Path(__file__).parent\n"
+        "SYSTEM = systems.register(System(name=\"ball\", summary=\"a ball bouncing on the "
+        "floor, installed as a plugin\", config_class=Config, build=build, "
+        "mjcf=_HOME / \"ball.xml\", twin=twin, home=_HOME))\n")
+    info = site / "twinplan_ball-0.1.dist-info"
+    info.mkdir()
+    (info / "METADATA").write_text("Metadata-Version: 2.1\nName: twinplan-ball\n"
+                                   "Version: 0.1\n")
+    (info / "entry_points.txt").write_text("[twinplan.systems]\nball = twinplan_ball\n")
+    (info / "RECORD").write_text("")
+
+
+def test_a_system_installed_beside_twinplan_is_listed_planned_and_validated(tmp_path):
+    """A package outside the tree that declares a ``twinplan.systems`` entry point: ``list``
+    shows its system, and ``run`` plans it and validates it in its twin."""
+    import os
+    import subprocess
+    import sys
+
+    site = tmp_path / "site"
+    _install_plugin(site)
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(site), str(Path(__file__).resolve().parents[1])])}
+    twinplan = [sys.executable, "-m", "validate.cli"]
+    listed = subprocess.run([*twinplan, "list"], capture_output=True, text=True, env=env,
+                            cwd=tmp_path)
+    assert listed.returncode == 0, listed.stderr
+    assert any(line.startswith("ball ") and "installed as a plugin" in line
+               for line in listed.stdout.splitlines())
+    r = subprocess.run([*twinplan, "run", "ball", "--task", "bounce", "--out",
+                        str(tmp_path / "logs"), "--run-id", "r"], capture_output=True,
+                       text=True, env=env, cwd=tmp_path)
+    assert r.returncode == 0, r.stderr
+    report = (tmp_path / "logs" / "ball" / "r" / "report.md").read_text()
+    assert "Verdict: **passed**" in report
+
+
+def test_a_plugin_that_cannot_be_imported_is_refused_naming_it(tmp_path):
+    import os
+    import subprocess
+    import sys
+
+    site = tmp_path / "site"
+    _install_plugin(site)
+    (site / "twinplan_ball" / "__init__.py").write_text("raise ImportError('no numpy here')\n")
+    env = {**os.environ, "PYTHONPATH": os.pathsep.join(
+        [str(site), str(Path(__file__).resolve().parents[1])])}
+    r = subprocess.run([sys.executable, "-m", "validate.cli", "list"], capture_output=True,
+                       text=True, env=env, cwd=tmp_path)
+    assert r.returncode == 2
+    assert r.stderr.strip().splitlines() == [r.stderr.strip()]
+    assert "system plugin 'ball' (twinplan_ball" in r.stderr and "no numpy here" in r.stderr

@@ -1,10 +1,12 @@
 """The registry of systems. A system is one package beside this file (``<name>/``: its model, its
 tasks, its twin map, and the folders ``tasks/`` and ``scenarios/`` of presets) that registers
-``SYSTEM``, with its twin in ``mjcf/<name>/``; adding one is one more name in ``MODULES``."""
+``SYSTEM``, with its twin in ``mjcf/<name>/``; adding one is one more name in ``MODULES``. A
+package installed beside twinplan adds its own through the ``twinplan.systems`` entry points."""
 
 from __future__ import annotations
 
 import importlib
+import importlib.metadata
 from collections.abc import Callable
 from dataclasses import dataclass
 from pathlib import Path
@@ -188,10 +190,24 @@ def unregister(name: str) -> None:
     REGISTRY.pop(name, None)
 
 
+# the entry-point group through which a package installed beside twinplan adds its systems:
+# each entry names a module that registers its system when imported
+ENTRY_POINTS = "twinplan.systems"
+
+
 def load_all() -> dict[str, System]:
-    """Import every system module (each registers itself once)."""
+    """Import every system module (each registers itself once): the shipped ones, then every
+    module an installed package declares in the ``twinplan.systems`` entry-point group. A
+    plugin that cannot be imported is refused, naming it."""
     for name in MODULES:
         importlib.import_module(f"planner.systems.{name}")
+    for entry in importlib.metadata.entry_points(group=ENTRY_POINTS):
+        try:
+            entry.load()
+        except Exception as e:  # a plugin's own failure, reported as a configuration error
+            raise ConfigError(f"system plugin {entry.name!r} ({entry.value}, entry point "
+                              f"group {ENTRY_POINTS}): cannot be imported: "
+                              f"{type(e).__name__}: {e}") from None
     return REGISTRY
 
 
