@@ -13,7 +13,7 @@ from planner import __version__
 from planner.config import to_dict
 from planner.errors import ConfigError
 from planner.ocp import SolveResult
-from planner.ocp.plan import Phase, Plan
+from planner.ocp.plan import PhaseSpan, Plan
 from planner.ocp.problem import call
 
 
@@ -243,7 +243,7 @@ def plan_of(system, config, tr, result, extra: dict | None = None) -> Plan:
     controls = np.concatenate([s.controls for s in segments])
     phases, start = [], 0
     for phase in problem.phases:
-        phases.append(Phase(phase.name, start, start + phase.intervals, phase.contacts))
+        phases.append(PhaseSpan(phase.name, start, start + phase.intervals, phase.contacts))
         start += phase.intervals
     if len(segments) > 1:
         extra["phase_ends"] = {s.phase: s.states[-1].tolist() for s in segments[:-1]}

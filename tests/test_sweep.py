@@ -87,12 +87,12 @@ def test_a_small_sweep_closes_every_ledger_and_continues(tmp_path):
 
 def _plan_of(phases):
     """A plan's phases and times only: (duration, contacts) per phase."""
-    from planner.ocp.plan import Phase
+    from planner.ocp.plan import PhaseSpan
 
     t, out, k = [0.0], [], 0
     for duration, contacts in phases:
         t += list(t[-1] + duration * np.linspace(0, 1, 4)[1:])
-        out.append(Phase(f"p{len(out)}", k, k + 3, contacts))
+        out.append(PhaseSpan(f"p{len(out)}", k, k + 3, contacts))
         k += 3
     return SimpleNamespace(t=t, phases=tuple(out))
 

@@ -28,8 +28,9 @@ def _canonical(content: dict) -> bytes:
 
 
 @dataclass(frozen=True)
-class Phase:
-    """A run of intervals [start, stop) with the same active contacts."""
+class PhaseSpan:
+    """A phase of a plan as its intervals [start, stop), with its active contacts (the
+    problem's ``planner.ocp.problem.Phase`` it was solved as is not stored)."""
 
     name: str
     start: int
@@ -47,7 +48,7 @@ class Plan:
     controls: np.ndarray  # (N, nu)
     state_names: tuple[str, ...]
     control_names: tuple[str, ...]
-    phases: tuple[Phase, ...]
+    phases: tuple[PhaseSpan, ...]
     solver: dict
     versions: dict
     control_interpolation: str = "piecewise_constant"
@@ -111,7 +112,7 @@ class Plan:
                 t=np.array(doc["t"], dtype=float), states=np.array(doc["states"], dtype=float),
                 controls=np.array(doc["controls"], dtype=float),
                 state_names=tuple(doc["state_names"]), control_names=tuple(doc["control_names"]),
-                phases=tuple(Phase(p["name"], p["start"], p["stop"], tuple(p["contacts"]))
+                phases=tuple(PhaseSpan(p["name"], p["start"], p["stop"], tuple(p["contacts"]))
                              for p in doc["phases"]),
                 solver=doc["solver"], versions=doc["versions"],
                 control_interpolation=doc["control_interpolation"],

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 
 from planner.errors import ConfigError
-from planner.ocp.plan import Phase, Plan
+from planner.ocp.plan import PhaseSpan, Plan
 
 
 def make_plan(seed=0):
@@ -15,7 +15,7 @@ def make_plan(seed=0):
     return Plan(system="demo", task="t", config={"task": {"horizon": 1.5}},
                 t=np.linspace(0, 1.5, N + 1), states=rng.normal(size=(N + 1, 3)),
                 controls=rng.normal(size=(N, 2)) * 1e-17, state_names=("a", "b", "c"),
-                control_names=("u", "w"), phases=(Phase("free", 0, N, ("foot",)),),
+                control_names=("u", "w"), phases=(PhaseSpan("free", 0, N, ("foot",)),),
                 solver={"status": "success", "cost": 0.1 + 0.2}, versions={"casadi": "x"})
 
 

@@ -4,7 +4,7 @@ import mujoco
 import numpy as np
 
 from planner import systems
-from planner.ocp.plan import Phase, Plan
+from planner.ocp.plan import PhaseSpan, Plan
 from validate import gait
 from validate.replay import Trace
 
@@ -17,7 +17,7 @@ def _plan() -> Plan:
     states = np.vstack([np.zeros((N, 4)), x_minus])
     return Plan("compass_gait", "passive", {}, np.linspace(0, 0.4, N + 1), states,
                 np.zeros((N, 1)), ("theta_st", "theta_sw", "dtheta_st", "dtheta_sw"),
-                ("hip_torque",), (Phase("stance", 0, N),), {}, {})
+                ("hip_torque",), (PhaseSpan("stance", 0, N),), {}, {})
 
 
 def _trace(hip_height: np.ndarray, touchdowns) -> Trace:
