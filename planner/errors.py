@@ -1,5 +1,6 @@
 """Errors that carry their exit code (listed in docs/layout.md), raised anywhere, mapped by the
-CLI.
+CLI. The outcomes that are reported rather than raised (a solver limit, a diverged twin, an
+unmet criterion) take their exit codes from the same classes, so each code is written once.
 
 Each message is one line naming the file, key or element at fault.
 """

@@ -10,7 +10,14 @@ import sys
 from pathlib import Path
 
 from planner import __version__, interrupt, systems
-from planner.errors import ConfigError, Interrupted, TwinplanError
+from planner.errors import (
+    ConfigError,
+    CriteriaNotMet,
+    Interrupted,
+    OutputError,
+    SimulationDiverged,
+    TwinplanError,
+)
 from validate import messages, progress, rundir
 from validate.progress import ProgressLine
 
@@ -234,11 +241,11 @@ def _say_verdict(run, code: int) -> None:
     failed = [k for k, c in v["criteria"].items() if not c["passed"]]
     print(f"{run.path}: validation {'passed' if v['passed'] else 'failed'} "
           f"({v['scenario']}, {v['draws']} draw(s)); report {run.file('report.md')}")
-    if code == 6:
+    if code == SimulationDiverged.exit_code:
         dv = v["metrics"].get("divergence", {})
         print(f"error: {run.file('replay.mcap')}: the twin diverged at t = "
               f"{dv.get('time_s', float('nan')):.4f} s ({dv.get('cause', '?')})", file=sys.stderr)
-    elif code == 8:
+    elif code == CriteriaNotMet.exit_code:
         from validate.claims import failed as failed_claims
 
         claims = failed_claims(v.get("claims") or [])
@@ -274,7 +281,7 @@ def cmd_screenshot(args: argparse.Namespace) -> int:
     print(f"{r['file']}: the viewer drew {rrd} in {r['seconds']:g} s (pixels {r['pixels']})")
     if r["panics"]:
         print(f"error: {rrd}: the viewer panicked: {r['panics'][0]}", file=sys.stderr)
-        return 7
+        return OutputError.exit_code
     return 0
 
 
@@ -288,7 +295,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
         what = ", ".join(f"{r.metric} ({compare._fmt(r.baseline)} → {compare._fmt(r.value)})"
                          for r in worse)
         print(f"error: {args.run}: worse than {args.baseline}: {what}", file=sys.stderr)
-        return 8
+        return CriteriaNotMet.exit_code
     return 0
 
 
@@ -637,7 +644,7 @@ def _run_command(args) -> int:
             raise
         where = f"{e.filename}: " if e.filename else ""
         print(f"error: {where}cannot write ({e.strerror or e})", file=sys.stderr)
-        return 7
+        return OutputError.exit_code
     except Exception as e:  # an internal error: one line unless --debug
         if args.debug:
             raise

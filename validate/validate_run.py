@@ -19,7 +19,7 @@ import numpy as np
 import tomli_w
 
 from planner import interrupt
-from planner.errors import ConfigError, OutputError
+from planner.errors import ConfigError, CriteriaNotMet, OutputError, SimulationDiverged
 from planner.ocp.plan import Plan
 from planner.planning import check_plan_fits, config_of_plan, problem_of, versions
 from validate import report as report_mod
@@ -258,7 +258,8 @@ def _campaign_into(run: RunDir, system, plan_path: Path, plan, scenario, seed: i
     summary["campaign_passed"] = passed
     summary["required_pass_rate"] = scenario.settings.pass_rate
     first = tally.first
-    code = 6 if draws == 1 and first.status == "diverged" else 0 if passed else 8
+    code = (SimulationDiverged.exit_code if draws == 1 and first.status == "diverged"
+            else 0 if passed else CriteriaNotMet.exit_code)
     figure = "report.png" if "report.png" in first.files else None
     files = sorted(set(run.manifest["files"]) | {"report.json", "report.md"})
     seeds = [draw_seed(seed, i, draws) for i in range(min(draws, SEEDS_LISTED))]

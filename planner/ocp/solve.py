@@ -30,7 +30,7 @@ import casadi as ca
 import numpy as np
 
 from planner import codegen, interrupt
-from planner.errors import Interrupted
+from planner.errors import Interrupted, PlanFailed, SolverLimit
 from planner.ocp import stagewise
 from planner.ocp.nlp import NLP
 
@@ -54,8 +54,8 @@ class Status(enum.Enum):
         if self is Status.SUCCESS or (self is Status.ACCEPTABLE and not strict):
             return 0
         if self in (Status.ITERATION_LIMIT, Status.TIME_LIMIT):
-            return 5
-        return 4
+            return SolverLimit.exit_code
+        return PlanFailed.exit_code
 
     @property
     def converged(self) -> bool:
