@@ -292,7 +292,7 @@ def cmd_compare(args: argparse.Namespace) -> int:
     print(compare.table(rows), end="")
     worse = [r for r in rows if r.worse]
     if worse:
-        what = ", ".join(f"{r.metric} ({compare._fmt(r.baseline)} → {compare._fmt(r.value)})"
+        what = ", ".join(f"{r.metric} ({compare.fmt(r.baseline)} → {compare.fmt(r.value)})"
                          for r in worse)
         print(f"error: {args.run}: worse than {args.baseline}: {what}", file=sys.stderr)
         return CriteriaNotMet.exit_code

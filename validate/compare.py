@@ -123,7 +123,7 @@ def compare(run: str | Path, baseline: str | Path, given: dict[str, float]) -> l
     return rows
 
 
-def _fmt(v) -> str:
+def fmt(v) -> str:
     return "–" if v is None else f"{v:.6g}"
 
 
@@ -132,6 +132,6 @@ def table(rows: list[Row]) -> str:
     for r in rows:
         change = "–" if r.change is None else f"{r.change:+.2%}"
         tol = "not judged" if r.tolerance is None else f"{r.tolerance:.2%}"
-        lines.append(f"| {r.metric} | {_fmt(r.baseline)} | {_fmt(r.value)} | {change} | {tol} "
+        lines.append(f"| {r.metric} | {fmt(r.baseline)} | {fmt(r.value)} | {change} | {tol} "
                      f"| {'WORSE' if r.worse else 'ok'} |")
     return "\n".join(lines) + "\n"
