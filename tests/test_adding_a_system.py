@@ -105,14 +105,19 @@ def twin(rotation: str = "quat") -> Twin:
         criteria=(Criterion("max_height_error", 0.02, "m"),))
 
 
-@pytest.fixture
-def ball(tmp_path):
-    home = tmp_path / "ball"
+def _lay_out(home: Path) -> None:
+    """The example's folder: its preset, its scenario and its twin."""
     (home / "tasks").mkdir(parents=True)
     (home / "scenarios").mkdir()
     (home / "tasks" / "bounce.toml").write_text(TASK)
     (home / "scenarios" / "nominal.toml").write_text(SCENARIO)
     (home / "ball.xml").write_text(TWIN)
+
+
+@pytest.fixture
+def ball(tmp_path):
+    home = tmp_path / "ball"
+    _lay_out(home)
     system = systems.register(System(
         name="ball", summary="a ball bouncing on the floor (the adding-a-system example)",
         config_class=Config, build=build, mjcf=home / "ball.xml", twin=twin, home=home))
@@ -192,11 +197,7 @@ def _install_plugin(site: Path) -> None:
     import sys
 
     package = site / "twinplan_ball"
-    (package / "tasks").mkdir(parents=True)
-    (package / "scenarios").mkdir()
-    (package / "tasks" / "bounce.toml").write_text(TASK)
-    (package / "scenarios" / "nominal.toml").write_text(SCENARIO)
-    (package / "ball.xml").write_text(TWIN)
+    _lay_out(package)
     source = inspect.getsource(sys.modules[__name__])
     (package / "__init__.py").write_text(
         source + "\n\nfrom pathlib import Path as _Path\n\n_HOME = _Path(__file__).parent\n"
