@@ -97,7 +97,7 @@ def _stored(name: str) -> dict:
     from planner.planning import config_of_plan, segments_of
 
     system = systems.get("biped")
-    plan = Plan.load(ROOT / "docs" / "study_biped" / name)
+    plan = Plan.load(ROOT / "docs" / "results" / "study_biped" / name)
     config = config_of_plan(plan, system, name)
     return check(system.build(config).problem, segments_of(plan), [config.task.speed])
 

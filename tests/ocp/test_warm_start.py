@@ -10,7 +10,7 @@ from planner import systems
 from planner.ocp.plan import Plan
 from planner.planning import segments_of, transcribe
 
-PLANS = Path(__file__).resolve().parents[2] / "docs" / "study_biped"
+PLANS = Path(__file__).resolve().parents[2] / "docs" / "results" / "study_biped"
 
 
 def test_a_warm_start_from_a_multi_phase_plan_gives_each_phase_its_own_part():
