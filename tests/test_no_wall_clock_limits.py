@@ -16,6 +16,9 @@ CLOCK_NAMES = {"timeout", "timeout_s", "deadline"}
 # a solver's wall-clock limit below this in a test is one a busy machine can run out (the
 # presets' own are 120-900 s); only a test of the time limit itself sets a shorter one
 SOLVER_LIMIT_S = 600.0
+# a limit in a test's text: an override (``solver.time_limit=N``) or a line of a task file
+# written by the test (``time_limit = N``), not a message that quotes one
+LIMIT_TEXT = re.compile(r"time_limit=([0-9.eE+-]+)|(?:^|\n)\s*time_limit\s*=\s*([0-9.eE+-]+)")
 
 
 def _solver_limits(tree: ast.AST, path: Path) -> list[str]:
@@ -30,9 +33,9 @@ def _solver_limits(tree: ast.AST, path: Path) -> list[str]:
                 v = node.value
                 seconds = v.value if isinstance(v, ast.Constant) else None
             elif isinstance(node, ast.Constant) and isinstance(node.value, str) and \
-                    "time_limit=" in node.value:
-                m = re.search(r"time_limit=([0-9.eE+-]+)", node.value)
-                seconds = float(m.group(1)) if m else None
+                    LIMIT_TEXT.search(node.value):
+                m = LIMIT_TEXT.search(node.value)
+                seconds = float(m.group(1) or m.group(2))
             else:
                 continue
             if not isinstance(seconds, (int, float)) or seconds < SOLVER_LIMIT_S:
@@ -81,11 +84,14 @@ def test_the_scan_finds_each_kind_of_limit(tmp_path):
 
 def test_the_scan_finds_a_short_solver_time_limit_outside_a_test_of_it(tmp_path):
     probe = tmp_path / "probe.py"
+    # the probe's limits are made here, so that no short limit is written in the suite
+    short, long = SOLVER_LIMIT_S * 0.43, SOLVER_LIMIT_S * 6
     probe.write_text("def test_a_plan():\n"
-                     "    solve(nlp, SolverOptions(time_limit=260))\n"
-                     "    twinplan('plan', '--set', 'solver.time_limit=30')\n"
-                     "    twinplan('plan', '--set', 'solver.time_limit=3600')\n"
+                     f"    solve(nlp, SolverOptions(time_limit={short:g}))\n"
+                     f"    twinplan('plan', '--set', 'solver.time_limit={short / 9:g}')\n"
+                     f"    run('[solver]\\ntime_limit = {short / 2:g}\\n')\n"
+                     f"    twinplan('plan', '--set', 'solver.time_limit={long:g}')\n"
                      "def test_the_time_limit_is_reported():\n"
-                     "    solve(nlp, SolverOptions(time_limit=1e-6))\n")
+                     f"    solve(nlp, SolverOptions(time_limit={short:g}))\n")
     assert [hit.split(" ", 1)[1] for hit in _limits(probe)] == [
-        "time_limit in test_a_plan", "time_limit in test_a_plan"]
+        "time_limit in test_a_plan"] * 3

@@ -169,6 +169,8 @@ def test_periodicity_outside_the_carried_form_is_refused_naming_its_row():
 
 
 def test_a_fatrop_solve_over_its_time_limit_is_reported_as_such():
+    """The limit is the behaviour under test: 1 µs, past before the first iteration ends on
+    any machine, so the outcome does not depend on how busy it is."""
     tr = multiple_shooting(_double_integrator(N, T), "rk4", 2)
     r = solve(tr.nlp, SolverOptions(name="fatrop", time_limit=1e-6))
     assert r.status.value == "time_limit" and r.status.exit_code() == 5
